@@ -1,0 +1,89 @@
+//! Collision response against the ground plane and the sphere (step 3 of the brief's loop).
+//!
+//! A penetrating particle is moved to the nearest surface point. If it was approaching the
+//! surface, its normal velocity leaves at -e times the approach speed (restitution), and its
+//! tangential velocity is reduced by Coulomb friction: the tangential impulse is at most mu
+//! times the normal impulse that stops the approach, and sticking when that suffices.
+//! Approach speeds below `resting_speed` (what gravity adds over about two steps) are treated
+//! as resting contact, with no bounce, so that a sliding particle decelerates at exactly mu g.
+
+use glam::Vec3;
+
+use crate::environment::{ContactMaterial, Environment};
+use crate::parallel;
+
+/// Resolves contacts of every free particle with every enabled collider.
+///
+/// `resting_speed`: approach speeds below it are not bounced (pass 2 |g| h for a step h).
+pub fn resolve(env: &Environment, fixed: &[bool], x: &mut [Vec3], v: &mut [Vec3], resting_speed: f32) {
+    if !env.ground.enabled && !env.sphere.enabled {
+        return;
+    }
+    parallel::for_each_mut2(x, v, |i, x, v| {
+        if !fixed[i] {
+            resolve_particle(env, x, v, resting_speed);
+        }
+    });
+}
+
+/// Contact response for one particle.
+#[inline]
+pub fn resolve_particle(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_speed: f32) {
+    let ground = &env.ground;
+    if ground.enabled && x.y < ground.height {
+        respond(x, v, Vec3::Y, ground.height - x.y, ground.contact, resting_speed);
+    }
+    let sphere = &env.sphere;
+    if sphere.enabled {
+        let offset = *x - sphere.center;
+        let distance = offset.length();
+        if distance < sphere.radius {
+            let normal = if distance > 0.0 { offset / distance } else { Vec3::Y };
+            *x = sphere.center + normal * sphere.radius;
+            respond(x, v, normal, 0.0, sphere.contact, resting_speed);
+        }
+    }
+}
+
+/// Pushes `x` out by `depth` along `normal` and applies restitution and friction to `v`.
+#[inline]
+fn respond(x: &mut Vec3, v: &mut Vec3, normal: Vec3, depth: f32, material: ContactMaterial, resting_speed: f32) {
+    *x += normal * depth;
+    let vn = v.dot(normal);
+    if vn >= 0.0 {
+        return;
+    }
+    let tangential = *v - normal * vn;
+    let speed_t = tangential.length();
+    let approach = -vn;
+    let keep = if speed_t > 0.0 { (1.0 - material.friction * approach / speed_t).max(0.0) } else { 0.0 };
+    let bounce = if approach > resting_speed { material.restitution * approach } else { 0.0 };
+    *v = tangential * keep + normal * bounce;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn penetrating_particle_is_lifted_and_bounced_with_restitution() {
+        let mut env = Environment::default();
+        env.sphere.enabled = false;
+        env.ground.contact = ContactMaterial { friction: 0.0, restitution: 0.5 };
+        let mut x = Vec3::new(0.0, -0.01, 0.0);
+        let mut v = Vec3::new(1.0, -2.0, 0.0);
+        resolve_particle(&env, &mut x, &mut v, 0.1);
+        assert_eq!(x.y, 0.0);
+        assert!((v - Vec3::new(1.0, 1.0, 0.0)).length() < 1e-6);
+    }
+
+    #[test]
+    fn particle_inside_sphere_ends_on_its_surface() {
+        let env = Environment::default();
+        let mut x = env.sphere.center + Vec3::new(0.0, 0.1, 0.0);
+        let mut v = Vec3::new(0.0, -1.0, 0.0);
+        resolve_particle(&env, &mut x, &mut v, 0.1);
+        assert!((x.distance(env.sphere.center) - env.sphere.radius).abs() < 1e-6);
+        assert!(v.y >= 0.0);
+    }
+}

@@ -1,0 +1,95 @@
+//! Everything around the cloth: gravity, air and the colliders.
+
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// Gravity, air and colliders. Changeable between steps.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Environment {
+    /// Uniform gravitational acceleration, m/s² (y up).
+    pub gravity: Vec3,
+    /// Air: drag on triangles and viscous damping on particles.
+    pub air: Air,
+    /// The ground plane y = height.
+    pub ground: Ground,
+    /// A static sphere obstacle.
+    pub sphere: Sphere,
+}
+
+impl Default for Environment {
+    fn default() -> Self {
+        Environment {
+            gravity: Vec3::new(0.0, -9.81, 0.0),
+            air: Air::default(),
+            ground: Ground::default(),
+            sphere: Sphere::default(),
+        }
+    }
+}
+
+/// Air properties.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Air {
+    /// Density rho, kg/m³; 0 turns aerodynamic drag off.
+    pub density: f32,
+    /// Drag coefficient c_d of a triangle moving along its normal.
+    pub drag: f32,
+    /// Viscous damping c, 1/s: every free particle feels f = -c m v (relative to the air at rest).
+    pub damping: f32,
+}
+
+impl Default for Air {
+    fn default() -> Self {
+        Air { density: 1.225, drag: 1.0, damping: 0.0 }
+    }
+}
+
+/// How a collider responds to a particle touching it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ContactMaterial {
+    /// Coulomb friction coefficient mu (tangential impulse <= mu × normal impulse).
+    pub friction: f32,
+    /// Coefficient of restitution e: the normal velocity leaves at -e times its arrival value.
+    pub restitution: f32,
+}
+
+/// The ground plane y = `height`, solid below.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Ground {
+    /// Whether particles collide with it.
+    pub enabled: bool,
+    /// Height of the plane, m.
+    pub height: f32,
+    /// Friction and restitution.
+    pub contact: ContactMaterial,
+}
+
+impl Default for Ground {
+    fn default() -> Self {
+        Ground { enabled: true, height: 0.0, contact: ContactMaterial { friction: 0.5, restitution: 0.2 } }
+    }
+}
+
+/// A solid static sphere.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sphere {
+    /// Whether particles collide with it.
+    pub enabled: bool,
+    /// Centre, m.
+    pub center: Vec3,
+    /// Radius, m.
+    pub radius: f32,
+    /// Friction and restitution.
+    pub contact: ContactMaterial,
+}
+
+impl Default for Sphere {
+    fn default() -> Self {
+        Sphere {
+            enabled: true,
+            center: Vec3::new(0.0, 0.6, 0.6),
+            radius: 0.3,
+            contact: ContactMaterial { friction: 0.5, restitution: 0.1 },
+        }
+    }
+}

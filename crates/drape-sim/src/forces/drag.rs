@@ -1,0 +1,39 @@
+//! Aerodynamic drag on triangles.
+
+use glam::Vec3;
+
+use crate::environment::Air;
+
+/// Drag on one triangle with corners `x` moving with corner velocities `v` through air moving
+/// at `wind`: f = -1/2 rho |u|² c_d a n, with u = mean(v) - wind, n the unit normal and
+/// a = area (û·n) the area facing the flow; so f = -1/2 rho c_d area |u| (u·n) n.
+///
+/// Returns the force on the whole triangle; a third goes to each corner.
+#[inline]
+pub fn triangle_drag(x: [Vec3; 3], v: [Vec3; 3], wind: Vec3, air: Air) -> Vec3 {
+    let cross = (x[1] - x[0]).cross(x[2] - x[0]);
+    let twice_area = cross.length();
+    if twice_area == 0.0 {
+        return Vec3::ZERO;
+    }
+    let n = cross / twice_area;
+    let u = (v[0] + v[1] + v[2]) / 3.0 - wind;
+    -0.25 * air.density * air.drag * twice_area * u.length() * u.dot(n) * n
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn drag_opposes_normal_motion_with_quadratic_magnitude() {
+        let air = Air { density: 1.2, drag: 1.0, damping: 0.0 };
+        let x = [Vec3::ZERO, Vec3::X, Vec3::Z];
+        let v = [Vec3::new(0.0, -2.0, 0.0); 3];
+        let f = triangle_drag(x, v, Vec3::ZERO, air);
+        // area 0.5, |u|² = 4: |f| = 0.5 · 1.2 · 4 · 1 · 0.5 = 1.2, pointing up.
+        assert!((f - Vec3::new(0.0, 1.2, 0.0)).length() < 1e-5, "{f}");
+        let edge_on = triangle_drag(x, [Vec3::new(3.0, 0.0, 0.0); 3], Vec3::ZERO, air);
+        assert!(edge_on.length() < 1e-6);
+    }
+}

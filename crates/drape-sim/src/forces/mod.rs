@@ -1,0 +1,123 @@
+//! Force computation: each element's force into a buffer, then a per-particle gather.
+//!
+//! Step 1 of the brief's loop ("compute all forces"): gravity, viscous air damping, spring-
+//! dampers, aerodynamic drag and the grab spring.
+
+pub mod drag;
+pub mod spring;
+
+use glam::Vec3;
+
+use crate::control::{Control, Grab};
+use crate::model::Model;
+use crate::parallel;
+use spring::{SpringFrame, spring_force};
+
+/// Which force families to include.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ForceSet {
+    /// Spring-dampers.
+    pub springs: bool,
+    /// The grab spring.
+    pub grab: bool,
+}
+
+impl ForceSet {
+    /// Everything.
+    pub const ALL: ForceSet = ForceSet { springs: true, grab: true };
+    /// Only forces from outside the cloth (gravity, air, drag) — for constraint-based solvers.
+    pub const EXTERNAL: ForceSet = ForceSet { springs: false, grab: false };
+}
+
+/// Reusable per-element buffers; sized on first use, never reallocated afterwards.
+#[derive(Clone, Debug, Default)]
+pub struct ForceBuffers {
+    /// Force on the first particle of each spring.
+    pub spring: Vec<Vec3>,
+    /// A third of each triangle's drag.
+    pub triangle: Vec<Vec3>,
+    /// Total force on each particle (zero for fixed particles).
+    pub total: Vec<Vec3>,
+}
+
+impl ForceBuffers {
+    fn fit(&mut self, model: &Model) {
+        self.spring.resize(model.springs.len(), Vec3::ZERO);
+        self.triangle.resize(model.triangles.len(), Vec3::ZERO);
+        self.total.resize(model.particle_count(), Vec3::ZERO);
+    }
+}
+
+/// Computes the total force on every free particle into `buffers.total`.
+pub fn accumulate(model: &Model, x: &[Vec3], v: &[Vec3], control: &Control, set: ForceSet, buffers: &mut ForceBuffers) {
+    buffers.fit(model);
+    if set.springs {
+        spring_forces(model, x, v, &mut buffers.spring);
+    }
+    let drag_on = model.environment.air.density > 0.0 && model.environment.air.drag > 0.0;
+    if drag_on {
+        drag_forces(model, x, v, control.wind_velocity, &mut buffers.triangle);
+    }
+    let grab = if set.grab { control.grab } else { None };
+    let env = &model.environment;
+    let (springs, triangles) = (&buffers.spring, &buffers.triangle);
+    parallel::for_each_mut(&mut buffers.total, |i, f| {
+        if model.fixed[i] {
+            *f = Vec3::ZERO;
+            return;
+        }
+        let m = model.mass[i];
+        let mut sum = env.gravity * m - env.air.damping * m * v[i];
+        if set.springs {
+            sum += gather_springs(model, springs, i);
+        }
+        if drag_on {
+            sum += model.triangle_incidence().of(i).iter().map(|e| triangles[e.element as usize]).sum::<Vec3>();
+        }
+        if let Some(g) = grab.filter(|g| g.particle as usize == i) {
+            sum += grab_force(&g, x[i], v[i]);
+        }
+        *f = sum;
+    });
+}
+
+/// Σ over the springs at particle `i` of their force on it, from per-spring forces on end `a`.
+#[inline]
+pub fn gather_springs(model: &Model, spring_force_on_a: &[Vec3], i: usize) -> Vec3 {
+    model
+        .spring_incidence()
+        .of(i)
+        .iter()
+        .map(|e| {
+            let f = spring_force_on_a[e.element as usize];
+            if e.slot == 0 { f } else { -f }
+        })
+        .sum()
+}
+
+/// Force of every spring on its first particle.
+pub fn spring_forces(model: &Model, x: &[Vec3], v: &[Vec3], out: &mut [Vec3]) {
+    let springs = &model.springs;
+    let materials = model.materials;
+    parallel::for_each_mut(out, |s, f| {
+        let sp = springs[s];
+        let (a, b) = (sp.a as usize, sp.b as usize);
+        *f = spring_force(SpringFrame::new(x[a], x[b]), sp.rest, v[a], v[b], materials.get(sp.kind));
+    });
+}
+
+/// A third of each triangle's aerodynamic drag.
+fn drag_forces(model: &Model, x: &[Vec3], v: &[Vec3], wind: Vec3, out: &mut [Vec3]) {
+    let air = model.environment.air;
+    let triangles = &model.triangles;
+    parallel::for_each_mut(out, |t, f| {
+        let [a, b, c] = triangles[t].map(|i| i as usize);
+        *f = drag::triangle_drag([x[a], x[b], x[c]], [v[a], v[b], v[c]], wind, air) / 3.0;
+    });
+}
+
+/// Grab spring-damper: f = k (target - x) - c v.
+#[inline]
+pub fn grab_force(grab: &Grab, x: Vec3, v: Vec3) -> Vec3 {
+    grab.stiffness * (grab.target - x) - grab.damping * v
+}

@@ -1,0 +1,155 @@
+//! Time integrators, all behind one trait so that switching is swapping a value.
+//!
+//! | name | method | stability |
+//! |---|---|---|
+//! | `forward-euler` | explicit Euler, fixed substeps | needs h below the stiffness/damping bound |
+//! | `adaptive-euler` | explicit Euler, substeps from that bound | stable where the bound holds |
+//! | `symplectic-euler` | semi-implicit Euler, fixed substeps | h < 2 / ω_max; energy bounded |
+//! | `backward-euler` | linearised implicit Euler (Baraff & Witkin 1998), PCG | unconditionally |
+//! | `xpbd` | extended position-based dynamics, small steps (Macklin et al. 2016, 2019) | unconditionally |
+//!
+//! Every integrator advances free particles under forces, moves fixed particles
+//! kinematically with the velocity set on them by [`crate::Simulation`] (so they reach
+//! their targets at the end of the step), and finishes every substep with
+//! [`crate::contact::resolve`].
+
+mod adaptive_euler;
+mod backward_euler;
+mod explicit;
+mod forward_euler;
+mod symplectic_euler;
+mod xpbd;
+
+pub use adaptive_euler::{AdaptiveEuler, explicit_step_bound};
+pub use backward_euler::BackwardEuler;
+pub use forward_euler::ForwardEuler;
+pub use symplectic_euler::SymplecticEuler;
+pub use xpbd::Xpbd;
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use crate::control::Control;
+use crate::model::Model;
+use crate::state::State;
+
+/// Settings shared by the integrators (one struct, as rapier's `IntegrationParameters`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IntegrationParameters {
+    /// Substeps per step for fixed-substep methods (forward, symplectic, backward Euler, XPBD).
+    pub substeps: u32,
+    /// Constraint sweeps per substep (XPBD).
+    pub iterations: u32,
+    /// Relative residual at which conjugate gradients stop (backward Euler).
+    pub cg_tolerance: f32,
+    /// Most CG iterations per solve.
+    pub cg_max_iterations: u32,
+    /// Most substeps adaptive Euler may take in one step.
+    pub max_substeps: u32,
+}
+
+impl Default for IntegrationParameters {
+    fn default() -> Self {
+        IntegrationParameters { substeps: 1, iterations: 1, cg_tolerance: 1e-4, cg_max_iterations: 200, max_substeps: 20_000 }
+    }
+}
+
+/// What one step did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepStats {
+    /// Substeps taken.
+    pub substeps: u32,
+    /// Solver iterations summed over substeps (CG iterations or constraint sweeps).
+    pub iterations: u32,
+    /// Worst relative CG residual of the step (0 for methods without a linear solve).
+    pub residual: f32,
+}
+
+/// Advances a cloth by one step.
+pub trait Integrator: Send + Sync {
+    /// Which method this is.
+    fn kind(&self) -> IntegratorKind;
+
+    /// Advances `state` by `dt` seconds. Fixed particles move with their current velocity.
+    fn step(&mut self, model: &Model, state: &mut State, control: &Control, params: &IntegrationParameters, dt: f32) -> StepStats;
+}
+
+/// The available integrators, by scene-file name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IntegratorKind {
+    /// Explicit Euler with fixed substeps.
+    ForwardEuler,
+    /// Explicit Euler with substeps chosen from a stability bound.
+    AdaptiveEuler,
+    /// Semi-implicit (symplectic) Euler.
+    SymplecticEuler,
+    /// Linearised backward Euler solved by preconditioned conjugate gradients.
+    BackwardEuler,
+    /// Small-step XPBD, the fast unconditionally stable method.
+    Xpbd,
+}
+
+impl IntegratorKind {
+    /// All kinds in documentation order.
+    pub const ALL: [IntegratorKind; 5] = [
+        IntegratorKind::ForwardEuler,
+        IntegratorKind::AdaptiveEuler,
+        IntegratorKind::SymplecticEuler,
+        IntegratorKind::BackwardEuler,
+        IntegratorKind::Xpbd,
+    ];
+
+    /// Scene-file name.
+    pub fn name(self) -> &'static str {
+        match self {
+            IntegratorKind::ForwardEuler => "forward-euler",
+            IntegratorKind::AdaptiveEuler => "adaptive-euler",
+            IntegratorKind::SymplecticEuler => "symplectic-euler",
+            IntegratorKind::BackwardEuler => "backward-euler",
+            IntegratorKind::Xpbd => "xpbd",
+        }
+    }
+
+    /// True for methods that stay finite at any step size.
+    pub fn unconditionally_stable(self) -> bool {
+        matches!(self, IntegratorKind::BackwardEuler | IntegratorKind::Xpbd)
+    }
+
+    /// A fresh integrator of this kind.
+    pub fn create(self) -> Box<dyn Integrator> {
+        match self {
+            IntegratorKind::ForwardEuler => Box::new(ForwardEuler::default()),
+            IntegratorKind::AdaptiveEuler => Box::new(AdaptiveEuler::default()),
+            IntegratorKind::SymplecticEuler => Box::new(SymplecticEuler::default()),
+            IntegratorKind::BackwardEuler => Box::new(BackwardEuler::default()),
+            IntegratorKind::Xpbd => Box::new(Xpbd::default()),
+        }
+    }
+}
+
+impl fmt::Display for IntegratorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An unknown integrator name.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown integrator `{0}`; expected one of forward-euler, adaptive-euler, symplectic-euler, backward-euler, xpbd")]
+pub struct UnknownIntegrator(pub String);
+
+impl FromStr for IntegratorKind {
+    type Err = UnknownIntegrator;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        IntegratorKind::ALL.into_iter().find(|k| k.name() == s).ok_or_else(|| UnknownIntegrator(s.to_string()))
+    }
+}
+
+/// Approach speed below which a contact counts as resting for a substep `h`.
+pub(crate) fn resting_speed(model: &Model, h: f32) -> f32 {
+    2.0 * model.environment.gravity.length() * h
+}

@@ -1,0 +1,28 @@
+//! Semi-implicit (symplectic) Euler.
+
+use super::explicit::{self, Scheme};
+use super::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
+use crate::control::Control;
+use crate::forces::ForceBuffers;
+use crate::model::Model;
+use crate::state::State;
+
+/// v_{n+1} = v_n + h M⁻¹ f(x_n, v_n), x_{n+1} = x_n + h v_{n+1}.
+///
+/// Symplectic for conservative forces: energy oscillates but does not drift, provided
+/// h < 2 / ω_max.
+#[derive(Debug, Default)]
+pub struct SymplecticEuler {
+    buffers: ForceBuffers,
+}
+
+impl Integrator for SymplecticEuler {
+    fn kind(&self) -> IntegratorKind {
+        IntegratorKind::SymplecticEuler
+    }
+
+    fn step(&mut self, model: &Model, state: &mut State, control: &Control, params: &IntegrationParameters, dt: f32) -> StepStats {
+        explicit::run(model, state, control, &mut self.buffers, Scheme::Symplectic, dt, params.substeps);
+        StepStats { substeps: params.substeps.max(1), ..StepStats::default() }
+    }
+}

@@ -1,0 +1,239 @@
+//! The simulation: a model, its state and controls, an integrator, and the safety net.
+
+use glam::Vec3;
+
+use crate::build::{Blueprint, BuildError, PinSpec};
+use crate::control::{Control, Grab, Pin};
+use crate::diagnostics::{self, Diagnostics};
+use crate::error::SimError;
+use crate::integrators::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
+use crate::model::Model;
+use crate::normals;
+use crate::pick::{self, Pick, Ray};
+use crate::safety::{self, SafetyLimits};
+use crate::state::State;
+
+/// Stiffness and damping of the mouse grab spring.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GrabSettings {
+    /// N/m.
+    pub stiffness: f32,
+    /// N s/m.
+    pub damping: f32,
+}
+
+impl Default for GrabSettings {
+    fn default() -> Self {
+        GrabSettings { stiffness: 20.0, damping: 0.02 }
+    }
+}
+
+/// A running cloth simulation.
+///
+/// Each [`step`](Self::step): fixed particles get the velocity that brings them to their
+/// targets by the end of the step; the wind velocity is resolved; the integrator runs
+/// (forces → integrate → collide, per substep); fixed particles are placed exactly on their
+/// targets; the state is checked (NaN/inf, runaway speed, escape) and, on failure, restored to
+/// the state before the step and the failure reported — now and on every later step until
+/// [`reset`](Self::reset); finally smooth normals are recomputed.
+pub struct Simulation {
+    /// Masses, springs, materials, environment.
+    pub model: Model,
+    /// Positions, velocities, normals.
+    pub state: State,
+    /// Wind, pin targets, grab.
+    pub control: Control,
+    /// Substeps, iterations, solver tolerances.
+    pub params: IntegrationParameters,
+    /// What counts as unstable.
+    pub limits: SafetyLimits,
+    /// The mouse grab spring.
+    pub grab_settings: GrabSettings,
+    integrator: Box<dyn Integrator>,
+    initial_state: State,
+    initial_pins: Vec<u32>,
+    backup: State,
+    time: f64,
+    steps: u64,
+    failure: Option<SimError>,
+    last_stats: StepStats,
+}
+
+impl Simulation {
+    /// Starts a simulation of `blueprint` with `pins` fixed and free particles moving at
+    /// `velocity`.
+    pub fn new(blueprint: Blueprint, pins: &PinSpec, velocity: Vec3, integrator: IntegratorKind) -> Result<Self, BuildError> {
+        let Blueprint { mut model, positions } = blueprint;
+        let pin_indices = pins.resolve(model.topology, &positions)?;
+        model.set_fixed(&pin_indices);
+        let mut state = State::new(positions, velocity);
+        for &i in &pin_indices {
+            state.velocities[i as usize] = Vec3::ZERO;
+        }
+        normals::update(&model, &state.positions, &mut state.normals);
+        let control = Control { pins: pins_at(&pin_indices, &state.positions), ..Control::default() };
+        Ok(Simulation {
+            model,
+            backup: state.clone(),
+            initial_state: state.clone(),
+            state,
+            control,
+            params: IntegrationParameters::default(),
+            limits: SafetyLimits::default(),
+            grab_settings: GrabSettings::default(),
+            integrator: integrator.create(),
+            initial_pins: pin_indices,
+            time: 0.0,
+            steps: 0,
+            failure: None,
+            last_stats: StepStats::default(),
+        })
+    }
+
+    /// Advances by `dt` seconds; see the type's documentation for what happens.
+    pub fn step(&mut self, dt: f32) -> Result<StepStats, SimError> {
+        if let Some(failure) = &self.failure {
+            return Err(failure.clone());
+        }
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(SimError::InvalidTimeStep(dt));
+        }
+        self.backup.copy_from(&self.state);
+        for pin in &self.control.pins {
+            let i = pin.particle as usize;
+            self.state.velocities[i] = (pin.target - self.state.positions[i]) / dt;
+        }
+        if self.control.wind.enabled {
+            let centre = diagnostics::center_of_mass(&self.model, &self.state.positions);
+            self.control.wind_velocity = self.control.wind.velocity(self.time as f32, centre);
+        } else {
+            self.control.wind_velocity = Vec3::ZERO;
+        }
+        let stats = self.integrator.step(&self.model, &mut self.state, &self.control, &self.params, dt);
+        for pin in &self.control.pins {
+            self.state.positions[pin.particle as usize] = pin.target;
+        }
+        if let Some(fault) = safety::check(&self.state, &self.limits) {
+            self.state.copy_from(&self.backup);
+            let error = SimError::Unstable { time: self.time, step: self.steps, integrator: self.integrator.kind().name(), fault };
+            self.failure = Some(error.clone());
+            return Err(error);
+        }
+        self.time += dt as f64;
+        self.steps += 1;
+        self.last_stats = stats;
+        normals::update(&self.model, &self.state.positions, &mut self.state.normals);
+        Ok(stats)
+    }
+
+    /// The integrator in use.
+    pub fn integrator(&self) -> IntegratorKind {
+        self.integrator.kind()
+    }
+
+    /// Switches integrator; the state carries over.
+    pub fn set_integrator(&mut self, kind: IntegratorKind) {
+        if kind != self.integrator.kind() {
+            self.integrator = kind.create();
+        }
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken since the start or the last reset.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// What the last successful step did.
+    pub fn last_stats(&self) -> StepStats {
+        self.last_stats
+    }
+
+    /// The failure that stopped the simulation, if any (cleared by [`reset`](Self::reset)).
+    pub fn failure(&self) -> Option<&SimError> {
+        self.failure.as_ref()
+    }
+
+    /// Energies, stretch, centre of mass of the current state.
+    pub fn diagnostics(&self) -> Diagnostics {
+        diagnostics::diagnose(&self.model, &self.state.positions, &self.state.velocities)
+    }
+
+    /// Back to the initial positions, velocities and pins; clears a failure and the grab.
+    /// Materials, environment, wind and solver settings stay as they are.
+    pub fn reset(&mut self) {
+        self.state.copy_from(&self.initial_state);
+        self.model.set_fixed(&self.initial_pins);
+        self.control.pins = pins_at(&self.initial_pins, &self.state.positions);
+        self.control.grab = None;
+        self.time = 0.0;
+        self.steps = 0;
+        self.failure = None;
+        self.last_stats = StepStats::default();
+    }
+
+    /// Changes which particles are fixed; newly fixed particles stay where they are now.
+    pub fn set_pins(&mut self, pins: &PinSpec) -> Result<(), BuildError> {
+        let indices = pins.resolve(self.model.topology, &self.state.positions)?;
+        self.model.set_fixed(&indices);
+        for &i in &indices {
+            self.state.velocities[i as usize] = Vec3::ZERO;
+        }
+        self.control.pins = pins_at(&indices, &self.state.positions);
+        if self.control.grab.is_some_and(|g| self.model.fixed[g.particle as usize]) {
+            self.control.grab = None;
+        }
+        Ok(())
+    }
+
+    /// Unpins everything: the cloth drops.
+    pub fn drop_cloth(&mut self) {
+        self.model.set_fixed(&[]);
+        self.control.pins.clear();
+    }
+
+    /// Moves the fixed particles' targets by `delta`.
+    pub fn translate_pins(&mut self, delta: Vec3) {
+        self.control.translate_pins(delta);
+    }
+
+    /// Rotates the fixed particles' targets about the vertical through their centre
+    /// (counter-clockwise seen from above for positive `angle`, radians).
+    pub fn rotate_pins(&mut self, angle: f32) {
+        self.control.rotate_pins(angle);
+    }
+
+    /// Grabs the free particle under `ray` (see [`pick::pick`]); the grab target starts at the
+    /// particle. Returns what was picked, or `None` (and no grab) on a miss or a fixed particle.
+    pub fn grab(&mut self, ray: Ray) -> Option<Pick> {
+        let radius = 2.0 * self.model.springs.first().map_or(0.05, |s| s.rest);
+        let hit = pick::pick(&self.model, &self.state.positions, ray, radius)?;
+        if self.model.fixed[hit.particle as usize] {
+            return None;
+        }
+        let GrabSettings { stiffness, damping } = self.grab_settings;
+        let target = self.state.positions[hit.particle as usize];
+        self.control.grab = Some(Grab { particle: hit.particle, target, stiffness, damping });
+        Some(hit)
+    }
+
+    /// Moves the grab target (no effect without a grab).
+    pub fn move_grab(&mut self, target: Vec3) {
+        if let Some(g) = &mut self.control.grab {
+            g.target = target;
+        }
+    }
+
+    /// Lets go.
+    pub fn release(&mut self) {
+        self.control.grab = None;
+    }
+}
+
+fn pins_at(indices: &[u32], positions: &[Vec3]) -> Vec<Pin> {
+    indices.iter().map(|&i| Pin { particle: i, target: positions[i as usize] }).collect()
+}
