@@ -1,1 +1,196 @@
+//! # drape-scene: scene files for Drape
+//!
+//! A scene is a TOML file (schema in [`schema`], contract in the README) describing a cloth,
+//! its materials, the solver and the surroundings. [`Scene::parse`] reads one and validates
+//! every value, reporting each problem with the file, line, column, key and allowed range;
+//! [`Scene::simulation`] builds a ready [`drape_sim::Simulation`].
 
+pub mod error;
+mod locate;
+pub mod mesh_file;
+pub mod schema;
+mod validate;
+
+use std::path::{Path, PathBuf};
+
+pub use error::SceneError;
+pub use schema::{Pin, Scene, Shape};
+pub use validate::limits;
+
+use drape_sim::{
+    ContactMaterial, GridSpec, IntegrationParameters, Materials, RopeSpec, SafetyLimits, Simulation, Wind,
+};
+use locate::Locator;
+use validate::{Checker, at_key};
+
+/// The built-in default scene (also shipped as `scenes/default.toml`).
+pub const DEFAULT_SCENE: &str = include_str!("../../../scenes/default.toml");
+
+/// One or more problems with a scene; displayed one per line.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub struct SceneErrors(pub Vec<SceneError>);
+
+impl std::fmt::Display for SceneErrors {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (i, e) in self.0.iter().enumerate() {
+            if i > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "{e}")?;
+        }
+        Ok(())
+    }
+}
+
+impl From<SceneError> for SceneErrors {
+    fn from(e: SceneError) -> Self {
+        SceneErrors(vec![e])
+    }
+}
+
+/// A scene together with where it came from (mesh paths resolve against its folder).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneFile {
+    /// The validated scene.
+    pub scene: Scene,
+    /// Shown in messages: the path, or "<built-in>".
+    pub origin: String,
+    /// Folder that relative paths in the scene start from.
+    pub base_dir: PathBuf,
+}
+
+impl SceneFile {
+    /// The built-in default scene.
+    pub fn built_in() -> Self {
+        let scene = Scene::parse(DEFAULT_SCENE, "<built-in>").expect("the built-in scene is valid");
+        SceneFile { scene, origin: "<built-in>".into(), base_dir: PathBuf::from(".") }
+    }
+
+    /// Reads and validates the scene at `path` (refusing files over [`limits::SCENE_BYTES`]).
+    pub fn load(path: &Path) -> Result<Self, SceneErrors> {
+        let origin = path.display().to_string();
+        let size = std::fs::metadata(path).map_err(|e| SceneError::file(&origin, format!("cannot read scene file: {e}")))?.len();
+        if size > limits::SCENE_BYTES {
+            return Err(SceneError::file(&origin, format!("scene file is {size} bytes, over the limit of {} bytes", limits::SCENE_BYTES)).into());
+        }
+        let source = std::fs::read_to_string(path).map_err(|e| SceneError::file(&origin, format!("cannot read scene file: {e}")))?;
+        let scene = Scene::parse(&source, &origin)?;
+        let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Ok(SceneFile { scene, origin, base_dir })
+    }
+
+    /// Builds the simulation (loading the mesh file for mesh cloths).
+    pub fn simulation(&self) -> Result<Simulation, SceneErrors> {
+        self.scene.simulation(&self.base_dir, &self.origin)
+    }
+}
+
+impl Scene {
+    /// Parses and validates TOML `source`; `origin` names it in messages.
+    pub fn parse(source: &str, origin: &str) -> Result<Scene, SceneErrors> {
+        let locator = Locator::new(source);
+        let scene: Scene = toml::from_str(source).map_err(|e| syntax_error(&e, &locator, origin))?;
+        let mut checker = Checker::new(origin, &locator);
+        validate::validate(&scene, &mut checker);
+        if checker.errors.is_empty() { Ok(scene) } else { Err(SceneErrors(checker.errors)) }
+    }
+
+    /// Serialises the scene back to TOML: every key that applies to the cloth's shape.
+    pub fn to_toml(&self) -> String {
+        let mut table = toml::Table::try_from(self).expect("scenes always serialise");
+        if let Some(toml::Value::Table(cloth)) = table.get_mut("cloth") {
+            cloth.retain(|key, _| validate::applies_to(self.cloth.shape, key));
+        }
+        toml::to_string_pretty(&table).expect("scenes always serialise")
+    }
+
+    /// Replaces a grid's resolution by `n × n` (other shapes are unchanged).
+    pub fn set_resolution(&mut self, n: u64) {
+        if self.cloth.shape == Shape::Grid {
+            self.cloth.resolution = [n, n];
+        }
+    }
+
+    /// Builds the simulation; relative mesh paths start at `base_dir`.
+    pub fn simulation(&self, base_dir: &Path, origin: &str) -> Result<Simulation, SceneErrors> {
+        let locator = Locator::new("");
+        let fail = |key: &str, message: String| SceneErrors(vec![at_key(origin, &locator, key, message)]);
+        let c = &self.cloth;
+        let blueprint = match c.shape {
+            Shape::Grid => GridSpec {
+                size: c.size,
+                columns: c.resolution[0] as usize,
+                rows: c.resolution[1] as usize,
+                mass: c.mass,
+                center: c.center,
+                plane: c.plane,
+            }
+            .build()
+            .map_err(|e| fail("cloth", e.to_string()))?,
+            Shape::Rope => RopeSpec { start: c.start, end: c.end, segments: c.segments as usize, length: c.length, mass: c.mass }
+                .build()
+                .map_err(|e| fail("cloth", e.to_string()))?,
+            Shape::Mesh => {
+                let relative = c.path.as_deref().unwrap_or_default();
+                let mut mesh = mesh_file::load_obj(&base_dir.join(relative)).map_err(|e| fail("cloth.path", e))?;
+                mesh.mass = c.mass;
+                place_mesh(&mut mesh.positions, c.scale, c.center);
+                mesh.build().map_err(|e| fail("cloth.path", e.to_string()))?
+            }
+        };
+        let pins = validate::pin_spec(&c.pin);
+        let mut sim = Simulation::new(blueprint, &pins, c.velocity, self.solver.integrator).map_err(|e| fail("cloth.pin", e.to_string()))?;
+        self.apply_settings(&mut sim);
+        Ok(sim)
+    }
+
+    /// Copies materials, environment, wind and solver settings onto a running simulation
+    /// (everything that does not need a rebuild).
+    pub fn apply_settings(&self, sim: &mut Simulation) {
+        let s = &self.springs;
+        let material = |m: schema::Material| drape_sim::Material { stiffness: m.stiffness, damping: m.damping };
+        sim.model.materials = Materials { structural: material(s.structural), shear: material(s.shear), bending: material(s.bending) };
+        let env = &mut sim.model.environment;
+        env.gravity = self.gravity;
+        env.air = drape_sim::Air { density: self.air.density, drag: self.air.drag, damping: self.air.damping };
+        env.ground.enabled = self.ground.enabled;
+        env.ground.height = self.ground.height;
+        env.ground.contact = ContactMaterial { friction: self.ground.friction, restitution: self.ground.restitution };
+        env.sphere.enabled = self.sphere.enabled;
+        env.sphere.center = self.sphere.center;
+        env.sphere.radius = self.sphere.radius;
+        env.sphere.contact = ContactMaterial { friction: self.sphere.friction, restitution: self.sphere.restitution };
+        sim.control.wind = Wind { enabled: self.wind.enabled, speed: self.wind.speed, source: self.wind.source, gusts: self.wind.gusts };
+        let v = &self.solver;
+        sim.params = IntegrationParameters {
+            substeps: v.substeps as u32,
+            iterations: v.iterations as u32,
+            cg_tolerance: v.cg_tolerance,
+            cg_max_iterations: v.cg_max_iterations as u32,
+            ..IntegrationParameters::default()
+        };
+        sim.limits = SafetyLimits { max_speed: v.max_speed, ..SafetyLimits::default() };
+        sim.set_integrator(v.integrator);
+    }
+}
+
+/// Scales positions and moves their bounding-box centre to `center`.
+fn place_mesh(positions: &mut [glam::Vec3], scale: f32, center: glam::Vec3) {
+    let (lo, hi) = positions.iter().fold((glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN)), |(lo, hi), &p| (lo.min(p), hi.max(p)));
+    let mid = 0.5 * (lo + hi);
+    for p in positions {
+        *p = center + (*p - mid) * scale;
+    }
+}
+
+/// A TOML syntax or type error, pointed at its line and key.
+fn syntax_error(error: &toml::de::Error, locator: &Locator, origin: &str) -> SceneErrors {
+    let (line, column, key) = match error.span() {
+        Some(span) => {
+            let (l, c) = locator.line_column(span.start);
+            (Some(l), Some(c), locator.key_at(span.start))
+        }
+        None => (None, None, None),
+    };
+    SceneError { file: origin.to_string(), line, column, key, message: error.message().trim().to_string() }.into()
+}

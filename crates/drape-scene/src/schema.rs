@@ -1,0 +1,283 @@
+//! The scene file schema (TOML), with the built-in scene's values as defaults.
+//!
+//! Every key is optional; units are SI and y is up. The meaning of each key is the contract
+//! in the README ("Scene files").
+
+use drape_sim::IntegratorKind;
+use glam::{Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// A whole scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Scene {
+    /// Display name.
+    pub name: String,
+    /// Uniform gravity, m/s².
+    pub gravity: Vec3,
+    /// What is simulated.
+    pub cloth: Cloth,
+    /// Materials per spring kind.
+    pub springs: Springs,
+    /// Integrator and step.
+    pub solver: Solver,
+    /// Drag and damping.
+    pub air: Air,
+    /// Ambient wind.
+    pub wind: Wind,
+    /// The ground plane.
+    pub ground: Ground,
+    /// The sphere obstacle.
+    pub sphere: Sphere,
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        Scene {
+            name: "Drape".into(),
+            gravity: Vec3::new(0.0, -9.81, 0.0),
+            cloth: Cloth::default(),
+            springs: Springs::default(),
+            solver: Solver::default(),
+            air: Air::default(),
+            wind: Wind::default(),
+            ground: Ground::default(),
+            sphere: Sphere::default(),
+        }
+    }
+}
+
+/// Kind of cloth.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Shape {
+    /// A rectangular grid.
+    Grid,
+    /// A 1-D chain.
+    Rope,
+    /// A triangle mesh from an OBJ file.
+    Mesh,
+}
+
+impl Shape {
+    /// Scene-file name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Shape::Grid => "grid",
+            Shape::Rope => "rope",
+            Shape::Mesh => "mesh",
+        }
+    }
+}
+
+/// `pin`: a named choice or a list of particle indices.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Pin {
+    /// "upper-corners", "upper-edge", "none", "first" or "ends".
+    Named(String),
+    /// Explicit particle indices.
+    Indices(Vec<u64>),
+}
+
+/// `[cloth]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Cloth {
+    /// "grid", "rope" or "mesh".
+    pub shape: Shape,
+    /// Grid width and height, m.
+    pub size: Vec2,
+    /// Grid particles per row, number of rows.
+    pub resolution: [u64; 2],
+    /// Total mass, kg.
+    pub mass: f32,
+    /// Centre of the grid (or of the mesh's bounding box), m.
+    pub center: Vec3,
+    /// Grid plane: "xy" hangs vertically, "xz" lies flat.
+    pub plane: drape_sim::Plane,
+    /// Which particles are fixed.
+    pub pin: Pin,
+    /// Initial velocity of every free particle, m/s.
+    pub velocity: Vec3,
+    /// Rope: first end, m.
+    pub start: Vec3,
+    /// Rope: last end, m.
+    pub end: Vec3,
+    /// Rope: number of segments.
+    pub segments: u64,
+    /// Rope: rest length, m (≥ the distance between the ends; default exactly that).
+    pub length: Option<f32>,
+    /// Mesh: OBJ file, relative to the scene file.
+    pub path: Option<String>,
+    /// Mesh: uniform scale applied to the file's coordinates.
+    pub scale: f32,
+}
+
+impl Default for Cloth {
+    fn default() -> Self {
+        Cloth {
+            shape: Shape::Grid,
+            size: Vec2::ONE,
+            resolution: [32, 32],
+            mass: 0.2,
+            center: Vec3::new(0.0, 1.5, 0.0),
+            plane: drape_sim::Plane::Xy,
+            pin: Pin::Named("upper-edge".into()),
+            velocity: Vec3::ZERO,
+            start: Vec3::new(-0.5, 1.5, 0.0),
+            end: Vec3::new(0.5, 1.5, 0.0),
+            segments: 32,
+            length: None,
+            path: None,
+            scale: 1.0,
+        }
+    }
+}
+
+/// One spring kind's material.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Material {
+    /// ks, N/m.
+    pub stiffness: f32,
+    /// kd, N s/m.
+    pub damping: f32,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material { stiffness: 486.0, damping: 5.0 }
+    }
+}
+
+/// `[springs.*]`.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Springs {
+    /// Structural springs.
+    pub structural: Material,
+    /// Shear springs.
+    pub shear: Material,
+    /// Bending springs.
+    pub bending: Material,
+}
+
+/// `[solver]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Solver {
+    /// Integrator name.
+    pub integrator: IntegratorKind,
+    /// Step, s (adaptive-euler: the largest substep is chosen below it).
+    pub dt: f32,
+    /// Substeps per step (forward, symplectic, backward Euler, XPBD).
+    pub substeps: u64,
+    /// XPBD constraint sweeps per substep.
+    pub iterations: u64,
+    /// Backward Euler: CG relative residual tolerance.
+    pub cg_tolerance: f32,
+    /// Backward Euler: most CG iterations per substep.
+    pub cg_max_iterations: u64,
+    /// Speed above which a particle counts as a blow-up, m/s.
+    pub max_speed: f32,
+}
+
+impl Default for Solver {
+    fn default() -> Self {
+        let p = drape_sim::IntegrationParameters::default();
+        Solver {
+            integrator: IntegratorKind::BackwardEuler,
+            dt: 0.0041667,
+            substeps: p.substeps as u64,
+            iterations: p.iterations as u64,
+            cg_tolerance: p.cg_tolerance,
+            cg_max_iterations: p.cg_max_iterations as u64,
+            max_speed: drape_sim::SafetyLimits::default().max_speed,
+        }
+    }
+}
+
+/// `[air]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Air {
+    /// kg/m³; 0 turns drag off.
+    pub density: f32,
+    /// Drag coefficient c_d.
+    pub drag: f32,
+    /// Viscous damping on every particle, 1/s.
+    pub damping: f32,
+}
+
+impl Default for Air {
+    fn default() -> Self {
+        let a = drape_sim::Air::default();
+        Air { density: a.density, drag: a.drag, damping: a.damping }
+    }
+}
+
+/// `[wind]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Wind {
+    /// Howling (true) or calm.
+    pub enabled: bool,
+    /// m/s.
+    pub speed: f32,
+    /// Blows from here towards the cloth's centre, m.
+    pub source: Vec3,
+    /// 0 = steady, up to 1.
+    pub gusts: f32,
+}
+
+impl Default for Wind {
+    fn default() -> Self {
+        let w = drape_sim::Wind::default();
+        Wind { enabled: w.enabled, speed: w.speed, source: w.source, gusts: w.gusts }
+    }
+}
+
+/// `[ground]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Ground {
+    /// Collide with it.
+    pub enabled: bool,
+    /// m.
+    pub height: f32,
+    /// Coulomb coefficient.
+    pub friction: f32,
+    /// 0 = no bounce, 1 = elastic.
+    pub restitution: f32,
+}
+
+impl Default for Ground {
+    fn default() -> Self {
+        let g = drape_sim::Ground::default();
+        Ground { enabled: g.enabled, height: g.height, friction: g.contact.friction, restitution: g.contact.restitution }
+    }
+}
+
+/// `[sphere]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Sphere {
+    /// Collide with it.
+    pub enabled: bool,
+    /// m.
+    pub center: Vec3,
+    /// m.
+    pub radius: f32,
+    /// Coulomb coefficient.
+    pub friction: f32,
+    /// 0 = no bounce, 1 = elastic.
+    pub restitution: f32,
+}
+
+impl Default for Sphere {
+    fn default() -> Self {
+        let s = drape_sim::Sphere::default();
+        Sphere { enabled: s.enabled, center: s.center, radius: s.radius, friction: s.contact.friction, restitution: s.contact.restitution }
+    }
+}

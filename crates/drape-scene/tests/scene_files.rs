@@ -1,0 +1,184 @@
+//! Scene files: presets, defaults, round trips and every kind of bad input.
+
+use std::path::{Path, PathBuf};
+
+use drape_scene::{Scene, SceneErrors, SceneFile};
+
+fn scenes_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes")
+}
+
+fn presets() -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(scenes_dir()).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    files.sort();
+    files
+}
+
+#[test]
+fn every_preset_parses_builds_and_steps() {
+    let files = presets();
+    assert!(files.len() >= 7, "{files:?}");
+    for path in files {
+        let file = SceneFile::load(&path).unwrap_or_else(|e| panic!("{e}"));
+        let mut sim = file.simulation().unwrap_or_else(|e| panic!("{e}"));
+        for _ in 0..5 {
+            sim.step(file.scene.solver.dt).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        }
+    }
+}
+
+#[test]
+fn built_in_scene_has_the_documented_defaults() {
+    let built_in = SceneFile::built_in().scene;
+    let mut defaults = Scene::default();
+    defaults.name = "Curtain".into();
+    assert_eq!(built_in, defaults);
+    let sim = SceneFile::built_in().simulation().unwrap();
+    assert_eq!(sim.model.particle_count(), 1024);
+    // structural 2·32·31 + shear 2·31² + bending 2·32·30
+    assert_eq!(sim.model.springs.len(), 1984 + 1922 + 1920);
+    assert_eq!(sim.model.triangles.len(), 1922);
+}
+
+#[test]
+fn an_empty_file_is_the_default_scene() {
+    assert_eq!(Scene::parse("", "empty.toml").unwrap(), Scene::default());
+}
+
+#[test]
+fn scenes_round_trip_through_toml() {
+    for path in presets() {
+        let scene = SceneFile::load(&path).unwrap().scene;
+        let again = Scene::parse(&scene.to_toml(), "round-trip").unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert_eq!(scene, again, "{}", path.display());
+    }
+}
+
+#[test]
+fn mesh_preset_loads_its_obj_with_upward_faces() {
+    let file = SceneFile::load(&scenes_dir().join("round-tablecloth.toml")).unwrap();
+    let sim = file.simulation().unwrap();
+    assert_eq!(sim.model.particle_count(), 1261);
+    assert_eq!(sim.model.triangles.len(), 2400);
+    for t in &sim.model.triangles {
+        let [a, b, c] = t.map(|i| sim.state.positions[i as usize]);
+        assert!((b - a).cross(c - a).y > 0.0);
+    }
+    let com = sim.diagnostics().center_of_mass;
+    assert!((com.y - 1.2).abs() < 1e-4, "mesh placed at its centre: {com}");
+}
+
+/// Parses `source` expecting failure; returns the rendered errors.
+fn errors(source: &str) -> (SceneErrors, String) {
+    let e = Scene::parse(source, "bad.toml").expect_err("must be refused");
+    let text = e.to_string();
+    (e, text)
+}
+
+#[test]
+fn unknown_key_is_named_with_its_line() {
+    let (e, text) = errors("name = \"x\"\n\n[cloth]\nmass = 0.2\nmas = 0.3\n");
+    assert_eq!(e.0[0].line, Some(5), "{text}");
+    assert!(text.contains("mas"), "{text}");
+    assert!(text.contains("unknown field"), "{text}");
+}
+
+#[test]
+fn wrong_type_is_named_with_key_and_line() {
+    let (e, text) = errors("[cloth]\nmass = \"heavy\"\n");
+    assert_eq!(e.0[0].line, Some(2), "{text}");
+    assert_eq!(e.0[0].key.as_deref(), Some("cloth.mass"), "{text}");
+}
+
+#[test]
+fn zero_and_negative_mass_are_refused_with_the_range() {
+    for value in ["0.0", "-1.0"] {
+        let (e, text) = errors(&format!("[cloth]\nmass = {value}\n"));
+        assert_eq!(e.0[0].key.as_deref(), Some("cloth.mass"));
+        assert_eq!(e.0[0].line, Some(2));
+        assert!(text.contains("greater than 0"), "{text}");
+    }
+}
+
+#[test]
+fn zero_and_absurd_resolutions_are_refused() {
+    for value in ["[0, 32]", "[100000, 100000]", "[1, 1]"] {
+        let (e, text) = errors(&format!("[cloth]\nresolution = {value}\n"));
+        assert_eq!(e.0[0].key.as_deref(), Some("cloth.resolution"), "{text}");
+        assert!(text.contains("between 2 and 2048"), "{text}");
+    }
+    let (_, text) = errors("[cloth]\nresolution = [-3, 4]\n");
+    assert!(text.contains("cloth.resolution") && text.contains(":2:"), "{text}");
+}
+
+#[test]
+fn nan_and_infinite_values_are_refused() {
+    let (e, text) = errors("[springs.shear]\nstiffness = nan\n");
+    assert_eq!(e.0[0].key.as_deref(), Some("springs.shear.stiffness"), "{text}");
+    assert!(text.contains("finite"), "{text}");
+    let (e, _) = errors("gravity = [0.0, -inf, 0.0]\n");
+    assert_eq!(e.0[0].key.as_deref(), Some("gravity"));
+}
+
+#[test]
+fn zero_time_step_is_refused() {
+    let (e, text) = errors("[solver]\ndt = 0.0\n");
+    assert_eq!(e.0[0].key.as_deref(), Some("solver.dt"));
+    assert_eq!(e.0[0].line, Some(2));
+    assert!(text.contains("greater than 0"), "{text}");
+}
+
+#[test]
+fn pin_index_out_of_range_is_refused() {
+    let (e, text) = errors("[cloth]\nresolution = [4, 4]\npin = [0, 3, 16]\n");
+    assert_eq!(e.0[0].key.as_deref(), Some("cloth.pin"));
+    assert_eq!(e.0[0].line, Some(3));
+    assert!(text.contains("16") && text.contains("0..=15"), "{text}");
+}
+
+#[test]
+fn unknown_names_list_the_choices() {
+    let (_, text) = errors("[solver]\nintegrator = \"rk4\"\n");
+    assert!(text.contains("backward-euler") && text.contains("xpbd") && text.contains(":2:"), "{text}");
+    let (_, text) = errors("[cloth]\npin = \"top\"\n");
+    assert!(text.contains("upper-corners") && text.contains("cloth.pin"), "{text}");
+}
+
+#[test]
+fn keys_for_another_shape_are_not_silently_ignored() {
+    let (e, text) = errors("[cloth]\nshape = \"grid\"\nsegments = 10\n");
+    assert_eq!(e.0[0].key.as_deref(), Some("cloth.segments"), "{text}");
+    assert!(text.contains("rope"), "{text}");
+}
+
+#[test]
+fn every_error_is_reported_not_just_the_first() {
+    let (e, _) = errors("[cloth]\nmass = -1.0\n[solver]\ndt = 0.0\n[ground]\nrestitution = 2.0\n");
+    let keys: Vec<_> = e.0.iter().filter_map(|e| e.key.clone()).collect();
+    assert_eq!(keys, ["cloth.mass", "solver.dt", "ground.restitution"]);
+}
+
+#[test]
+fn short_rope_and_missing_mesh_are_refused() {
+    let (e, text) = errors("[cloth]\nshape = \"rope\"\nstart = [0.0, 1.0, 0.0]\nend = [1.0, 1.0, 0.0]\nlength = 0.5\n");
+    assert_eq!(e.0[0].key.as_deref(), Some("cloth.length"), "{text}");
+    let scene = Scene::parse("[cloth]\nshape = \"mesh\"\npath = \"no-such.obj\"\n", "m.toml").unwrap();
+    let text = scene.simulation(Path::new("/nonexistent"), "m.toml").err().unwrap().to_string();
+    assert!(text.contains("no-such.obj") && text.contains("cloth.path"), "{text}");
+}
+
+#[test]
+fn syntax_errors_name_the_line() {
+    let (e, text) = errors("[cloth]\nmass = = 2\n");
+    assert_eq!(e.0[0].line, Some(2), "{text}");
+}
+
+#[test]
+fn oversized_scene_file_is_refused_before_reading() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("huge.toml");
+    let file = std::fs::File::create(&path).unwrap();
+    file.set_len(drape_scene::limits::SCENE_BYTES + 1).unwrap();
+    let text = SceneFile::load(&path).unwrap_err().to_string();
+    assert!(text.contains("over the limit"), "{text}");
+}
