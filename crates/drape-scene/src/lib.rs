@@ -17,9 +17,7 @@ pub use error::SceneError;
 pub use schema::{Pin, Scene, Shape};
 pub use validate::limits;
 
-use drape_sim::{
-    ContactMaterial, GridSpec, IntegrationParameters, Materials, RopeSpec, SafetyLimits, Simulation, Wind,
-};
+use drape_sim::{ContactMaterial, GridSpec, IntegrationParameters, Materials, RopeSpec, SafetyLimits, Simulation, Wind};
 use locate::Locator;
 use validate::{Checker, at_key};
 
@@ -71,7 +69,9 @@ impl SceneFile {
         let origin = path.display().to_string();
         let size = std::fs::metadata(path).map_err(|e| SceneError::file(&origin, format!("cannot read scene file: {e}")))?.len();
         if size > limits::SCENE_BYTES {
-            return Err(SceneError::file(&origin, format!("scene file is {size} bytes, over the limit of {} bytes", limits::SCENE_BYTES)).into());
+            return Err(
+                SceneError::file(&origin, format!("scene file is {size} bytes, over the limit of {} bytes", limits::SCENE_BYTES)).into()
+            );
         }
         let source = std::fs::read_to_string(path).map_err(|e| SceneError::file(&origin, format!("cannot read scene file: {e}")))?;
         let scene = Scene::parse(&source, &origin)?;
@@ -139,7 +139,8 @@ impl Scene {
             }
         };
         let pins = validate::pin_spec(&c.pin);
-        let mut sim = Simulation::new(blueprint, &pins, c.velocity, self.solver.integrator).map_err(|e| fail("cloth.pin", e.to_string()))?;
+        let mut sim =
+            Simulation::new(blueprint, &pins, c.velocity, self.solver.integrator).map_err(|e| fail("cloth.pin", e.to_string()))?;
         self.apply_settings(&mut sim);
         Ok(sim)
     }

@@ -34,7 +34,7 @@ pub struct Scene {
 impl Default for Scene {
     fn default() -> Self {
         Scene {
-            name: "Drape".into(),
+            name: "Curtain".into(),
             gravity: Vec3::new(0.0, -9.81, 0.0),
             cloth: Cloth::default(),
             springs: Springs::default(),

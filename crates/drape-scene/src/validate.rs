@@ -198,7 +198,10 @@ fn validate_pin(scene: &Scene, checker: &mut Checker) {
     match &scene.cloth.pin {
         Pin::Named(name) => {
             if PinSpec::from_name(name).is_none() {
-                checker.fail("cloth.pin", format!("unknown pin choice {name:?}; expected one of {} or a list of particle indices", PinSpec::NAMED.join(", ")));
+                checker.fail(
+                    "cloth.pin",
+                    format!("unknown pin choice {name:?}; expected one of {} or a list of particle indices", PinSpec::NAMED.join(", ")),
+                );
             }
         }
         Pin::Indices(list) => {

@@ -9,7 +9,11 @@ fn scenes_dir() -> PathBuf {
 }
 
 fn presets() -> Vec<PathBuf> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(scenes_dir()).unwrap().map(|e| e.unwrap().path()).filter(|p| p.extension().is_some_and(|e| e == "toml")).collect();
+    let mut files: Vec<PathBuf> = std::fs::read_dir(scenes_dir())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
     files.sort();
     files
 }
@@ -29,10 +33,7 @@ fn every_preset_parses_builds_and_steps() {
 
 #[test]
 fn built_in_scene_has_the_documented_defaults() {
-    let built_in = SceneFile::built_in().scene;
-    let mut defaults = Scene::default();
-    defaults.name = "Curtain".into();
-    assert_eq!(built_in, defaults);
+    assert_eq!(SceneFile::built_in().scene, Scene::default());
     let sim = SceneFile::built_in().simulation().unwrap();
     assert_eq!(sim.model.particle_count(), 1024);
     // structural 2·32·31 + shear 2·31² + bending 2·32·30

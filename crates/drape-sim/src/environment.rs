@@ -18,12 +18,7 @@ pub struct Environment {
 
 impl Default for Environment {
     fn default() -> Self {
-        Environment {
-            gravity: Vec3::new(0.0, -9.81, 0.0),
-            air: Air::default(),
-            ground: Ground::default(),
-            sphere: Sphere::default(),
-        }
+        Environment { gravity: Vec3::new(0.0, -9.81, 0.0), air: Air::default(), ground: Ground::default(), sphere: Sphere::default() }
     }
 }
 

@@ -55,13 +55,7 @@ pub struct Model {
 
 impl Model {
     /// Assembles a model; every particle starts free. Indices must be in range (builders check).
-    pub fn new(
-        mass: Vec<f32>,
-        uv: Vec<Vec2>,
-        springs: Vec<Spring>,
-        triangles: Vec<[u32; 3]>,
-        topology: Topology,
-    ) -> Self {
+    pub fn new(mass: Vec<f32>, uv: Vec<Vec2>, springs: Vec<Spring>, triangles: Vec<[u32; 3]>, topology: Topology) -> Self {
         let n = mass.len();
         let inv_mass = mass.iter().map(|&m| 1.0 / m).collect();
         let spring_incidence = Incidence::build(n, springs.iter().map(|s| [s.a, s.b]));

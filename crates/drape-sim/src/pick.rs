@@ -42,7 +42,9 @@ pub fn pick(model: &Model, positions: &[Vec3], ray: Ray, radius: f32) -> Option<
     }
     let (t, tri) = best?;
     let point = ray.origin + ray.direction * t;
-    let particle = *tri.iter().min_by(|&&i, &&j| point.distance_squared(positions[i as usize]).total_cmp(&point.distance_squared(positions[j as usize])))?;
+    let particle = *tri
+        .iter()
+        .min_by(|&&i, &&j| point.distance_squared(positions[i as usize]).total_cmp(&point.distance_squared(positions[j as usize])))?;
     Some(Pick { particle, point, t })
 }
 

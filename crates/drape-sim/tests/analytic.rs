@@ -74,7 +74,8 @@ fn damped_oscillator_decays_at_kd_over_two_m() {
     ] {
         let expected_rate = kd / (2.0 * m) + sign * numerical;
         let trace = oscillate(kind, material, dt, 1.0);
-        let peaks: Vec<(f32, f32)> = trace.windows(3).filter(|w| w[1].1 > w[0].1 && w[1].1 >= w[2].1 && w[1].1 > 0.0).map(|w| w[1]).collect();
+        let peaks: Vec<(f32, f32)> =
+            trace.windows(3).filter(|w| w[1].1 > w[0].1 && w[1].1 >= w[2].1 && w[1].1 > 0.0).map(|w| w[1]).collect();
         assert!(peaks.len() >= 4, "{kind}: {} peaks", peaks.len());
         let (first, last) = (peaks[0], peaks[peaks.len() - 1]);
         let rate = (first.1 / last.1).ln() / (last.0 - first.0);

@@ -43,7 +43,14 @@ fn spring_forces_sum_to_zero() {
     }
     let mut buffers = drape_sim::forces::ForceBuffers::default();
     let s = &sim;
-    drape_sim::forces::accumulate(&s.model, &s.state.positions, &s.state.velocities, &s.control, drape_sim::forces::ForceSet::ALL, &mut buffers);
+    drape_sim::forces::accumulate(
+        &s.model,
+        &s.state.positions,
+        &s.state.velocities,
+        &s.control,
+        drape_sim::forces::ForceSet::ALL,
+        &mut buffers,
+    );
     let sum: Vec3 = buffers.total.iter().sum();
     let largest = buffers.total.iter().map(|f| f.length()).fold(0.0, f32::max);
     assert!(sum.length() < 1e-5 * largest * buffers.total.len() as f32, "Σf = {sum}, largest {largest}");

@@ -79,7 +79,9 @@ fn pick_returns_the_particle_nearest_the_hit() {
         let target = Vec3::new(rng.next() * 0.49, 1.0 + rng.next() * 0.49, 0.0);
         let ray = Ray { origin: target + Vec3::new(0.1, -0.2, 3.0), direction: Vec3::new(-0.1, 0.2, -3.0) };
         let hit = drape_sim::pick::pick(&sim.model, &sim.state.positions, ray, 0.1).expect("ray crosses the cloth");
-        let nearest = (0..sim.state.positions.len()).min_by(|&a, &b| sim.state.positions[a].distance(target).total_cmp(&sim.state.positions[b].distance(target))).unwrap();
+        let nearest = (0..sim.state.positions.len())
+            .min_by(|&a, &b| sim.state.positions[a].distance(target).total_cmp(&sim.state.positions[b].distance(target)))
+            .unwrap();
         assert_eq!(hit.particle as usize, nearest, "target {target}");
         assert!(hit.point.distance(target) < 1e-4);
     }

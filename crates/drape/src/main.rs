@@ -1,1 +1,62 @@
-fn main() {}
+//! `drape`: the command line (and, in a later release, the interactive app).
+
+mod cli;
+mod commands;
+mod export;
+mod progress;
+mod summary;
+
+use std::process::ExitCode;
+
+use clap::{CommandFactory, Parser};
+
+use cli::{Cli, Command};
+use progress::Verbosity;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let verbosity = match (cli.quiet, cli.verbose) {
+        (true, _) => Verbosity::Quiet,
+        (_, true) => Verbosity::Verbose,
+        _ => Verbosity::Normal,
+    };
+    match cli.command {
+        None => {
+            Cli::command().print_help().ok();
+            ExitCode::SUCCESS
+        }
+        Some(Command::Check(args)) => {
+            if commands::check::check(&args.scenes, verbosity) == 0 {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(2)
+            }
+        }
+        Some(Command::Run(args)) => match commands::run::run(&args, verbosity) {
+            Ok(summary) if summary.stable => {
+                if verbosity != Verbosity::Quiet {
+                    eprintln!(
+                        "done: {} frames, {} steps of {} ({} particles) in {:.3} s of physics ({:.3} s wall per simulated second); final stretch {:.4}",
+                        summary.frames,
+                        summary.steps,
+                        summary.integrator,
+                        summary.particles,
+                        summary.wall_seconds,
+                        summary.wall_seconds / summary.sim_seconds.max(1e-12),
+                        summary.last.max_stretch
+                    );
+                }
+                ExitCode::SUCCESS
+            }
+            Ok(summary) => {
+                let message = summary.failure.as_ref().map_or("unknown failure", |f| f.message.as_str());
+                eprintln!("error: {message}");
+                ExitCode::from(1)
+            }
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                ExitCode::from(2)
+            }
+        },
+    }
+}

@@ -45,10 +45,14 @@ impl RopeSpec {
         }
         let positions = v_shape(start, end, length, segments);
         let segment = length / segments as f32;
-        let mut springs: Vec<Spring> = (0..segments as u32)
-            .map(|i| Spring { a: i, b: i + 1, rest: segment, kind: SpringKind::Structural })
-            .collect();
-        springs.extend((0..segments.saturating_sub(1) as u32).map(|i| Spring { a: i, b: i + 2, rest: 2.0 * segment, kind: SpringKind::Bending }));
+        let mut springs: Vec<Spring> =
+            (0..segments as u32).map(|i| Spring { a: i, b: i + 1, rest: segment, kind: SpringKind::Structural }).collect();
+        springs.extend((0..segments.saturating_sub(1) as u32).map(|i| Spring {
+            a: i,
+            b: i + 2,
+            rest: 2.0 * segment,
+            kind: SpringKind::Bending,
+        }));
         let n = segments + 1;
         let uv = (0..n).map(|i| Vec2::new(i as f32 / segments as f32, 0.5)).collect();
         let model = Model::new(vec![mass / n as f32; n], uv, springs, Vec::new(), Topology::Rope);

@@ -65,12 +65,8 @@ impl BackwardEuler {
         self.assemble_springs(model, state, h);
         self.assemble_rows(model, state, control, h);
 
-        let problem = Problem {
-            system: &self.system,
-            incidence: model.spring_incidence(),
-            springs: &model.springs,
-            constrained: &model.fixed,
-        };
+        let problem =
+            Problem { system: &self.system, incidence: model.spring_incidence(), springs: &model.springs, constrained: &model.fixed };
         parallel::for_each_mut(&mut self.dv, |i, dv| {
             if model.fixed[i] {
                 *dv = Vec3::ZERO;

@@ -44,15 +44,7 @@ fn integrate(model: &Model, state: &mut State, force: &[Vec3], scheme: Scheme, h
 }
 
 /// Runs `substeps` equal substeps of `dt / substeps`.
-pub(crate) fn run(
-    model: &Model,
-    state: &mut State,
-    control: &Control,
-    buffers: &mut ForceBuffers,
-    scheme: Scheme,
-    dt: f32,
-    substeps: u32,
-) {
+pub(crate) fn run(model: &Model, state: &mut State, control: &Control, buffers: &mut ForceBuffers, scheme: Scheme, dt: f32, substeps: u32) {
     let substeps = substeps.max(1);
     let h = dt / substeps as f32;
     for _ in 0..substeps {

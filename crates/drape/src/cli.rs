@@ -1,0 +1,84 @@
+//! Command-line interface definition.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+use drape_sim::IntegratorKind;
+
+/// Drape: a real-time mass-spring cloth simulator.
+#[derive(Debug, Parser)]
+#[command(name = "drape", version, about, long_about = None)]
+pub struct Cli {
+    /// Print only errors.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
+    /// Print more detail (per-frame diagnostics).
+    #[arg(short, long, global = true)]
+    pub verbose: bool,
+    /// What to do (omit to see this help; the interactive app comes with a later release).
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Simulate a scene without a window, writing per-frame meshes and a JSON summary.
+    Run(RunArgs),
+    /// Validate a scene file and print what it describes.
+    Check(CheckArgs),
+}
+
+/// `drape run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Scene file (TOML); the built-in default scene when omitted.
+    pub scene: Option<PathBuf>,
+    /// Simulated seconds.
+    #[arg(long, default_value_t = 2.0, value_parser = parse_duration)]
+    pub duration: f64,
+    /// Frames per simulated second (frame k is the state at t = k / fps).
+    #[arg(long, default_value_t = 60.0, value_parser = parse_fps)]
+    pub fps: f64,
+    /// Override the scene's integrator.
+    #[arg(long, value_parser = parse_integrator)]
+    pub integrator: Option<IntegratorKind>,
+    /// Override the scene's substeps per step.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    pub substeps: Option<u32>,
+    /// Override a grid's resolution with N x N particles.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(2..=2048))]
+    pub resolution: Option<u64>,
+    /// Write one OBJ per frame (frame_00000.obj is the initial state) into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Write the JSON summary to this file ("-" for standard output).
+    #[arg(long, value_name = "FILE")]
+    pub summary: Option<PathBuf>,
+}
+
+/// `drape check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// Scene files to validate.
+    #[arg(required = true)]
+    pub scenes: Vec<PathBuf>,
+}
+
+fn parse_integrator(s: &str) -> Result<IntegratorKind, String> {
+    s.parse().map_err(|e: drape_sim::integrators::UnknownIntegrator| e.to_string())
+}
+
+fn parse_duration(s: &str) -> Result<f64, String> {
+    bounded(s, 0.0, 1.0e6, "seconds")
+}
+
+fn parse_fps(s: &str) -> Result<f64, String> {
+    let v = bounded(s, 0.0, 10_000.0, "frames per second")?;
+    if v == 0.0 { Err("must be greater than 0".into()) } else { Ok(v) }
+}
+
+fn bounded(s: &str, min: f64, max: f64, unit: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
+    if v.is_finite() && (min..=max).contains(&v) { Ok(v) } else { Err(format!("must be between {min} and {max} {unit}, got {s}")) }
+}

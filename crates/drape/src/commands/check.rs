@@ -1,0 +1,38 @@
+//! `drape check`: validate scene files.
+
+use std::path::PathBuf;
+
+use crate::progress::Verbosity;
+
+/// Validates each file (and builds it, which loads meshes); returns how many failed.
+pub fn check(scenes: &[PathBuf], verbosity: Verbosity) -> usize {
+    let mut failed = 0;
+    for path in scenes {
+        let result = drape_scene::SceneFile::load(path).and_then(|file| file.simulation().map(|sim| (file, sim)));
+        match result {
+            Ok((file, sim)) => {
+                if verbosity != Verbosity::Quiet {
+                    let m = &sim.model;
+                    let s = &file.scene.solver;
+                    println!(
+                        "{}: ok — \"{}\": {} particles, {} springs, {} triangles, {} pinned; {} at dt = {} s × {} substeps",
+                        path.display(),
+                        file.scene.name,
+                        m.particle_count(),
+                        m.springs.len(),
+                        m.triangles.len(),
+                        m.fixed_indices().len(),
+                        s.integrator,
+                        s.dt,
+                        s.substeps
+                    );
+                }
+            }
+            Err(errors) => {
+                failed += 1;
+                eprintln!("{errors}");
+            }
+        }
+    }
+    failed
+}

@@ -1,0 +1,4 @@
+//! Writing results to disk.
+
+pub mod atomic;
+pub mod obj;

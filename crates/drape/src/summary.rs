@@ -1,0 +1,86 @@
+//! The JSON summary `drape run` writes (a contract: see the README).
+
+use serde::Serialize;
+
+/// Everything a run reports.
+#[derive(Debug, Serialize)]
+pub struct Summary {
+    /// Scene name.
+    pub scene: String,
+    /// Integrator used.
+    pub integrator: String,
+    /// Particle count.
+    pub particles: usize,
+    /// Spring count.
+    pub springs: usize,
+    /// Triangle count.
+    pub triangles: usize,
+    /// Frames written or reached, including frame 0.
+    pub frames: u64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Substeps per step (the last step's, for adaptive Euler).
+    pub substeps: u32,
+    /// Step length actually used, s.
+    pub dt: f64,
+    /// Frames per simulated second.
+    pub fps: f64,
+    /// Simulated time reached, s.
+    pub sim_seconds: f64,
+    /// Wall-clock time spent stepping the physics, s.
+    pub wall_seconds: f64,
+    /// Wall-clock time of the whole run including export, s.
+    pub total_seconds: f64,
+    /// Whether the run finished without instability.
+    pub stable: bool,
+    /// What went wrong, when `stable` is false.
+    pub failure: Option<Failure>,
+    /// The last good state.
+    #[serde(rename = "final")]
+    pub last: Final,
+    /// Largest structural stretch seen at any frame.
+    pub peak_stretch: f32,
+    /// Lowest z reached by the centre of mass at any frame, m (the swing reach of the benchmark).
+    pub min_center_of_mass_z: f32,
+    /// Solver iterations summed over the run (CG iterations or XPBD sweeps).
+    pub solver_iterations: u64,
+}
+
+/// The failure of an unstable run.
+#[derive(Debug, Serialize)]
+pub struct Failure {
+    /// Simulated time of the failed step, s.
+    pub time: f64,
+    /// Index of the failed step.
+    pub step: u64,
+    /// Human-readable cause.
+    pub message: String,
+}
+
+/// Diagnostics of the final state.
+#[derive(Debug, Serialize)]
+pub struct Final {
+    /// m.
+    pub center_of_mass: [f32; 3],
+    /// Largest l / L0 − 1 over structural springs.
+    pub max_stretch: f32,
+    /// J.
+    pub kinetic_energy: f64,
+    /// Kinetic + gravitational + elastic, J.
+    pub total_energy: f64,
+    /// Lowest particle, m.
+    pub min_height: f32,
+}
+
+impl Final {
+    /// From the simulation's diagnostics.
+    pub fn of(d: &drape_sim::Diagnostics) -> Self {
+        Final {
+            center_of_mass: d.center_of_mass.to_array(),
+            max_stretch: d.max_stretch,
+            kinetic_energy: d.kinetic_energy,
+            total_energy: d.total_energy(),
+            min_height: d.min_height,
+        }
+    }
+}

@@ -1,0 +1,152 @@
+//! The `drape` command line, run as a user would.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn drape(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_drape")).args(args).env("CI", "true").output().expect("drape runs")
+}
+
+fn scenes() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+fn count_prefix(obj: &str, prefix: &str) -> usize {
+    obj.lines().filter(|l| l.starts_with(prefix)).count()
+}
+
+#[test]
+fn run_writes_one_obj_per_frame_and_a_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("frames");
+    let summary = dir.path().join("s.json");
+    let scene = scenes().join("default.toml");
+    let result = drape(&[
+        "run",
+        scene.to_str().unwrap(),
+        "--duration",
+        "0.1",
+        "--out",
+        out.to_str().unwrap(),
+        "--summary",
+        summary.to_str().unwrap(),
+    ]);
+    assert!(result.status.success(), "{}", text(&result.stderr));
+    let mut names: Vec<String> = std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    names.sort();
+    assert_eq!(names, (0..=6).map(|k| format!("frame_{k:05}.obj")).collect::<Vec<_>>());
+    for name in &names {
+        let obj = std::fs::read_to_string(out.join(name)).unwrap();
+        assert_eq!(
+            (count_prefix(&obj, "v "), count_prefix(&obj, "vn "), count_prefix(&obj, "vt "), count_prefix(&obj, "f ")),
+            (1024, 1024, 1024, 1922)
+        );
+        let finite = obj
+            .lines()
+            .filter(|l| l.starts_with("v "))
+            .flat_map(|l| l.split_whitespace().skip(1))
+            .all(|v| v.parse::<f32>().is_ok_and(f32::is_finite));
+        assert!(finite, "{name}");
+    }
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(json["integrator"], "backward-euler");
+    assert_eq!(json["particles"], 1024);
+    assert_eq!(json["triangles"], 1922);
+    assert_eq!(json["frames"], 7);
+    assert_eq!(json["steps"], 24);
+    assert_eq!(json["stable"], true);
+    assert!((json["sim_seconds"].as_f64().unwrap() - 0.1).abs() < 1e-6);
+    for key in ["center_of_mass", "max_stretch", "kinetic_energy", "min_height"] {
+        assert!(!json["final"][key].is_null(), "final.{key}");
+    }
+    let leftovers: Vec<_> =
+        std::fs::read_dir(dir.path()).unwrap().filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().ends_with(".tmp")).collect();
+    assert!(leftovers.is_empty(), "no temporary files left");
+}
+
+#[test]
+fn run_without_a_scene_uses_the_built_in_default_and_resolution_overrides() {
+    let result = drape(&["run", "--duration", "0.05", "--resolution", "8", "--summary", "-"]);
+    assert!(result.status.success(), "{}", text(&result.stderr));
+    let json: serde_json::Value = serde_json::from_str(&text(&result.stdout)).unwrap();
+    assert_eq!(json["scene"], "Curtain");
+    assert_eq!(json["particles"], 64);
+}
+
+#[test]
+fn unstable_run_writes_its_summary_and_exits_non_zero() {
+    let dir = tempfile::tempdir().unwrap();
+    let summary = dir.path().join("s.json");
+    let result = drape(&["run", "--integrator", "forward-euler", "--duration", "1", "--summary", summary.to_str().unwrap()]);
+    assert_eq!(result.status.code(), Some(1), "{}", text(&result.stderr));
+    assert!(text(&result.stderr).contains("unstable at t ="), "{}", text(&result.stderr));
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(json["stable"], false);
+    assert!(json["failure"]["time"].as_f64().unwrap() < 1.0);
+    assert!(json["failure"]["message"].as_str().unwrap().contains("forward-euler"));
+}
+
+#[test]
+fn bad_scene_file_gets_file_line_and_key_and_exit_code_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("bad.toml");
+    std::fs::write(&scene, "name = \"bad\"\n[cloth]\nmass = -0.2\n").unwrap();
+    for command in ["run", "check"] {
+        let result = drape(&[command, scene.to_str().unwrap()]);
+        assert_eq!(result.status.code(), Some(2));
+        let err = text(&result.stderr);
+        assert!(err.contains("bad.toml:3:1") && err.contains("cloth.mass") && err.contains("greater than 0"), "{command}: {err}");
+    }
+    let missing = drape(&["run", "/no/such/scene.toml"]);
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(text(&missing.stderr).contains("/no/such/scene.toml"));
+}
+
+#[test]
+fn check_accepts_every_preset() {
+    let mut args = vec!["check".to_string()];
+    for entry in std::fs::read_dir(scenes()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            args.push(path.to_string_lossy().into_owned());
+        }
+    }
+    let result = Command::new(env!("CARGO_BIN_EXE_drape")).args(&args).output().unwrap();
+    assert!(result.status.success(), "{}", text(&result.stderr));
+    assert_eq!(text(&result.stdout).lines().filter(|l| l.contains(": ok")).count(), args.len() - 1);
+}
+
+#[test]
+fn rope_frames_are_polylines() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scenes().join("rope.toml");
+    let result = drape(&["run", scene.to_str().unwrap(), "--duration", "0.05", "--out", dir.path().to_str().unwrap()]);
+    assert!(result.status.success(), "{}", text(&result.stderr));
+    let obj = std::fs::read_to_string(dir.path().join("frame_00003.obj")).unwrap();
+    assert_eq!(count_prefix(&obj, "v "), 49);
+    assert_eq!(count_prefix(&obj, "l "), 1);
+}
+
+#[test]
+fn bad_flags_are_refused_with_the_range() {
+    for (flag, value) in [("--duration", "-1"), ("--fps", "0"), ("--resolution", "100000"), ("--integrator", "rk4")] {
+        let result = drape(&["run", flag, value]);
+        assert_eq!(result.status.code(), Some(2), "{flag} {value}");
+        assert!(!text(&result.stderr).is_empty());
+    }
+}
+
+#[test]
+fn unwritable_output_is_reported_with_the_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let blocker = dir.path().join("file");
+    std::fs::write(&blocker, "x").unwrap();
+    let out = blocker.join("frames");
+    let result = drape(&["run", "--duration", "0.02", "--out", out.to_str().unwrap()]);
+    assert_eq!(result.status.code(), Some(2));
+    assert!(text(&result.stderr).contains(out.to_str().unwrap()), "{}", text(&result.stderr));
+}
