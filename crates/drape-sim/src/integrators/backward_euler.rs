@@ -23,7 +23,9 @@ use crate::state::State;
 /// derivative of the damping force is non-symmetric and, as in Baraff & Witkin, left out;
 /// aerodynamic drag is treated explicitly. Fixed particles are constraints (Δv = 0 rows
 /// removed). The system is solved by block-Jacobi preconditioned CG, warm-started from the
-/// previous Δv.
+/// previous Δv, to a residual of `cg_tolerance` relative to ‖b‖ or to the impulse gravity
+/// gives in one substep (h ‖M g‖), whichever is larger: the velocity error per substep is
+/// then at most about `cg_tolerance` · h g.
 #[derive(Debug, Default)]
 pub struct BackwardEuler {
     buffers: ForceBuffers,
@@ -53,6 +55,13 @@ impl Integrator for BackwardEuler {
     }
 }
 
+/// ‖M g‖ over the free particles: the scale of the forces the solve balances.
+fn gravity_force_norm(model: &Model) -> f64 {
+    let g2 = model.environment.gravity.length_squared() as f64;
+    let m2: f64 = model.mass.iter().zip(&model.fixed).filter(|(_, f)| !**f).map(|(&m, _)| (m as f64) * (m as f64)).sum();
+    (g2 * m2).sqrt()
+}
+
 impl BackwardEuler {
     fn substep(&mut self, model: &Model, state: &mut State, control: &Control, params: &IntegrationParameters, h: f32) -> cg::CgResult {
         let n = model.particle_count();
@@ -72,7 +81,8 @@ impl BackwardEuler {
                 *dv = Vec3::ZERO;
             }
         });
-        let result = cg::solve(&problem, &self.rhs, &mut self.dv, params.cg_tolerance, params.cg_max_iterations, &mut self.cg);
+        let reference = h as f64 * gravity_force_norm(model);
+        let result = cg::solve(&problem, &self.rhs, &mut self.dv, params.cg_tolerance, reference, params.cg_max_iterations, &mut self.cg);
 
         let dv = &self.dv;
         parallel::for_each_mut2(&mut state.positions, &mut state.velocities, |i, x, v| {

@@ -23,7 +23,7 @@ pub struct CgWorkspace {
 pub struct CgResult {
     /// Iterations taken.
     pub iterations: u32,
-    /// Final ‖b − A x‖ / ‖b‖ (0 when b = 0).
+    /// Final ‖b − A x‖ / max(‖b‖, reference) (0 when b = 0).
     pub relative_residual: f32,
 }
 
@@ -45,8 +45,20 @@ fn dot(a: Vec3, b: Vec3) -> f64 {
 }
 
 /// Solves A x = b for the unconstrained rows, starting from `x` (warm start), until
-/// ‖r‖ ≤ `tolerance` ‖b‖ or `max_iterations`.
-pub fn solve(problem: &Problem, b: &[Vec3], x: &mut [Vec3], tolerance: f32, max_iterations: u32, ws: &mut CgWorkspace) -> CgResult {
+/// ‖r‖ ≤ `tolerance` · max(‖b‖, `reference`) or `max_iterations`.
+///
+/// `reference` sets the scale below which a residual no longer matters (for the implicit
+/// step: the impulse gravity gives in one step), so that a nearly balanced system — tiny b —
+/// is not solved to a tolerance relative to noise.
+pub fn solve(
+    problem: &Problem,
+    b: &[Vec3],
+    x: &mut [Vec3],
+    tolerance: f32,
+    reference: f64,
+    max_iterations: u32,
+    ws: &mut CgWorkspace,
+) -> CgResult {
     let n = b.len();
     for v in [&mut ws.r, &mut ws.z, &mut ws.p, &mut ws.q] {
         v.resize(n, Vec3::ZERO);
@@ -69,7 +81,8 @@ pub fn solve(problem: &Problem, b: &[Vec3], x: &mut [Vec3], tolerance: f32, max_
     problem.system.precondition(r, z);
     p.copy_from_slice(z);
     let mut rz = parallel::sum(n, partials, |i| dot(r[i], z[i]));
-    let threshold = (tolerance as f64).powi(2) * b_norm2;
+    let scale2 = b_norm2.max(reference * reference);
+    let threshold = (tolerance as f64).powi(2) * scale2;
     let mut r_norm2 = parallel::sum(n, partials, |i| dot(r[i], r[i]));
     let mut iterations = 0;
     while r_norm2 > threshold && iterations < max_iterations {
@@ -91,7 +104,7 @@ pub fn solve(problem: &Problem, b: &[Vec3], x: &mut [Vec3], tolerance: f32, max_
         r_norm2 = parallel::sum(n, partials, |i| dot(r[i], r[i]));
         iterations += 1;
     }
-    CgResult { iterations, relative_residual: (r_norm2 / b_norm2).sqrt() as f32 }
+    CgResult { iterations, relative_residual: (r_norm2 / scale2).sqrt() as f32 }
 }
 
 #[cfg(test)]
@@ -119,7 +132,7 @@ mod tests {
         let problem = Problem { system: &system, incidence: &incidence, springs: &springs, constrained: &constrained };
         let b = [Vec3::ZERO, Vec3::new(1.0, 2.0, 3.0), Vec3::new(-1.0, 0.5, 0.0), Vec3::new(0.0, 0.0, 4.0)];
         let mut x = [Vec3::ZERO; 4];
-        let result = solve(&problem, &b, &mut x, 1e-6, 50, &mut CgWorkspace::default());
+        let result = solve(&problem, &b, &mut x, 1e-6, 0.0, 50, &mut CgWorkspace::default());
         let mut ax = [Vec3::ZERO; 4];
         system.apply(&incidence, &springs, &constrained, &x, &mut ax);
         for i in 1..4 {
