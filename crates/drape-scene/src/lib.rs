@@ -175,6 +175,41 @@ impl Scene {
     }
 }
 
+impl Scene {
+    /// Copies the live settings of `sim` back into the scene (the inverse of
+    /// [`Scene::apply_settings`]), e.g. before saving what the user has tuned.
+    pub fn capture_settings(&mut self, sim: &Simulation) {
+        let m = sim.model.materials;
+        let material = |m: drape_sim::Material| schema::Material { stiffness: m.stiffness, damping: m.damping };
+        self.springs = schema::Springs { structural: material(m.structural), shear: material(m.shear), bending: material(m.bending) };
+        let env = &sim.model.environment;
+        self.gravity = env.gravity;
+        self.air = schema::Air { density: env.air.density, drag: env.air.drag, damping: env.air.damping };
+        self.ground = schema::Ground {
+            enabled: env.ground.enabled,
+            height: env.ground.height,
+            friction: env.ground.contact.friction,
+            restitution: env.ground.contact.restitution,
+        };
+        self.sphere = schema::Sphere {
+            enabled: env.sphere.enabled,
+            center: env.sphere.center,
+            radius: env.sphere.radius,
+            friction: env.sphere.contact.friction,
+            restitution: env.sphere.contact.restitution,
+        };
+        let w = sim.control.wind;
+        self.wind = schema::Wind { enabled: w.enabled, speed: w.speed, source: w.source, gusts: w.gusts };
+        let p = sim.params;
+        self.solver.integrator = sim.integrator();
+        self.solver.substeps = p.substeps as u64;
+        self.solver.iterations = p.iterations as u64;
+        self.solver.cg_tolerance = p.cg_tolerance;
+        self.solver.cg_max_iterations = p.cg_max_iterations as u64;
+        self.solver.max_speed = sim.limits.max_speed;
+    }
+}
+
 /// Scales positions and moves their bounding-box centre to `center`.
 fn place_mesh(positions: &mut [glam::Vec3], scale: f32, center: glam::Vec3) {
     let (lo, hi) = positions.iter().fold((glam::Vec3::splat(f32::MAX), glam::Vec3::splat(f32::MIN)), |(lo, hi), &p| (lo.min(p), hi.max(p)));

@@ -29,6 +29,8 @@ pub struct Scene {
     pub ground: Ground,
     /// The sphere obstacle.
     pub sphere: Sphere,
+    /// How the scene is shown (app and offscreen renders).
+    pub view: View,
 }
 
 impl Default for Scene {
@@ -43,6 +45,73 @@ impl Default for Scene {
             wind: Wind::default(),
             ground: Ground::default(),
             sphere: Sphere::default(),
+            view: View::default(),
+        }
+    }
+}
+
+/// How the cloth is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DrawMode {
+    /// Textured, lit cloth.
+    Cloth,
+    /// Springs only.
+    Springs,
+    /// Particles only.
+    Particles,
+}
+
+/// How springs are coloured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SpringColors {
+    /// By kind: structural, shear, bending.
+    Kind,
+    /// By strain l / L0 − 1.
+    Strain,
+}
+
+/// `[view]`: camera, light, texture and draw mode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct View {
+    /// "cloth", "springs" or "particles".
+    pub draw_mode: DrawMode,
+    /// "kind" or "strain".
+    pub spring_colors: SpringColors,
+    /// A built-in texture ("gingham", "checker", "denim", "stripes", "linen") or a PNG/JPEG
+    /// path relative to the scene file.
+    pub texture: String,
+    /// Point the camera orbits, m.
+    pub camera_target: Vec3,
+    /// Camera distance from the target, m.
+    pub camera_distance: f32,
+    /// Camera azimuth about +y, degrees (0 looks along −z).
+    pub camera_yaw: f32,
+    /// Camera elevation, degrees.
+    pub camera_pitch: f32,
+    /// Point light position, m.
+    pub light_position: Vec3,
+    /// Light colour, linear RGB in [0, 1].
+    pub light_color: Vec3,
+    /// Light brightness.
+    pub light_intensity: f32,
+}
+
+impl Default for View {
+    fn default() -> Self {
+        View {
+            draw_mode: DrawMode::Cloth,
+            spring_colors: SpringColors::Kind,
+            texture: "gingham".into(),
+            camera_target: Vec3::new(0.0, 1.1, 0.0),
+            camera_distance: 3.4,
+            camera_yaw: 30.0,
+            camera_pitch: 14.0,
+            light_position: Vec3::new(1.5, 3.0, 2.5),
+            light_color: Vec3::new(1.0, 0.96, 0.9),
+            light_intensity: 1.0,
         }
     }
 }

@@ -182,6 +182,21 @@ pub(crate) fn validate(scene: &Scene, checker: &mut Checker) {
     checker.positive("sphere.radius", scene.sphere.radius, limits::LENGTH);
     checker.number("sphere.friction", scene.sphere.friction, 0.0, 10.0);
     checker.number("sphere.restitution", scene.sphere.restitution, 0.0, 1.0);
+    let v = &scene.view;
+    if v.texture.trim().is_empty() {
+        checker.fail("view.texture", "must name a built-in texture or an image file");
+    }
+    checker.point("view.camera_target", v.camera_target, limits::LENGTH);
+    checker.number("view.camera_distance", v.camera_distance, 0.2, 60.0);
+    checker.number("view.camera_yaw", v.camera_yaw, -360.0, 360.0);
+    checker.number("view.camera_pitch", v.camera_pitch, -89.0, 89.0);
+    checker.point("view.light_position", v.light_position, limits::LENGTH);
+    for (i, c) in v.light_color.to_array().into_iter().enumerate() {
+        if !(0.0..=1.0).contains(&c) {
+            checker.fail("view.light_color", format!("components must be between 0 and 1, got {c} at position {i}"));
+        }
+    }
+    checker.number("view.light_intensity", v.light_intensity, 0.0, 10.0);
 }
 
 /// Particle count implied by the scene, where it is known without loading a mesh.
