@@ -15,7 +15,7 @@ pub struct Cli {
     /// Print more detail (per-frame diagnostics).
     #[arg(short, long, global = true)]
     pub verbose: bool,
-    /// What to do (omit to see this help; the interactive app comes with a later release).
+    /// What to do; without a subcommand the app opens on the built-in scene.
     #[command(subcommand)]
     pub command: Option<Command>,
 }
@@ -23,6 +23,8 @@ pub struct Cli {
 /// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Open the interactive app on a scene (the built-in default when omitted).
+    App(AppArgs),
     /// Simulate a scene without a window, writing per-frame meshes and a JSON summary.
     Run(RunArgs),
     /// Validate a scene file and print what it describes.
@@ -55,6 +57,13 @@ pub struct RunArgs {
     /// Write the JSON summary to this file ("-" for standard output).
     #[arg(long, value_name = "FILE")]
     pub summary: Option<PathBuf>,
+}
+
+/// `drape app`.
+#[derive(Debug, Args)]
+pub struct AppArgs {
+    /// Scene file (TOML).
+    pub scene: Option<PathBuf>,
 }
 
 /// `drape check`.

@@ -1,5 +1,6 @@
-//! `drape`: the command line (and, in a later release, the interactive app).
+//! `drape`: the interactive app (no subcommand) and the command line.
 
+mod app;
 mod cli;
 mod commands;
 mod export;
@@ -8,7 +9,7 @@ mod summary;
 
 use std::process::ExitCode;
 
-use clap::{CommandFactory, Parser};
+use clap::Parser;
 
 use cli::{Cli, Command};
 use progress::Verbosity;
@@ -21,10 +22,8 @@ fn main() -> ExitCode {
         _ => Verbosity::Normal,
     };
     match cli.command {
-        None => {
-            Cli::command().print_help().ok();
-            ExitCode::SUCCESS
-        }
+        None => open_app(None),
+        Some(Command::App(args)) => open_app(args.scene),
         Some(Command::Check(args)) => {
             if commands::check::check(&args.scenes, verbosity) == 0 {
                 ExitCode::SUCCESS
@@ -58,5 +57,15 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         },
+    }
+}
+
+fn open_app(scene: Option<std::path::PathBuf>) -> ExitCode {
+    match app::run(scene) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
     }
 }

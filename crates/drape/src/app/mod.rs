@@ -1,0 +1,149 @@
+//! The interactive app: a 3D viewport and a control panel (eframe + egui on wgpu).
+
+mod history;
+mod hue_wheel;
+mod input;
+mod messages;
+pub mod panels;
+pub mod session;
+mod viewport;
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use drape_render::Overlay;
+use egui::{Color32, RichText};
+
+use messages::Level;
+use panels::simulation::FrameStats;
+use session::Session;
+use viewport::Viewport;
+
+/// Opens the window on `scene` (the built-in default when `None`).
+pub fn run(scene: Option<PathBuf>) -> anyhow::Result<()> {
+    let file = crate::commands::load_scene(scene.as_deref())?;
+    let session = Session::new(file).map_err(anyhow::Error::msg)?;
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default().with_title("Drape").with_inner_size([1280.0, 800.0]).with_min_inner_size([640.0, 420.0]),
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    eframe::run_native("Drape", options, Box::new(move |cc| Ok(Box::new(DrapeApp::new(cc, session)?))))
+        .map_err(|e| anyhow::anyhow!("cannot open the window: {e}"))
+}
+
+/// The app.
+pub struct DrapeApp {
+    session: Session,
+    viewport: Viewport,
+    drag: input::Drag,
+    presets: Vec<PathBuf>,
+    last_frame: Instant,
+    fps: f32,
+}
+
+impl DrapeApp {
+    fn new(cc: &eframe::CreationContext<'_>, session: Session) -> Result<Self, Box<dyn std::error::Error + Send + Sync>> {
+        let state = cc.wgpu_render_state.as_ref().ok_or("Drape needs the wgpu renderer, which could not start")?;
+        Ok(DrapeApp {
+            session,
+            viewport: Viewport::new(state),
+            drag: input::Drag::default(),
+            presets: panels::scenes::presets(),
+            last_frame: Instant::now(),
+            fps: 0.0,
+        })
+    }
+}
+
+impl eframe::App for DrapeApp {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let now = Instant::now();
+        let real_dt = now.duration_since(self.last_frame).as_secs_f64();
+        self.last_frame = now;
+        if real_dt > 0.0 {
+            self.fps = 0.9 * self.fps + 0.1 / real_dt as f32;
+        }
+        let ctx = ui.ctx().clone();
+        input::keyboard(&ctx, &mut self.session);
+        self.session.advance(real_dt);
+        self.session.messages.expire();
+
+        let stats = FrameStats { fps: self.fps, render_ms: self.viewport.render_ms };
+        egui::Panel::right("controls").resizable(true).default_size(350.0).show(ui, |ui| {
+            egui::ScrollArea::vertical().show(ui, |ui| control_panel(ui, &mut self.session, stats, &self.presets));
+        });
+        egui::CentralPanel::default().frame(egui::Frame::NONE).show(ui, |ui| {
+            let Some(state) = frame.wgpu_render_state() else { return };
+            let rect = ui.available_rect_before_wrap();
+            let response = ui.allocate_rect(rect, egui::Sense::click_and_drag());
+            input::mouse(&response, &mut self.session, &mut self.drag);
+            let ppp = ctx.pixels_per_point();
+            let size = ((rect.width() * ppp).round() as u32, (rect.height() * ppp).round() as u32);
+            let overlay =
+                Overlay { grab: self.session.sim.control.grab.map(|g| (self.session.sim.state.positions[g.particle as usize], g.target)) };
+            let texture = self.viewport.draw(state, &mut self.session, &overlay, size);
+            let uv = egui::Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
+            ui.painter().image(texture, rect, uv, Color32::WHITE);
+            overlays(ui, rect, &mut self.session);
+        });
+        ctx.request_repaint();
+    }
+}
+
+/// The right-hand panel.
+pub fn control_panel(ui: &mut egui::Ui, session: &mut Session, stats: FrameStats, presets: &[PathBuf]) {
+    ui.heading("Drape");
+    let section = |ui: &mut egui::Ui, title: &str, open: bool, body: &mut dyn FnMut(&mut egui::Ui)| {
+        egui::CollapsingHeader::new(RichText::new(title).strong()).default_open(open).show(ui, |ui| body(ui));
+    };
+    section(ui, "Simulation", true, &mut |ui| panels::simulation::ui(ui, session, stats));
+    section(ui, "Controls", true, &mut |ui| panels::cloth::controls_ui(ui, session));
+    section(ui, "Cloth", true, &mut |ui| panels::cloth::ui(ui, session));
+    section(ui, "Wind", true, &mut |ui| panels::wind::ui(ui, session));
+    section(ui, "Light", false, &mut |ui| panels::light::ui(ui, session));
+    section(ui, "Colliders", false, &mut |ui| panels::colliders::ui(ui, session));
+    section(ui, "Scenes", false, &mut |ui| panels::scenes::ui(ui, session, presets));
+}
+
+/// The instability banner and the notices, drawn over the viewport.
+fn overlays(ui: &mut egui::Ui, rect: egui::Rect, session: &mut Session) {
+    if let Some(failure) = session.sim.failure().map(|e| e.to_string()) {
+        let area = egui::Area::new(egui::Id::unique("failure")).fixed_pos(rect.left_top() + egui::vec2(12.0, 12.0));
+        area.show(ui.ctx(), |ui| {
+            egui::Frame::popup(ui.style()).fill(Color32::from_rgb(120, 24, 24)).show(ui, |ui| {
+                ui.set_max_width(rect.width() - 40.0);
+                ui.label(RichText::new("The simulation became unstable and was stopped").color(Color32::WHITE).strong());
+                ui.label(RichText::new(failure).color(Color32::WHITE));
+                ui.label(
+                    RichText::new("Try a smaller time step, more substeps, or an implicit integrator.").color(Color32::from_gray(230)),
+                );
+                if ui.button("Reset").clicked() {
+                    session.reset();
+                }
+            });
+        });
+    }
+    let notices: Vec<(Level, String)> = session.messages.list.iter().map(|m| (m.level, m.text.clone())).collect();
+    if notices.is_empty() {
+        return;
+    }
+    let area = egui::Area::new(egui::Id::unique("notices")).anchor(egui::Align2::LEFT_BOTTOM, egui::vec2(rect.left() + 12.0, -12.0));
+    area.show(ui.ctx(), |ui| {
+        ui.set_max_width(rect.width() * 0.6);
+        let mut dismiss = false;
+        for (level, text) in &notices {
+            let color = if *level == Level::Error { Color32::from_rgb(255, 140, 120) } else { Color32::from_gray(220) };
+            egui::Frame::popup(ui.style()).show(ui, |ui| ui.label(RichText::new(text).color(color)));
+        }
+        if notices.iter().any(|(l, _)| *l == Level::Error) && ui.small_button("Dismiss").clicked() {
+            dismiss = true;
+        }
+        if dismiss {
+            session.messages.list.clear();
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests;

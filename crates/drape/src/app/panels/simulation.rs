@@ -1,0 +1,98 @@
+//! Simulation: run controls, integrator, step, read-outs and the energy plot.
+
+use drape_sim::IntegratorKind;
+use egui::Ui;
+use egui_plot::{Legend, Line, Plot, PlotPoints};
+
+use crate::app::session::Session;
+
+/// Frame statistics measured by the app.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameStats {
+    /// Frames per second.
+    pub fps: f32,
+    /// Milliseconds to render the viewport.
+    pub render_ms: f32,
+}
+
+/// The Simulation section.
+pub fn ui(ui: &mut Ui, session: &mut Session, stats: FrameStats) {
+    ui.horizontal(|ui| {
+        let label = if session.paused { "Resume" } else { "Pause" };
+        if ui.button(label).on_hover_text("Space").clicked() {
+            session.paused = !session.paused;
+        }
+        if ui.add_enabled(session.paused, egui::Button::new("Step")).on_hover_text("One step while paused").clicked() {
+            session.step_once();
+        }
+        if ui.button("Reset").on_hover_text("R").clicked() {
+            session.reset();
+        }
+    });
+    let mut kind = session.sim.integrator();
+    egui::ComboBox::from_label("Integrator").selected_text(kind.name()).show_ui(ui, |ui| {
+        for k in IntegratorKind::ALL {
+            ui.selectable_value(&mut kind, k, k.name());
+        }
+    });
+    if kind != session.sim.integrator() {
+        session.sim.set_integrator(kind);
+    }
+    ui.horizontal(|ui| {
+        let label = ui.label("Time step");
+        ui.add(egui::DragValue::new(&mut session.dt).speed(0.0001).range(0.00001..=0.05).suffix(" s").max_decimals(5))
+            .labelled_by(label.id)
+            .on_hover_text("Integration step: 0.00001 to 0.05 s");
+    });
+    let adaptive = kind == IntegratorKind::AdaptiveEuler;
+    ui.add_enabled_ui(!adaptive, |ui| {
+        ui.horizontal(|ui| {
+            let label = ui.label("Substeps");
+            ui.add(egui::DragValue::new(&mut session.sim.params.substeps).range(1..=10_000))
+                .labelled_by(label.id)
+                .on_hover_text("Substeps per step: 1 to 10000");
+            if kind == IntegratorKind::Xpbd {
+                let label = ui.label("Iterations");
+                ui.add(egui::DragValue::new(&mut session.sim.params.iterations).range(1..=100))
+                    .labelled_by(label.id)
+                    .on_hover_text("XPBD sweeps per substep: 1 to 100");
+            }
+        });
+    });
+    if adaptive {
+        ui.label(format!("Adaptive substeps: {}", session.sim.last_stats().substeps));
+    }
+    ui.separator();
+    let m = &session.sim.model;
+    egui::Grid::new("readouts").num_columns(2).show(ui, |ui| {
+        ui.label("Frame rate");
+        ui.label(format!("{:.0} fps", stats.fps));
+        ui.end_row();
+        ui.label("Physics / frame");
+        ui.label(format!("{:.2} ms", session.physics_ms));
+        ui.end_row();
+        ui.label("Render / frame");
+        ui.label(format!("{:.2} ms", stats.render_ms));
+        ui.end_row();
+        ui.label("Speed");
+        ui.label(if session.paused { "paused".to_string() } else { format!("{:.2}× real time", session.speed) });
+        ui.end_row();
+        ui.label("Simulated time");
+        ui.label(format!("{:.2} s", session.sim.time()));
+        ui.end_row();
+        ui.label("Particles / springs / triangles");
+        ui.label(format!("{} / {} / {}", m.particle_count(), m.springs.len(), m.triangles.len()));
+        ui.end_row();
+        ui.label("Largest stretch");
+        ui.label(format!("{:.2} %", 100.0 * session.sim.diagnostics().max_stretch));
+        ui.end_row();
+    });
+    let h = &session.history;
+    Plot::new("energy").height(130.0).legend(Legend::default()).allow_scroll(false).allow_drag(false).show(ui, |plot| {
+        plot.line(Line::new("kinetic", PlotPoints::Borrowed(&h.kinetic)));
+        plot.line(Line::new("gravitational", PlotPoints::Borrowed(&h.gravitational)));
+        plot.line(Line::new("elastic", PlotPoints::Borrowed(&h.elastic)));
+        plot.line(Line::new("total", PlotPoints::Borrowed(&h.total)));
+    });
+    ui.small("Energy, J (gravitational and total relative to the start)");
+}

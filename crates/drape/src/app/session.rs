@@ -1,0 +1,351 @@
+//! Everything the app knows apart from the GPU: the scene, the running simulation, the view,
+//! and what the user is doing. Panels and input edit a `Session`; tests drive it directly.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use drape_render::{BuiltinTexture, DrawMode, OrbitCamera, SpringColoring, ViewSettings};
+use drape_scene::{Scene, SceneFile, schema};
+use drape_sim::glam::Vec3;
+use drape_sim::{PinSpec, Simulation};
+use image::RgbaImage;
+
+use super::history::History;
+use super::messages::Messages;
+
+/// What the movement keys move.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControlTarget {
+    /// The fixed particles (W/S/A/D/Q/E move, Z/C rotate).
+    Cloth,
+    /// The wind source.
+    Wind,
+    /// The point light.
+    Light,
+    /// The camera.
+    Camera,
+}
+
+impl ControlTarget {
+    /// All targets in menu order.
+    pub const ALL: [ControlTarget; 4] = [ControlTarget::Cloth, ControlTarget::Wind, ControlTarget::Light, ControlTarget::Camera];
+
+    /// Menu label.
+    pub fn label(self) -> &'static str {
+        match self {
+            ControlTarget::Cloth => "Cloth (pins)",
+            ControlTarget::Wind => "Wind source",
+            ControlTarget::Light => "Light",
+            ControlTarget::Camera => "Camera",
+        }
+    }
+}
+
+/// Which texture the cloth wears.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TextureChoice {
+    /// A built-in pattern.
+    Builtin(BuiltinTexture),
+    /// An image file.
+    File(PathBuf),
+}
+
+/// Cloth edits that need a rebuild, applied by [`Session::rebuild`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClothEdit {
+    /// Grid particles per row and rows.
+    pub resolution: [u64; 2],
+    /// Grid width and height, m.
+    pub size: [f32; 2],
+}
+
+/// Speeds of keyboard motion, per second of real time.
+pub const MOVE_SPEED: f32 = 0.6;
+/// Degrees per second for Z/C.
+pub const TURN_SPEED: f32 = 60.0;
+/// Longest physics time per frame before the simulation runs slower than real time, s.
+const PHYSICS_BUDGET: f64 = 0.025;
+
+/// The app's state.
+pub struct Session {
+    /// The scene as loaded (settings edited live are written back on save).
+    pub file: SceneFile,
+    /// The running simulation.
+    pub sim: Simulation,
+    /// Camera, light, draw mode.
+    pub view: ViewSettings,
+    /// The cloth's texture.
+    pub texture: TextureChoice,
+    /// A texture decoded and waiting for the renderer to upload it.
+    pub pending_texture: Option<RgbaImage>,
+    /// Step length, s.
+    pub dt: f32,
+    /// Physics paused.
+    pub paused: bool,
+    /// What the movement keys move.
+    pub target: ControlTarget,
+    /// Left mouse drags the cloth instead of orbiting.
+    pub grab_mode: bool,
+    /// Pending grid edits.
+    pub cloth_edit: ClothEdit,
+    /// Energy over the last seconds.
+    pub history: History,
+    /// Notices for the user.
+    pub messages: Messages,
+    /// Path typed into the texture field.
+    pub texture_path: String,
+    /// Path typed into the scene field.
+    pub scene_path: String,
+    /// Physics milliseconds spent in the last frame.
+    pub physics_ms: f32,
+    /// Simulated seconds per real second over the last frame (1 = real time).
+    pub speed: f32,
+    accumulator: f64,
+}
+
+impl Session {
+    /// A session on `file`.
+    pub fn new(file: SceneFile) -> Result<Session, String> {
+        let sim = file.simulation().map_err(|e| e.to_string())?;
+        let scene = &file.scene;
+        let texture = texture_choice(&scene.view.texture, &file.base_dir);
+        let mut session = Session {
+            view: view_settings(&scene.view),
+            dt: scene.solver.dt,
+            cloth_edit: ClothEdit { resolution: scene.cloth.resolution, size: scene.cloth.size.to_array() },
+            scene_path: if file.origin.starts_with('<') { "scene.toml".into() } else { file.origin.clone() },
+            texture_path: String::new(),
+            sim,
+            file,
+            texture: TextureChoice::Builtin(BuiltinTexture::Gingham),
+            pending_texture: None,
+            paused: false,
+            target: ControlTarget::Cloth,
+            grab_mode: false,
+            history: History::new(600),
+            messages: Messages::default(),
+            physics_ms: 0.0,
+            speed: 1.0,
+            accumulator: 0.0,
+        };
+        session.set_texture(texture);
+        Ok(session)
+    }
+
+    /// Advances the physics by `real_dt` seconds of wall time (unless paused), in steps of
+    /// `dt`, spending at most 25 ms; beyond that the simulation runs slower than real time.
+    pub fn advance(&mut self, real_dt: f64) {
+        self.physics_ms = 0.0;
+        if self.paused || self.sim.failure().is_some() {
+            self.accumulator = 0.0;
+            return;
+        }
+        self.accumulator = (self.accumulator + real_dt.min(0.1)).min(0.25);
+        let started = Instant::now();
+        let mut simulated = 0.0;
+        while self.accumulator >= self.dt as f64 {
+            if !self.step_physics() {
+                break;
+            }
+            self.accumulator -= self.dt as f64;
+            simulated += self.dt as f64;
+            if started.elapsed().as_secs_f64() > PHYSICS_BUDGET {
+                self.accumulator = 0.0;
+                break;
+            }
+        }
+        self.physics_ms = started.elapsed().as_secs_f32() * 1000.0;
+        if real_dt > 0.0 {
+            self.speed = (simulated / real_dt.min(0.1)) as f32;
+        }
+    }
+
+    /// One step; reports instability as a message. Returns whether it succeeded.
+    fn step_physics(&mut self) -> bool {
+        match self.sim.step(self.dt) {
+            Ok(_) => {
+                self.history.record(&self.sim);
+                true
+            }
+            Err(e) => {
+                self.messages.error(format!("{e}. Reset (R) to continue."));
+                false
+            }
+        }
+    }
+
+    /// A single step while paused (the Step button).
+    pub fn step_once(&mut self) {
+        let started = Instant::now();
+        self.step_physics();
+        self.physics_ms = started.elapsed().as_secs_f32() * 1000.0;
+    }
+
+    /// Back to the initial state.
+    pub fn reset(&mut self) {
+        self.sim.reset();
+        self.history.clear();
+        self.accumulator = 0.0;
+    }
+
+    /// Changes the pins while running.
+    pub fn set_pins(&mut self, pins: PinSpec) {
+        if let Err(e) = self.sim.set_pins(&pins) {
+            self.messages.error(e.to_string());
+        }
+    }
+
+    /// Moves the current control target by `delta` (m, world axes; the camera moves in its
+    /// own frame) and, for the cloth, turns it by `turn` radians about the vertical.
+    pub fn move_target(&mut self, delta: Vec3, turn: f32) {
+        match self.target {
+            ControlTarget::Cloth => {
+                self.sim.translate_pins(delta);
+                if turn != 0.0 {
+                    self.sim.rotate_pins(turn);
+                }
+            }
+            ControlTarget::Wind => self.sim.control.wind.source += delta,
+            ControlTarget::Light => self.view.light.position += delta,
+            ControlTarget::Camera => self.view.camera.translate(delta),
+        }
+    }
+
+    /// Rebuilds the cloth with the pending edits (resolution, size), keeping every setting.
+    pub fn rebuild(&mut self) {
+        let mut scene = self.current_scene();
+        scene.cloth.resolution = self.cloth_edit.resolution;
+        scene.cloth.size = self.cloth_edit.size.into();
+        match Scene::parse(&scene.to_toml(), "rebuild")
+            .and_then(|s| s.simulation(&self.file.base_dir, &self.file.origin).map(|sim| (s, sim)))
+        {
+            Ok((scene, sim)) => {
+                let integrator = self.sim.integrator();
+                self.sim = sim;
+                self.sim.set_integrator(integrator);
+                self.file.scene = scene;
+                self.history.clear();
+                self.messages.info(format!(
+                    "Rebuilt: {} particles, {} springs",
+                    self.sim.model.particle_count(),
+                    self.sim.model.springs.len()
+                ));
+            }
+            Err(e) => self.messages.error(e.to_string()),
+        }
+    }
+
+    /// The scene as it stands now: the loaded cloth with every live setting and the view.
+    pub fn current_scene(&self) -> Scene {
+        let mut scene = self.file.scene.clone();
+        scene.capture_settings(&self.sim);
+        scene.solver.dt = self.dt;
+        scene.view = scene_view(&self.view, &self.texture, &scene.view.texture);
+        scene
+    }
+
+    /// Saves the current scene as TOML at `path` (written whole or not at all).
+    pub fn save_scene(&mut self, path: &Path) {
+        let text = format!("# Saved by Drape\n{}", self.current_scene().to_toml());
+        match crate::export::atomic::write(path, |w| w.write_all(text.as_bytes())) {
+            Ok(()) => self.messages.info(format!("Saved {}", path.display())),
+            Err(e) => self.messages.error(format!("{e:#}")),
+        }
+    }
+
+    /// Opens the scene at `path`, or the built-in one for `None`; on failure nothing changes.
+    pub fn open_scene(&mut self, path: Option<&Path>) {
+        let file = match path {
+            Some(p) => SceneFile::load(p).map_err(|e| e.to_string()),
+            None => Ok(SceneFile::built_in()),
+        };
+        match file.and_then(Session::new) {
+            Ok(mut fresh) => {
+                fresh.messages = std::mem::take(&mut self.messages);
+                fresh.messages.info(format!("Opened \"{}\"", fresh.file.scene.name));
+                fresh.grab_mode = self.grab_mode;
+                *self = fresh;
+            }
+            Err(e) => self.messages.error(e),
+        }
+    }
+
+    /// Switches texture; a file that cannot be read leaves the current texture and says why.
+    pub fn set_texture(&mut self, choice: TextureChoice) {
+        let image = match &choice {
+            TextureChoice::Builtin(b) => Ok(b.image()),
+            TextureChoice::File(path) => drape_render::load_texture(path).map_err(|e| e.to_string()),
+        };
+        match image {
+            Ok(image) => {
+                self.pending_texture = Some(image);
+                self.texture = choice;
+            }
+            Err(e) => self.messages.error(e),
+        }
+    }
+}
+
+/// The view settings a scene's `[view]` asks for.
+pub fn view_settings(v: &schema::View) -> ViewSettings {
+    ViewSettings {
+        camera: OrbitCamera {
+            target: v.camera_target,
+            distance: v.camera_distance,
+            yaw: v.camera_yaw.to_radians(),
+            pitch: v.camera_pitch.to_radians(),
+            ..OrbitCamera::default()
+        },
+        draw_mode: match v.draw_mode {
+            schema::DrawMode::Cloth => DrawMode::Cloth,
+            schema::DrawMode::Springs => DrawMode::Springs,
+            schema::DrawMode::Particles => DrawMode::Particles,
+        },
+        spring_coloring: match v.spring_colors {
+            schema::SpringColors::Kind => SpringColoring::Kind,
+            schema::SpringColors::Strain => SpringColoring::Strain,
+        },
+        light: drape_render::Light { position: v.light_position, color: v.light_color.to_array(), intensity: v.light_intensity },
+        ..ViewSettings::default()
+    }
+}
+
+/// The `[view]` section describing `view` and `texture` (`previous` keeps a file path as written).
+pub fn scene_view(view: &ViewSettings, texture: &TextureChoice, previous: &str) -> schema::View {
+    let c = &view.camera;
+    schema::View {
+        draw_mode: match view.draw_mode {
+            DrawMode::Cloth => schema::DrawMode::Cloth,
+            DrawMode::Springs => schema::DrawMode::Springs,
+            DrawMode::Particles => schema::DrawMode::Particles,
+        },
+        spring_colors: match view.spring_coloring {
+            SpringColoring::Kind => schema::SpringColors::Kind,
+            SpringColoring::Strain => schema::SpringColors::Strain,
+        },
+        texture: match texture {
+            TextureChoice::Builtin(b) => b.name().to_string(),
+            TextureChoice::File(p)
+                if BuiltinTexture::ALL.iter().all(|b| b.name() != previous) && Path::new(previous).file_name() == p.file_name() =>
+            {
+                previous.to_string()
+            }
+            TextureChoice::File(p) => p.display().to_string(),
+        },
+        camera_target: c.target,
+        camera_distance: c.distance,
+        camera_yaw: c.yaw.to_degrees().rem_euclid(360.0).min(359.999),
+        camera_pitch: c.pitch.to_degrees().clamp(-89.0, 89.0),
+        light_position: view.light.position,
+        light_color: Vec3::from_array(view.light.color),
+        light_intensity: view.light.intensity,
+    }
+}
+
+/// A built-in texture by name, or else a file relative to the scene's folder.
+pub fn texture_choice(name: &str, base_dir: &Path) -> TextureChoice {
+    match BuiltinTexture::ALL.iter().find(|b| b.name() == name) {
+        Some(&b) => TextureChoice::Builtin(b),
+        None => TextureChoice::File(base_dir.join(name)),
+    }
+}
