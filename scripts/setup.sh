@@ -15,4 +15,20 @@ if command -v rustup >/dev/null; then
     fi
   done
 fi
+# System packages: Mesa's software Vulkan (wgpu needs an adapter for offscreen renders and
+# the app), and Xvfb, xauth, ImageMagick and xdotool for the real-window test.
+packages="mesa-vulkan-drivers xvfb xauth imagemagick xdotool"
+missing=""
+for p in $packages; do
+  dpkg -s "$p" >/dev/null 2>&1 || missing="$missing $p"
+done
+if [ -n "$missing" ]; then
+  if command -v apt-get >/dev/null && [ "$(id -u)" = 0 ]; then
+    echo "setup: installing$missing"
+    apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $missing >/dev/null
+  else
+    echo "setup: please install:$missing (Debian/Ubuntu: sudo apt-get install$missing)" >&2
+  fi
+fi
 echo "setup: ok ($(cargo --version))"

@@ -168,8 +168,8 @@ impl Renderer {
         }
         let ground = &sim.model.environment.ground;
         self.ground_visible = ground.enabled;
-        let [r, gr, b] = view.background;
-        self.background = wgpu::Color { r: r as f64, g: gr as f64, b: b as f64, a: 1.0 };
+        let [r, gr, b] = view.background.map(|c| srgb_encode(c) as f64);
+        self.background = wgpu::Color { r, g: gr, b, a: 1.0 };
         let camera = &view.camera;
         let light = view.light;
         let globals = Globals {
@@ -341,4 +341,10 @@ fn make_texture_group(
             wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(sampler) },
         ],
     })
+}
+
+/// The sRGB transfer function (the clear colour is written without a shader).
+fn srgb_encode(linear: f32) -> f32 {
+    let x = linear.clamp(0.0, 1.0);
+    if x <= 0.003_130_8 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 }
 }

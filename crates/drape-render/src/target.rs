@@ -2,8 +2,9 @@
 
 use image::RgbaImage;
 
-/// Colour format of every Drape render target: 8-bit sRGB.
-pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// Colour format of every Drape render target: 8-bit RGBA holding sRGB-encoded values (the
+/// shaders encode), so readback and display see the same bytes.
+pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 /// Depth format.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// Samples per pixel (anti-aliasing).

@@ -54,7 +54,7 @@ pub struct Light {
 
 impl Default for Light {
     fn default() -> Self {
-        Light { position: Vec3::new(1.5, 3.0, 2.5), color: [1.0, 0.96, 0.9], intensity: 1.0 }
+        Light { position: Vec3::new(-0.9, 2.2, 0.6), color: [1.0, 0.96, 0.9], intensity: 1.0 }
     }
 }
 

@@ -109,7 +109,7 @@ impl Default for View {
             camera_distance: 3.4,
             camera_yaw: 30.0,
             camera_pitch: 14.0,
-            light_position: Vec3::new(1.5, 3.0, 2.5),
+            light_position: Vec3::new(-0.9, 2.2, 0.6),
             light_color: Vec3::new(1.0, 0.96, 0.9),
             light_intensity: 1.0,
         }

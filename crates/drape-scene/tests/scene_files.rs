@@ -188,10 +188,8 @@ fn oversized_scene_file_is_refused_before_reading() {
 fn captured_settings_round_trip_through_a_simulation() {
     let file = SceneFile::load(&scenes_dir().join("flag.toml")).unwrap();
     let sim = file.simulation().unwrap();
-    let mut captured = Scene::default();
-    captured.cloth = file.scene.cloth.clone();
-    captured.name = file.scene.name.clone();
-    captured.view = file.scene.view.clone();
+    let mut captured =
+        Scene { cloth: file.scene.cloth.clone(), name: file.scene.name.clone(), view: file.scene.view.clone(), ..Scene::default() };
     captured.solver.dt = file.scene.solver.dt;
     captured.capture_settings(&sim);
     assert_eq!(captured, file.scene);

@@ -1,5 +1,6 @@
-// Drape's scene shaders. Coordinates: world space, y up; colours are linear, written to an
-// sRGB target.
+// Drape's scene shaders. Coordinates: world space, y up. Shading is done in linear RGB and
+// encoded to sRGB by `output` (the target is plain 8-bit, so the bytes are the same whether
+// the frame is read back to a PNG or shown by egui).
 
 struct Globals {
     view_proj: mat4x4<f32>,
@@ -32,6 +33,14 @@ fn shade(albedo: vec3<f32>, position: vec3<f32>, normal: vec3<f32>, gloss: f32) 
     let ambient = 0.12;
     let color = albedo * (ambient + diffuse * globals.light_color.rgb * falloff) + specular * globals.light_color.rgb * falloff;
     return tone_map(color);
+}
+
+// sRGB transfer function (IEC 61966-2-1) applied to a linear colour with alpha.
+fn output(c: vec4<f32>) -> vec4<f32> {
+    let x = clamp(c.rgb, vec3<f32>(0.0), vec3<f32>(1.0));
+    let low = x * 12.92;
+    let high = 1.055 * pow(x, vec3<f32>(1.0 / 2.4)) - 0.055;
+    return vec4<f32>(select(high, low, x <= vec3<f32>(0.0031308)), c.a);
 }
 
 // Exponential tone map: linear below about 0.3, rolling off smoothly instead of clipping.
@@ -73,12 +82,12 @@ fn fs_cloth(in: MeshOut, @builtin(front_facing) front: bool) -> @location(0) vec
         n = -n;
         albedo = albedo * globals.back_tint.rgb;
     }
-    return vec4<f32>(shade(albedo, in.world, n, 0.15), 1.0);
+    return output(vec4<f32>(shade(albedo, in.world, n, 0.15), 1.0));
 }
 
 @fragment
 fn fs_solid(in: MeshOut) -> @location(0) vec4<f32> {
-    return vec4<f32>(shade(globals.solid_color.rgb, in.world, normalize(in.normal), 1.0), 1.0);
+    return output(vec4<f32>(shade(globals.solid_color.rgb, in.world, normalize(in.normal), 1.0), 1.0));
 }
 
 // ---- coloured lines (springs, gizmos) ----
@@ -103,7 +112,7 @@ fn vs_line(v: LineIn) -> LineOut {
 
 @fragment
 fn fs_line(in: LineOut) -> @location(0) vec4<f32> {
-    return in.color;
+    return output(in.color);
 }
 
 // ---- round billboards (particles, light and wind-source gizmos) ----
@@ -144,7 +153,7 @@ fn fs_point(in: PointOut) -> @location(0) vec4<f32> {
         discard;
     }
     let rim = smoothstep(0.7, 1.0, r);
-    return vec4<f32>(in.color.rgb * (1.0 - 0.45 * rim), in.color.a);
+    return output(vec4<f32>(in.color.rgb * (1.0 - 0.45 * rim), in.color.a));
 }
 
 // ---- the ground: a large quad with a procedural checker and grid ----
@@ -182,5 +191,5 @@ fn fs_ground(in: GroundOut) -> @location(0) vec4<f32> {
     let lit = shade(albedo, in.world, vec3<f32>(0.0, 1.0, 0.0), 0.0);
     let distance = length(in.world.xz - globals.camera_pos.xz);
     let fade = clamp(1.0 - (distance - 8.0) / 20.0, 0.0, 1.0);
-    return vec4<f32>(lit, fade);
+    return output(vec4<f32>(lit, fade));
 }
