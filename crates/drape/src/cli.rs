@@ -51,9 +51,13 @@ pub struct RunArgs {
     /// Override a grid's resolution with N x N particles.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(2..=2048))]
     pub resolution: Option<u64>,
-    /// Write one OBJ per frame (frame_00000.obj is the initial state) into this folder.
+    /// Write the frames into this folder (frame_00000.* is the initial state).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Mesh formats to write with --out: obj and ply one file per frame, gltf one animated
+    /// animation.glb; comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "obj")]
+    pub format: Vec<crate::export::Format>,
     /// Write the JSON summary to this file ("-" for standard output).
     #[arg(long, value_name = "FILE")]
     pub summary: Option<PathBuf>,

@@ -4,6 +4,7 @@ mod app;
 mod cli;
 mod commands;
 mod export;
+mod look;
 mod progress;
 mod summary;
 

@@ -150,3 +150,50 @@ fn unwritable_output_is_reported_with_the_path() {
     assert_eq!(result.status.code(), Some(2));
     assert!(text(&result.stderr).contains(out.to_str().unwrap()), "{}", text(&result.stderr));
 }
+
+#[test]
+fn exports_ply_frames_and_an_animated_gltf_that_reload() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scenes().join("flag.toml");
+    let result =
+        drape(&["run", scene.to_str().unwrap(), "--duration", "0.25", "--out", dir.path().to_str().unwrap(), "--format", "ply,gltf"]);
+    assert!(result.status.success(), "{}", text(&result.stderr));
+    let plys: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".ply"))
+        .collect();
+    assert_eq!(plys.len(), 16, "frames 0..=15");
+    let mut file = std::io::BufReader::new(std::fs::File::open(dir.path().join("frame_00015.ply")).unwrap());
+    let ply = ply_rs_bw::parser::Parser::<ply_rs_bw::ply::DefaultElement>::new().read_ply(&mut file).unwrap();
+    assert_eq!(ply.header.encoding, ply_rs_bw::ply::Encoding::BinaryLittleEndian);
+    let vertices = &ply.payload["vertex"];
+    assert_eq!(vertices.len(), 864);
+    assert_eq!(ply.payload["face"].len(), 1610);
+    for v in vertices {
+        for key in ["x", "y", "z", "nx", "ny", "nz", "s", "t"] {
+            let ply_rs_bw::ply::Property::Float(value) = v[key] else { panic!("{key} is not a float") };
+            assert!(value.is_finite());
+        }
+    }
+    let (document, buffers, _) = gltf::import(dir.path().join("animation.glb")).expect("the glTF loads and validates");
+    let mesh = document.meshes().next().unwrap();
+    let primitive = mesh.primitives().next().unwrap();
+    let reader = primitive.reader(|b| Some(&buffers[b.index()]));
+    assert_eq!(reader.read_positions().unwrap().count(), 864);
+    assert_eq!(reader.read_normals().unwrap().count(), 864);
+    assert_eq!(reader.read_tex_coords(0).unwrap().into_f32().count(), 864);
+    assert_eq!(primitive.morph_targets().count(), 16, "one morph target per frame");
+    let animation = document.animations().next().unwrap();
+    let channel = animation.channels().next().unwrap();
+    let times: Vec<f32> = channel.reader(|b| Some(&buffers[b.index()])).read_inputs().unwrap().collect();
+    assert_eq!(times.len(), 16);
+    assert!((times[15] - 0.25).abs() < 1e-5);
+    for (positions, normals, _) in reader.read_morph_targets() {
+        assert_eq!(positions.expect("target positions").count(), 864);
+        assert_eq!(normals.expect("target normals").count(), 864);
+    }
+    let mode = std::fs::metadata(dir.path().join("animation.glb")).unwrap().permissions();
+    #[cfg(unix)]
+    assert_eq!(std::os::unix::fs::PermissionsExt::mode(&mode) & 0o777, 0o644);
+}

@@ -1,13 +1,12 @@
 //! `drape run`: simulate a scene headless, exporting frames and a summary.
 
-use std::path::Path;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use drape_sim::{SimError, Simulation};
 
 use crate::cli::RunArgs;
-use crate::export::{atomic, obj};
+use crate::export::{Exporter, atomic};
 use crate::progress::{Progress, Verbosity};
 use crate::summary::{Failure, Final, Summary};
 
@@ -53,9 +52,12 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<Summary> {
             timeline.dt, scene.solver.dt, args.fps
         );
     }
-    if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("cannot create output folder {}", dir.display()))?;
-        write_frame(dir, &sim, 0)?;
+    let mut exporter = match &args.out {
+        Some(dir) => Some(Exporter::new(dir, &args.format, timeline.frames + 1, &scene.name)?),
+        None => None,
+    };
+    if let Some(e) = &mut exporter {
+        e.frame(&sim, 0)?;
     }
 
     let mut progress = Progress::new(timeline.frames, "frames", verbosity);
@@ -88,12 +90,15 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<Summary> {
                 d.total_energy()
             ));
         }
-        if let Some(dir) = &args.out {
-            write_frame(dir, &sim, frame)?;
+        if let Some(e) = &mut exporter {
+            e.frame(&sim, frame)?;
         }
         progress.set(frame);
     }
     progress.finish();
+    if let Some(e) = &exporter {
+        e.finish(&sim)?;
+    }
 
     let summary = summarise(&scene.name, &sim, &timeline, args.fps, frame, physics, started.elapsed().as_secs_f64(), failure, &tracker);
     if let Some(path) = &args.summary {
@@ -105,11 +110,6 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<Summary> {
         }
     }
     Ok(summary)
-}
-
-fn write_frame(dir: &Path, sim: &Simulation, frame: u64) -> Result<()> {
-    let path = dir.join(format!("frame_{frame:05}.obj"));
-    atomic::write(&path, |w| obj::write_frame(w, &sim.model, &sim.state, frame, sim.time()))
 }
 
 /// Extremes over the run's frames.
