@@ -27,21 +27,17 @@ pub enum Command {
     App(AppArgs),
     /// Simulate a scene without a window, writing per-frame meshes and a JSON summary.
     Run(RunArgs),
+    /// Render a scene's frames offscreen to PNG (any GPU or software adapter).
+    Render(RenderArgs),
     /// Validate a scene file and print what it describes.
     Check(CheckArgs),
 }
 
-/// `drape run`.
+/// The scene and the overrides every simulating command takes.
 #[derive(Debug, Args)]
-pub struct RunArgs {
+pub struct SceneArgs {
     /// Scene file (TOML); the built-in default scene when omitted.
     pub scene: Option<PathBuf>,
-    /// Simulated seconds.
-    #[arg(long, default_value_t = 2.0, value_parser = parse_duration)]
-    pub duration: f64,
-    /// Frames per simulated second (frame k is the state at t = k / fps).
-    #[arg(long, default_value_t = 60.0, value_parser = parse_fps)]
-    pub fps: f64,
     /// Override the scene's integrator.
     #[arg(long, value_parser = parse_integrator)]
     pub integrator: Option<IntegratorKind>,
@@ -51,6 +47,20 @@ pub struct RunArgs {
     /// Override a grid's resolution with N x N particles.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(2..=2048))]
     pub resolution: Option<u64>,
+}
+
+/// `drape run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Scene and overrides.
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Simulated seconds.
+    #[arg(long, default_value_t = 2.0, value_parser = parse_duration)]
+    pub duration: f64,
+    /// Frames per simulated second (frame k is the state at t = k / fps).
+    #[arg(long, default_value_t = 60.0, value_parser = parse_fps)]
+    pub fps: f64,
     /// Write the frames into this folder (frame_00000.* is the initial state).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -58,6 +68,32 @@ pub struct RunArgs {
     /// animation.glb; comma-separated.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "obj")]
     pub format: Vec<crate::export::Format>,
+    /// Write the JSON summary to this file ("-" for standard output).
+    #[arg(long, value_name = "FILE")]
+    pub summary: Option<PathBuf>,
+}
+
+/// `drape render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// Scene and overrides.
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Simulated seconds.
+    #[arg(long, default_value_t = 2.0, value_parser = parse_duration)]
+    pub duration: f64,
+    /// Frames per simulated second.
+    #[arg(long, default_value_t = 60.0, value_parser = parse_fps)]
+    pub fps: f64,
+    /// Folder for frame_00000.png, frame_00001.png, ...
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Image size, WIDTHxHEIGHT pixels (each 16 to 8192).
+    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Also encode the frames into this video with ffmpeg (which must be on PATH).
+    #[arg(long, value_name = "FILE.mp4")]
+    pub video: Option<PathBuf>,
     /// Write the JSON summary to this file ("-" for standard output).
     #[arg(long, value_name = "FILE")]
     pub summary: Option<PathBuf>,
@@ -94,4 +130,13 @@ fn parse_fps(s: &str) -> Result<f64, String> {
 fn bounded(s: &str, min: f64, max: f64, unit: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
     if v.is_finite() && (min..=max).contains(&v) { Ok(v) } else { Err(format!("must be between {min} and {max} {unit}, got {s}")) }
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("`{s}` is not WIDTHxHEIGHT (e.g. 1280x720)"))?;
+    let side = |v: &str| v.trim().parse::<u32>().ok().filter(|n| (16..=8192).contains(n));
+    match (side(w), side(h)) {
+        (Some(w), Some(h)) => Ok((w, h)),
+        _ => Err(format!("`{s}`: width and height must each be between 16 and 8192 pixels")),
+    }
 }

@@ -32,32 +32,49 @@ fn main() -> ExitCode {
                 ExitCode::from(2)
             }
         }
-        Some(Command::Run(args)) => match commands::run::run(&args, verbosity) {
-            Ok(summary) if summary.stable => {
-                if verbosity != Verbosity::Quiet {
-                    eprintln!(
-                        "done: {} frames, {} steps of {} ({} particles) in {:.3} s of physics ({:.3} s wall per simulated second); final stretch {:.4}",
-                        summary.frames,
-                        summary.steps,
-                        summary.integrator,
-                        summary.particles,
-                        summary.wall_seconds,
-                        summary.wall_seconds / summary.sim_seconds.max(1e-12),
-                        summary.last.max_stretch
-                    );
-                }
-                ExitCode::SUCCESS
+        Some(Command::Run(args)) => {
+            commands::driver::install_interrupt_handler();
+            report(commands::run::run(&args, verbosity), verbosity)
+        }
+        Some(Command::Render(args)) => {
+            commands::driver::install_interrupt_handler();
+            report(commands::render::render(&args, verbosity), verbosity)
+        }
+    }
+}
+
+/// Prints the outcome of a simulating command and picks the exit code: 0 done, 1 unstable,
+/// 2 bad input or I/O error, 130 interrupted.
+fn report(result: anyhow::Result<summary::Summary>, verbosity: Verbosity) -> ExitCode {
+    match result {
+        Ok(summary) if summary.interrupted => {
+            eprintln!("interrupted at t = {:.3} s after {} frames; the files written are complete", summary.sim_seconds, summary.frames);
+            ExitCode::from(130)
+        }
+        Ok(summary) if summary.stable => {
+            if verbosity != Verbosity::Quiet {
+                eprintln!(
+                    "done: {} frames, {} steps of {} ({} particles) in {:.3} s of physics ({:.3} s wall per simulated second); final stretch {:.4}",
+                    summary.frames,
+                    summary.steps,
+                    summary.integrator,
+                    summary.particles,
+                    summary.wall_seconds,
+                    summary.wall_seconds / summary.sim_seconds.max(1e-12),
+                    summary.last.max_stretch
+                );
             }
-            Ok(summary) => {
-                let message = summary.failure.as_ref().map_or("unknown failure", |f| f.message.as_str());
-                eprintln!("error: {message}");
-                ExitCode::from(1)
-            }
-            Err(e) => {
-                eprintln!("error: {e:#}");
-                ExitCode::from(2)
-            }
-        },
+            ExitCode::SUCCESS
+        }
+        Ok(summary) => {
+            let message = summary.failure.as_ref().map_or("unknown failure", |f| f.message.as_str());
+            eprintln!("error: {message}");
+            ExitCode::from(1)
+        }
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
     }
 }
 

@@ -33,6 +33,8 @@ pub struct Summary {
     pub total_seconds: f64,
     /// Whether the run finished without instability.
     pub stable: bool,
+    /// Stopped early by Ctrl-C (the files written are whole).
+    pub interrupted: bool,
     /// What went wrong, when `stable` is false.
     pub failure: Option<Failure>,
     /// The last good state.

@@ -197,3 +197,82 @@ fn exports_ply_frames_and_an_animated_gltf_that_reload() {
     #[cfg(unix)]
     assert_eq!(std::os::unix::fs::PermissionsExt::mode(&mode) & 0o777, 0o644);
 }
+
+#[test]
+fn render_writes_png_frames_showing_the_cloth() {
+    let dir = tempfile::tempdir().unwrap();
+    let result = drape(&["render", "--duration", "0.05", "--out", dir.path().to_str().unwrap(), "--size", "320x200"]);
+    assert!(result.status.success(), "{}", text(&result.stderr));
+    for k in 0..=3 {
+        let image = image::open(dir.path().join(format!("frame_{k:05}.png"))).expect("PNG decodes").to_rgb8();
+        assert_eq!(image.dimensions(), (320, 200));
+        let red = image.pixels().filter(|p| p.0[0] > 120 && p.0[1] < 90 && p.0[0] as i32 - p.0[1] as i32 > 60).count();
+        assert!(red > 500, "frame {k}: the gingham cloth is visible ({red} red pixels)");
+    }
+    let bad = drape(&["render", "--out", dir.path().to_str().unwrap(), "--size", "99999x2"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(text(&bad.stderr).contains("between 16 and 8192"));
+}
+
+#[test]
+fn render_video_needs_ffmpeg_and_says_so() {
+    let has_ffmpeg = Command::new("ffmpeg").arg("-version").output().is_ok_and(|o| o.status.success());
+    let dir = tempfile::tempdir().unwrap();
+    let video = dir.path().join("out.mp4");
+    let result = drape(&[
+        "render",
+        "--duration",
+        "0.05",
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--size",
+        "64x64",
+        "--video",
+        video.to_str().unwrap(),
+    ]);
+    if has_ffmpeg {
+        assert!(result.status.success(), "{}", text(&result.stderr));
+        assert!(std::fs::metadata(&video).unwrap().len() > 0);
+    } else {
+        assert_eq!(result.status.code(), Some(2));
+        assert!(text(&result.stderr).contains("ffmpeg"), "{}", text(&result.stderr));
+        assert!(!video.exists());
+    }
+}
+
+#[test]
+fn ctrl_c_stops_cleanly_leaving_only_whole_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let summary = dir.path().join("summary.json");
+    let out = dir.path().join("frames");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_drape"))
+        .args(["run", "--duration", "150", "--format", "obj,gltf", "--fps", "10"])
+        .arg("--out")
+        .arg(&out)
+        .arg("--summary")
+        .arg(&summary)
+        .env("CI", "true")
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let _ = Command::new("kill").args(["-INT", &child.id().to_string()]).status();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(130));
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    assert_eq!(json["interrupted"], true);
+    let frames = json["frames"].as_u64().unwrap();
+    let mut objs = 0;
+    for entry in std::fs::read_dir(&out).unwrap() {
+        let name = entry.unwrap().file_name().into_string().unwrap();
+        assert!(!name.ends_with(".tmp"), "left a temporary file {name}");
+        if name.ends_with(".obj") {
+            objs += 1;
+            let obj = std::fs::read_to_string(out.join(&name)).unwrap();
+            assert_eq!((count_prefix(&obj, "v "), count_prefix(&obj, "f ")), (1024, 1922), "{name} is whole");
+        }
+    }
+    assert_eq!(objs as u64, frames);
+    let (document, _, _) = gltf::import(out.join("animation.glb")).expect("the glTF of the frames so far loads");
+    assert_eq!(document.meshes().next().unwrap().primitives().next().unwrap().morph_targets().count() as u64, frames);
+}

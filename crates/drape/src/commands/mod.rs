@@ -1,6 +1,8 @@
 //! The subcommands.
 
 pub mod check;
+pub mod driver;
+pub mod render;
 pub mod run;
 
 use anyhow::Result;
