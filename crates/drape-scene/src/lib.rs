@@ -24,6 +24,9 @@ use validate::{Checker, at_key};
 /// The built-in default scene (also shipped as `scenes/default.toml`).
 pub const DEFAULT_SCENE: &str = include_str!("../../../scenes/default.toml");
 
+/// The standard benchmark scene (also shipped as `scenes/bench-hang.toml`).
+pub const BENCH_SCENE: &str = include_str!("../../../scenes/bench-hang.toml");
+
 /// One or more problems with a scene; displayed one per line.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub struct SceneErrors(pub Vec<SceneError>);
@@ -62,6 +65,12 @@ impl SceneFile {
     pub fn built_in() -> Self {
         let scene = Scene::parse(DEFAULT_SCENE, "<built-in>").expect("the built-in scene is valid");
         SceneFile { scene, origin: "<built-in>".into(), base_dir: PathBuf::from(".") }
+    }
+
+    /// The standard benchmark scene.
+    pub fn bench() -> Self {
+        let scene = Scene::parse(BENCH_SCENE, "<bench-hang>").expect("the benchmark scene is valid");
+        SceneFile { scene, origin: "<bench-hang>".into(), base_dir: PathBuf::from(".") }
     }
 
     /// Reads and validates the scene at `path` (refusing files over [`limits::SCENE_BYTES`]).

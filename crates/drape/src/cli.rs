@@ -29,6 +29,8 @@ pub enum Command {
     Run(RunArgs),
     /// Render a scene's frames offscreen to PNG (any GPU or software adapter).
     Render(RenderArgs),
+    /// Measure throughput on the standard benchmark scene (scenes/bench-hang.toml).
+    Bench(BenchArgs),
     /// Validate a scene file and print what it describes.
     Check(CheckArgs),
 }
@@ -97,6 +99,32 @@ pub struct RenderArgs {
     /// Write the JSON summary to this file ("-" for standard output).
     #[arg(long, value_name = "FILE")]
     pub summary: Option<PathBuf>,
+}
+
+/// `drape bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Grid resolutions N (N x N particles), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "32,64,128,256", value_parser = clap::value_parser!(u64).range(2..=2048))]
+    pub sizes: Vec<u64>,
+    /// Integrators to run: "all" or a comma-separated list of names.
+    #[arg(long, default_value = "all")]
+    pub integrators: String,
+    /// Simulated seconds per run.
+    #[arg(long, default_value_t = 2.0, value_parser = parse_duration)]
+    pub duration: f64,
+    /// Stop a run after this many wall seconds and report its partial throughput.
+    #[arg(long, default_value_t = 120.0, value_parser = parse_duration)]
+    pub max_seconds: f64,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub threads: Option<u32>,
+    /// Override the substeps every integrator uses (adaptive Euler ignores it).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+    pub substeps: Option<u32>,
+    /// Also write the results as JSON to this file.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
 }
 
 /// `drape app`.

@@ -36,6 +36,16 @@ fn main() -> ExitCode {
             commands::driver::install_interrupt_handler();
             report(commands::run::run(&args, verbosity), verbosity)
         }
+        Some(Command::Bench(args)) => {
+            commands::driver::install_interrupt_handler();
+            match commands::bench::bench(&args, verbosity) {
+                Ok(_) => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: {e:#}");
+                    ExitCode::from(2)
+                }
+            }
+        }
         Some(Command::Render(args)) => {
             commands::driver::install_interrupt_handler();
             report(commands::render::render(&args, verbosity), verbosity)

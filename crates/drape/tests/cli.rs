@@ -276,3 +276,35 @@ fn ctrl_c_stops_cleanly_leaving_only_whole_files() {
     let (document, _, _) = gltf::import(out.join("animation.glb")).expect("the glTF of the frames so far loads");
     assert_eq!(document.meshes().next().unwrap().primitives().next().unwrap().morph_targets().count() as u64, frames);
 }
+
+#[test]
+fn bench_prints_a_table_and_writes_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let json_path = dir.path().join("bench.json");
+    let result = drape(&[
+        "bench",
+        "--sizes",
+        "8,12",
+        "--integrators",
+        "xpbd,backward-euler",
+        "--duration",
+        "0.1",
+        "--json",
+        json_path.to_str().unwrap(),
+    ]);
+    assert!(result.status.success(), "{}", text(&result.stderr));
+    let table = text(&result.stdout);
+    assert!(table.contains("wall/sim s") && table.lines().count() == 5, "{table}");
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json_path).unwrap()).unwrap();
+    let rows = json["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    for row in rows {
+        assert_eq!(row["stable"], true);
+        assert!(row["wall_per_sim_second"].as_f64().unwrap() > 0.0);
+        assert!(row["particle_substeps_per_second"].as_f64().unwrap() > 0.0);
+    }
+    assert_eq!(rows[0]["particles"], 64);
+    let bad = drape(&["bench", "--integrators", "rk4"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(text(&bad.stderr).contains("rk4"));
+}

@@ -1,0 +1,206 @@
+//! `drape bench`: throughput of every integrator on the standard benchmark scene.
+//!
+//! Each integrator runs at its fastest setting that is stable on this scene: backward Euler
+//! at the 60 Hz frame step; XPBD at 60 Hz with substeps growing with the resolution (its
+//! Gauss-Seidel sweeps need more of them to keep a large cloth from stretching); forward and
+//! symplectic Euler with as many substeps as the forward-Euler stability bound asks for;
+//! adaptive Euler choosing its own.
+
+use std::time::Instant;
+
+use anyhow::{Result, bail};
+use drape_scene::SceneFile;
+use drape_sim::integrators::explicit_step_bound;
+use drape_sim::{IntegratorKind, Simulation};
+use serde::Serialize;
+
+use crate::cli::BenchArgs;
+use crate::export::atomic;
+use crate::progress::Verbosity;
+
+/// One run's result.
+#[derive(Debug, Serialize)]
+pub struct Row {
+    /// Grid side N.
+    pub n: u64,
+    /// Integrator.
+    pub integrator: String,
+    /// N².
+    pub particles: usize,
+    /// Springs.
+    pub springs: usize,
+    /// Step, s.
+    pub dt: f64,
+    /// Substeps per step (adaptive Euler: the last step's).
+    pub substeps: u32,
+    /// Simulated seconds reached.
+    pub sim_seconds: f64,
+    /// Wall seconds per simulated second.
+    pub wall_per_sim_second: f64,
+    /// Particles × substeps per wall second.
+    pub particle_substeps_per_second: f64,
+    /// Largest structural stretch at the end.
+    pub final_stretch: f32,
+    /// Largest structural stretch at any frame.
+    pub peak_stretch: f32,
+    /// Lowest z of the centre of mass (an undamped swing reaches −0.99).
+    pub swing_reach: f32,
+    /// Finished without instability.
+    pub stable: bool,
+    /// Stopped at --max-seconds before the end.
+    pub partial: bool,
+}
+
+/// The whole report.
+#[derive(Debug, Serialize)]
+pub struct Report {
+    /// CPU model.
+    pub cpu: String,
+    /// Worker threads.
+    pub threads: usize,
+    /// Simulated seconds asked for per run.
+    pub duration: f64,
+    /// The runs.
+    pub rows: Vec<Row>,
+}
+
+/// Runs the benchmark and prints the table.
+pub fn bench(args: &BenchArgs, verbosity: Verbosity) -> Result<Report> {
+    if let Some(threads) = args.threads {
+        rayon::ThreadPoolBuilder::new().num_threads(threads as usize).build_global().ok();
+    }
+    let kinds: Vec<IntegratorKind> = if args.integrators == "all" {
+        IntegratorKind::ALL.to_vec()
+    } else {
+        args.integrators
+            .split(',')
+            .map(|s| s.trim().parse())
+            .collect::<Result<_, _>>()
+            .map_err(|e| anyhow::anyhow!("--integrators: {e}"))?
+    };
+    if kinds.is_empty() {
+        bail!("--integrators names no integrator");
+    }
+    let mut rows = Vec::new();
+    if verbosity != Verbosity::Quiet {
+        println!("{}", header());
+    }
+    for &n in &args.sizes {
+        for &kind in &kinds {
+            if crate::commands::driver::interrupted() {
+                break;
+            }
+            let row = run_one(n, kind, args)?;
+            if verbosity != Verbosity::Quiet {
+                println!("{}", format_row(&row));
+            }
+            rows.push(row);
+        }
+    }
+    let report = Report { cpu: cpu_model(), threads: rayon::current_num_threads(), duration: args.duration, rows };
+    if let Some(path) = &args.json {
+        let json = serde_json::to_string_pretty(&report)?;
+        atomic::write(path, |w| writeln!(w, "{json}"))?;
+    }
+    Ok(report)
+}
+
+/// The benchmark cloth at N × N with `kind` at its benchmark setting.
+pub fn setup(n: u64, kind: IntegratorKind, substeps: Option<u32>) -> Result<(Simulation, f64)> {
+    let mut file = SceneFile::bench();
+    file.scene.set_resolution(n);
+    file.scene.solver.integrator = kind;
+    let mut sim = file.simulation().map_err(|e| anyhow::anyhow!("{e}"))?;
+    let dt = 1.0 / 60.0;
+    sim.params.substeps = substeps.unwrap_or_else(|| match kind {
+        IntegratorKind::BackwardEuler | IntegratorKind::AdaptiveEuler => 1,
+        IntegratorKind::Xpbd => (n as u32 / 2).max(10),
+        IntegratorKind::ForwardEuler | IntegratorKind::SymplecticEuler => {
+            let bound = explicit_step_bound(&sim.model, &sim.control);
+            // The same 0.8 of the Gershgorin bound that adaptive Euler uses (0.9 is unstable at N = 64).
+            ((dt as f32 / (0.8 * bound)).ceil() as u32).clamp(1, 100_000)
+        }
+    });
+    sim.params.max_substeps = 100_000;
+    Ok((sim, dt))
+}
+
+fn run_one(n: u64, kind: IntegratorKind, args: &BenchArgs) -> Result<Row> {
+    let (mut sim, dt) = setup(n, kind, args.substeps)?;
+    let steps = (args.duration / dt).round() as u64;
+    let (mut peak, mut reach) = (0.0f32, f32::INFINITY);
+    let (mut wall, mut substeps_done) = (0.0f64, 0u64);
+    let mut stable = true;
+    let started = Instant::now();
+    for _ in 0..steps {
+        let t0 = Instant::now();
+        match sim.step(dt as f32) {
+            Ok(stats) => substeps_done += stats.substeps as u64,
+            Err(_) => {
+                stable = false;
+                break;
+            }
+        }
+        wall += t0.elapsed().as_secs_f64();
+        let d = sim.diagnostics();
+        peak = peak.max(d.max_stretch);
+        reach = reach.min(d.center_of_mass.z);
+        if started.elapsed().as_secs_f64() > args.max_seconds || crate::commands::driver::interrupted() {
+            break;
+        }
+    }
+    let sim_seconds = sim.time();
+    let particles = sim.model.particle_count();
+    Ok(Row {
+        n,
+        integrator: kind.to_string(),
+        particles,
+        springs: sim.model.springs.len(),
+        dt,
+        substeps: sim.last_stats().substeps,
+        sim_seconds,
+        wall_per_sim_second: if sim_seconds > 0.0 { wall / sim_seconds } else { f64::INFINITY },
+        particle_substeps_per_second: if wall > 0.0 { particles as f64 * substeps_done as f64 / wall } else { 0.0 },
+        final_stretch: sim.diagnostics().max_stretch,
+        peak_stretch: peak,
+        swing_reach: reach,
+        stable,
+        partial: stable && sim_seconds < args.duration - 1e-6,
+    })
+}
+
+fn header() -> String {
+    format!(
+        "{:>5} {:>8} {:>8} {:<17} {:>8} {:>11} {:>12} {:>8} {:>8} {:>7} {:>7}",
+        "N", "particles", "springs", "integrator", "substeps", "wall/sim s", "Mpart-sub/s", "final %", "peak %", "reach", "stable"
+    )
+}
+
+fn format_row(r: &Row) -> String {
+    let stable = match (r.stable, r.partial) {
+        (false, _) => "no".to_string(),
+        (true, true) => format!("({:.2}s)", r.sim_seconds),
+        (true, false) => "yes".to_string(),
+    };
+    format!(
+        "{:>5} {:>8} {:>8} {:<17} {:>8} {:>11.4} {:>12.1} {:>8.2} {:>8.2} {:>7.3} {:>7}",
+        r.n,
+        r.particles,
+        r.springs,
+        r.integrator,
+        r.substeps,
+        r.wall_per_sim_second,
+        r.particle_substeps_per_second / 1e6,
+        100.0 * r.final_stretch,
+        100.0 * r.peak_stretch,
+        r.swing_reach,
+        stable
+    )
+}
+
+fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|m| m.trim().to_string()))
+        .unwrap_or_else(|| "unknown CPU".into())
+}
