@@ -179,7 +179,7 @@ impl Scene {
             cg_max_iterations: v.cg_max_iterations as u32,
             ..IntegrationParameters::default()
         };
-        sim.limits = SafetyLimits { max_speed: v.max_speed, ..SafetyLimits::default() };
+        sim.limits = SafetyLimits { max_speed: v.max_speed, max_stretch: v.max_stretch, ..SafetyLimits::default() };
         sim.set_integrator(v.integrator);
     }
 }
@@ -216,6 +216,7 @@ impl Scene {
         self.solver.cg_tolerance = p.cg_tolerance;
         self.solver.cg_max_iterations = p.cg_max_iterations as u64;
         self.solver.max_speed = sim.limits.max_speed;
+        self.solver.max_stretch = sim.limits.max_stretch;
     }
 }
 

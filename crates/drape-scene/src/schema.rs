@@ -250,6 +250,8 @@ pub struct Solver {
     pub cg_max_iterations: u64,
     /// Speed above which a particle counts as a blow-up, m/s.
     pub max_speed: f32,
+    /// Structural stretch l / L0 − 1 above which the cloth counts as torn (1 = doubled).
+    pub max_stretch: f32,
 }
 
 impl Default for Solver {
@@ -263,6 +265,7 @@ impl Default for Solver {
             cg_tolerance: p.cg_tolerance,
             cg_max_iterations: p.cg_max_iterations as u64,
             max_speed: drape_sim::SafetyLimits::default().max_speed,
+            max_stretch: drape_sim::SafetyLimits::default().max_stretch,
         }
     }
 }

@@ -169,6 +169,7 @@ pub(crate) fn validate(scene: &Scene, checker: &mut Checker) {
     checker.positive("solver.cg_tolerance", s.cg_tolerance, 1.0);
     checker.count("solver.cg_max_iterations", s.cg_max_iterations, 1, 100_000);
     checker.positive("solver.max_speed", s.max_speed, 1.0e6);
+    checker.number("solver.max_stretch", s.max_stretch, 0.01, 100.0);
     checker.number("air.density", scene.air.density, 0.0, 1.0e3);
     checker.number("air.drag", scene.air.drag, 0.0, 100.0);
     checker.number("air.damping", scene.air.damping, 0.0, 1.0e3);

@@ -2,6 +2,8 @@
 
 use glam::Vec3;
 
+use crate::model::Model;
+use crate::spring::SpringKind;
 use crate::state::State;
 
 /// Limits beyond which a state is declared unstable.
@@ -12,11 +14,14 @@ pub struct SafetyLimits {
     pub max_speed: f32,
     /// Largest plausible distance from the origin, m.
     pub max_distance: f32,
+    /// Largest plausible structural stretch l / L0 − 1 (1 = doubled in length) of a spring
+    /// between free particles: beyond it the cloth is torn garbage, whatever the integrator says.
+    pub max_stretch: f32,
 }
 
 impl Default for SafetyLimits {
     fn default() -> Self {
-        SafetyLimits { max_speed: 200.0, max_distance: 1.0e4 }
+        SafetyLimits { max_speed: 200.0, max_distance: 1.0e4, max_stretch: 1.0 }
     }
 }
 
@@ -38,6 +43,16 @@ pub enum Fault {
         /// The limit, m/s.
         limit: f32,
     },
+    /// A structural spring stretched beyond the stretch limit (a solve that did not converge,
+    /// or an explosion in the making).
+    Overstretched {
+        /// The most stretched spring.
+        spring: u32,
+        /// Its stretch l / L0 − 1.
+        stretch: f32,
+        /// The limit.
+        limit: f32,
+    },
     /// A particle flew beyond the distance limit.
     Escaped {
         /// The offending particle.
@@ -55,12 +70,39 @@ impl std::fmt::Display for Fault {
                 write!(f, "energy blow-up: particle {particle} moves at {speed:.3e} m/s (limit {limit} m/s)")
             }
             Fault::Escaped { particle, distance } => write!(f, "particle {particle} flew {distance:.3e} m from the origin"),
+            Fault::Overstretched { spring, stretch, limit } => write!(
+                f,
+                "structural spring {spring} is stretched by {:.0} % (limit {:.0} %): the solve did not hold the cloth together",
+                100.0 * stretch,
+                100.0 * limit
+            ),
         }
     }
 }
 
-/// The first fault in `state`, if any.
-pub fn check(state: &State, limits: &SafetyLimits) -> Option<Fault> {
+/// The first fault in `state`, if any: non-finite values, escape, runaway speed, or a
+/// structural spring stretched past the limit.
+pub fn check(model: &Model, state: &State, limits: &SafetyLimits) -> Option<Fault> {
+    check_particles(state, limits).or_else(|| check_stretch(model, &state.positions, limits.max_stretch))
+}
+
+fn check_stretch(model: &Model, x: &[Vec3], limit: f32) -> Option<Fault> {
+    let mut worst: Option<(u32, f32)> = None;
+    for (i, s) in model.springs.iter().enumerate() {
+        // Springs on a fixed particle are left out: a pin moved by command may stretch them
+        // for an instant, which is the user's doing, not the solver's.
+        if s.kind != SpringKind::Structural || s.rest <= 0.0 || model.fixed[s.a as usize] || model.fixed[s.b as usize] {
+            continue;
+        }
+        let stretch = x[s.a as usize].distance(x[s.b as usize]) / s.rest - 1.0;
+        if stretch > limit && worst.is_none_or(|(_, w)| stretch > w) {
+            worst = Some((i as u32, stretch));
+        }
+    }
+    worst.map(|(spring, stretch)| Fault::Overstretched { spring, stretch, limit })
+}
+
+fn check_particles(state: &State, limits: &SafetyLimits) -> Option<Fault> {
     let max_speed2 = limits.max_speed * limits.max_speed;
     let max_distance2 = limits.max_distance * limits.max_distance;
     let mut fastest: Option<(u32, f32)> = None;
@@ -81,7 +123,20 @@ pub fn check(state: &State, limits: &SafetyLimits) -> Option<Fault> {
     fastest.map(|(particle, s2)| Fault::Runaway { particle, speed: s2.sqrt(), limit: limits.max_speed })
 }
 
-/// True if every component is finite.
-pub fn all_finite(values: &[Vec3]) -> bool {
-    values.iter().all(|v| v.is_finite())
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::build::RopeSpec;
+
+    #[test]
+    fn torn_springs_are_a_fault() {
+        let rope = RopeSpec { segments: 4, ..RopeSpec::default() }.build().unwrap();
+        let mut state = State::new(rope.positions.clone(), Vec3::ZERO);
+        assert_eq!(check(&rope.model, &state, &SafetyLimits::default()), None);
+        state.positions[4].x += 1.0; // the last 0.25 m segment becomes 1.25 m long
+        match check(&rope.model, &state, &SafetyLimits::default()) {
+            Some(Fault::Overstretched { spring: 3, stretch, .. }) => assert!((stretch - 4.0).abs() < 1e-4),
+            other => panic!("{other:?}"),
+        }
+    }
 }

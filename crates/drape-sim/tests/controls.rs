@@ -36,9 +36,12 @@ fn pins_move_exactly_as_commanded() {
         for (pin, s) in sim.control.pins.iter().zip(&start) {
             assert!((sim.state.positions[pin.particle as usize] - (*s + delta)).length() < 1e-6, "{kind}");
         }
-        // Quarter turn counter-clockwise seen from above: the left corner (−x) goes to +z.
-        sim.rotate_pins(std::f32::consts::FRAC_PI_2);
-        run(&mut sim, 1.0 / 240.0, 1);
+        // A quarter turn counter-clockwise seen from above, commanded in 3° steps as the
+        // keys do: the left corner (−x) goes to +z.
+        for _ in 0..30 {
+            sim.rotate_pins(std::f32::consts::FRAC_PI_2 / 30.0);
+            run(&mut sim, 1.0 / 240.0, 1);
+        }
         let centre = (start[0] + start[1]) / 2.0 + delta;
         let left = sim.state.positions[sim.control.pins[0].particle as usize];
         let expected = centre + Vec3::new(0.0, 0.0, 0.5);

@@ -46,6 +46,8 @@ pub struct Summary {
     pub min_center_of_mass_z: f32,
     /// Solver iterations summed over the run (CG iterations or XPBD sweeps).
     pub solver_iterations: u64,
+    /// Worst relative CG residual of any step (backward Euler; 0 for the other methods).
+    pub worst_cg_residual: f32,
 }
 
 /// The failure of an unstable run.

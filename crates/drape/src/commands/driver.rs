@@ -95,6 +95,8 @@ pub struct Outcome {
     pub min_center_of_mass_z: f32,
     /// Solver iterations summed.
     pub iterations: u64,
+    /// Worst relative CG residual of any step (backward Euler; 0 otherwise).
+    pub worst_residual: f32,
 }
 
 /// Runs `timeline`, calling `on_frame(sim, k)` for k = 0 (the initial state) and after every
@@ -114,6 +116,7 @@ pub fn drive(
         peak_stretch: d.max_stretch,
         min_center_of_mass_z: d.center_of_mass.z,
         iterations: 0,
+        worst_residual: 0.0,
     };
     on_frame(sim, 0)?;
     let mut progress = Progress::new(timeline.frames, "frames", verbosity);
@@ -125,7 +128,10 @@ pub fn drive(
         let started = Instant::now();
         for _ in 0..timeline.steps_per_frame {
             match sim.step(timeline.dt as f32) {
-                Ok(stats) => outcome.iterations += stats.iterations as u64,
+                Ok(stats) => {
+                    outcome.iterations += stats.iterations as u64;
+                    outcome.worst_residual = outcome.worst_residual.max(stats.residual);
+                }
                 Err(e) => {
                     outcome.physics_seconds += started.elapsed().as_secs_f64();
                     outcome.failure = Some(e);
@@ -152,6 +158,14 @@ pub fn drive(
         progress.set(outcome.frames);
     }
     progress.finish();
+    let tolerance = sim.params.cg_tolerance;
+    if verbosity != Verbosity::Quiet && outcome.worst_residual > 10.0 * tolerance {
+        eprintln!(
+            "warning: conjugate gradients stopped at their limit of {} iterations with a residual of {:.1e} (tolerance {tolerance:.0e}); \
+             the implicit solve is inaccurate: raise solver.cg_max_iterations or shorten the step",
+            sim.params.cg_max_iterations, outcome.worst_residual
+        );
+    }
     Ok(outcome)
 }
 

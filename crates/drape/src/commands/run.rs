@@ -73,5 +73,6 @@ pub fn summarise(name: &str, sim: &Simulation, timeline: &Timeline, fps: f64, ou
         peak_stretch: outcome.peak_stretch,
         min_center_of_mass_z: outcome.min_center_of_mass_z,
         solver_iterations: outcome.iterations,
+        worst_cg_residual: outcome.worst_residual,
     }
 }
