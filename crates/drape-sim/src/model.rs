@@ -55,12 +55,19 @@ pub struct Model {
 
 impl Model {
     /// Assembles a model; every particle starts free. Indices must be in range (builders check).
+    ///
+    /// Springs are stored sorted by colour (see [`Colouring`]), so that each colour is a
+    /// contiguous run that solvers sweep with perfect locality; within a colour the builder's
+    /// order is kept.
     pub fn new(mass: Vec<f32>, uv: Vec<Vec2>, springs: Vec<Spring>, triangles: Vec<[u32; 3]>, topology: Topology) -> Self {
         let n = mass.len();
         let inv_mass = mass.iter().map(|&m| 1.0 / m).collect();
+        let by_colour = Colouring::greedy(n, &springs);
+        let springs: Vec<Spring> = by_colour.order.iter().map(|&i| springs[i as usize]).collect();
+        let colouring = Colouring::greedy(n, &springs);
+        assert!(colouring.order.iter().enumerate().all(|(k, &i)| k == i as usize), "colours are contiguous after sorting");
         let spring_incidence = Incidence::build(n, springs.iter().map(|s| [s.a, s.b]));
         let triangle_incidence = Incidence::build(n, triangles.iter().copied());
-        let colouring = Colouring::greedy(n, &springs);
         Model {
             mass,
             inv_mass,

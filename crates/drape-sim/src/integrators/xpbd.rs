@@ -18,7 +18,7 @@ use crate::contact;
 use crate::control::{Control, Grab};
 use crate::forces::{self, ForceBuffers, ForceSet};
 use crate::model::Model;
-use crate::parallel::{self, PARALLEL_MIN_ITEMS};
+use crate::parallel;
 use crate::state::State;
 
 /// XPBD with `substeps` substeps per step and `iterations` coloured Gauss-Seidel sweeps per
@@ -106,21 +106,28 @@ struct SharedPositions(*mut Vec3);
 unsafe impl Send for SharedPositions {}
 unsafe impl Sync for SharedPositions {}
 
+/// Springs per parallel task in a sweep (a projection costs tens of nanoseconds).
+const SWEEP_CHUNK: usize = 1024;
+/// Smallest colour swept in parallel.
+const PARALLEL_COLOUR: usize = 4096;
+
 /// One coloured Gauss-Seidel sweep over every spring.
 fn project_springs(model: &Model, x: &mut [Vec3], previous: &[Vec3], lambda: &mut [f32], h: f32) {
     let colouring: &Colouring = model.colouring();
     let shared = SharedPositions(x.as_mut_ptr());
     let lambda_ptr = SharedLambda(lambda.as_mut_ptr());
     for c in 0..colouring.colour_count() {
-        let springs = colouring.colour(c);
-        let run = |&s: &u32| {
+        // Model::new stores springs sorted by colour: this colour is a contiguous run.
+        let range = colouring.ranges[c] as usize..colouring.ranges[c + 1] as usize;
+        let run = |s: usize| {
             // SAFETY: springs of one colour touch disjoint particles and have distinct indices.
-            unsafe { project_spring(model, shared, previous, lambda_ptr, s as usize, h) }
+            unsafe { project_spring(model, shared, previous, lambda_ptr, s, h) }
         };
-        if springs.len() < PARALLEL_MIN_ITEMS || Colouring::is_overflow(c) {
-            springs.iter().for_each(run);
+        // Measured on 2 cores: below ~4096 springs a colour is faster on one thread.
+        if range.len() < PARALLEL_COLOUR || Colouring::is_overflow(c) {
+            range.for_each(run);
         } else {
-            springs.par_iter().with_min_len(1024).for_each(run);
+            range.into_par_iter().with_min_len(SWEEP_CHUNK).for_each(run);
         }
     }
 }
