@@ -17,7 +17,7 @@ pub use error::SceneError;
 pub use schema::{Pin, Scene, Shape};
 pub use validate::limits;
 
-use drape_sim::{ContactMaterial, GridSpec, IntegrationParameters, Materials, RopeSpec, SafetyLimits, Simulation, Wind};
+use drape_sim::{ContactMaterial, GridSpec, IntegrationParameters, RopeSpec, SafetyLimits, Simulation};
 use locate::Locator;
 use validate::{Checker, at_key};
 
@@ -157,12 +157,10 @@ impl Scene {
     /// Copies materials, environment, wind and solver settings onto a running simulation
     /// (everything that does not need a rebuild).
     pub fn apply_settings(&self, sim: &mut Simulation) {
-        let s = &self.springs;
-        let material = |m: schema::Material| drape_sim::Material { stiffness: m.stiffness, damping: m.damping };
-        sim.model.materials = Materials { structural: material(s.structural), shear: material(s.shear), bending: material(s.bending) };
+        sim.model.materials = self.springs;
         let env = &mut sim.model.environment;
         env.gravity = self.gravity;
-        env.air = drape_sim::Air { density: self.air.density, drag: self.air.drag, damping: self.air.damping };
+        env.air = self.air;
         env.ground.enabled = self.ground.enabled;
         env.ground.height = self.ground.height;
         env.ground.contact = ContactMaterial { friction: self.ground.friction, restitution: self.ground.restitution };
@@ -170,7 +168,7 @@ impl Scene {
         env.sphere.center = self.sphere.center;
         env.sphere.radius = self.sphere.radius;
         env.sphere.contact = ContactMaterial { friction: self.sphere.friction, restitution: self.sphere.restitution };
-        sim.control.wind = Wind { enabled: self.wind.enabled, speed: self.wind.speed, source: self.wind.source, gusts: self.wind.gusts };
+        sim.control.wind = self.wind;
         let v = &self.solver;
         sim.params = IntegrationParameters {
             substeps: v.substeps as u32,
@@ -188,12 +186,10 @@ impl Scene {
     /// Copies the live settings of `sim` back into the scene (the inverse of
     /// [`Scene::apply_settings`]), e.g. before saving what the user has tuned.
     pub fn capture_settings(&mut self, sim: &Simulation) {
-        let m = sim.model.materials;
-        let material = |m: drape_sim::Material| schema::Material { stiffness: m.stiffness, damping: m.damping };
-        self.springs = schema::Springs { structural: material(m.structural), shear: material(m.shear), bending: material(m.bending) };
+        self.springs = sim.model.materials;
         let env = &sim.model.environment;
         self.gravity = env.gravity;
-        self.air = schema::Air { density: env.air.density, drag: env.air.drag, damping: env.air.damping };
+        self.air = env.air;
         self.ground = schema::Ground {
             enabled: env.ground.enabled,
             height: env.ground.height,
@@ -207,8 +203,7 @@ impl Scene {
             friction: env.sphere.contact.friction,
             restitution: env.sphere.contact.restitution,
         };
-        let w = sim.control.wind;
-        self.wind = schema::Wind { enabled: w.enabled, speed: w.speed, source: w.source, gusts: w.gusts };
+        self.wind = sim.control.wind;
         let p = sim.params;
         self.solver.integrator = sim.integrator();
         self.solver.substeps = p.substeps as u64;

@@ -4,6 +4,7 @@
 //! in the README ("Scene files").
 
 use drape_sim::IntegratorKind;
+pub use drape_sim::{Air, Material, Materials as Springs, Wind};
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -204,34 +205,6 @@ impl Default for Cloth {
     }
 }
 
-/// One spring kind's material.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Material {
-    /// ks, N/m.
-    pub stiffness: f32,
-    /// kd, N s/m.
-    pub damping: f32,
-}
-
-impl Default for Material {
-    fn default() -> Self {
-        Material { stiffness: 486.0, damping: 5.0 }
-    }
-}
-
-/// `[springs.*]`.
-#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Springs {
-    /// Structural springs.
-    pub structural: Material,
-    /// Shear springs.
-    pub shear: Material,
-    /// Bending springs.
-    pub bending: Material,
-}
-
 /// `[solver]`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -267,46 +240,6 @@ impl Default for Solver {
             max_speed: drape_sim::SafetyLimits::default().max_speed,
             max_stretch: drape_sim::SafetyLimits::default().max_stretch,
         }
-    }
-}
-
-/// `[air]`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Air {
-    /// kg/m³; 0 turns drag off.
-    pub density: f32,
-    /// Drag coefficient c_d.
-    pub drag: f32,
-    /// Viscous damping on every particle, 1/s.
-    pub damping: f32,
-}
-
-impl Default for Air {
-    fn default() -> Self {
-        let a = drape_sim::Air::default();
-        Air { density: a.density, drag: a.drag, damping: a.damping }
-    }
-}
-
-/// `[wind]`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Wind {
-    /// Howling (true) or calm.
-    pub enabled: bool,
-    /// m/s.
-    pub speed: f32,
-    /// Blows from here towards the cloth's centre, m.
-    pub source: Vec3,
-    /// 0 = steady, up to 1.
-    pub gusts: f32,
-}
-
-impl Default for Wind {
-    fn default() -> Self {
-        let w = drape_sim::Wind::default();
-        Wind { enabled: w.enabled, speed: w.speed, source: w.source, gusts: w.gusts }
     }
 }
 

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// Ambient wind blowing from a source point towards the cloth.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Wind {
     /// "Howling" (true) or "calm" (false).
     pub enabled: bool,

@@ -24,6 +24,7 @@ impl Default for Environment {
 
 /// Air properties.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Air {
     /// Density rho, kg/m³; 0 turns aerodynamic drag off.
     pub density: f32,

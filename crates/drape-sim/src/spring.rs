@@ -46,6 +46,7 @@ pub struct Spring {
 /// With d = x_b - x_a, l = |d|, e = d / l and closing speed v_close = (v_a - v_b)·e, the force on
 /// `a` is f_a = ks (l - L0) e - kd v_close e and f_b = -f_a.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Material {
     /// Hooke coefficient ks, N/m.
     pub stiffness: f32,
@@ -62,6 +63,7 @@ impl Default for Material {
 
 /// One material per spring kind, indexed by [`SpringKind`]; changeable between steps.
 #[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Materials {
     /// Structural springs.
     pub structural: Material,

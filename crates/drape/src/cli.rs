@@ -51,18 +51,26 @@ pub struct SceneArgs {
     pub resolution: Option<u64>,
 }
 
-/// `drape run`.
+/// Simulated time and frame rate.
 #[derive(Debug, Args)]
-pub struct RunArgs {
-    /// Scene and overrides.
-    #[command(flatten)]
-    pub scene: SceneArgs,
+pub struct TimeArgs {
     /// Simulated seconds.
     #[arg(long, default_value_t = 2.0, value_parser = parse_duration)]
     pub duration: f64,
     /// Frames per simulated second (frame k is the state at t = k / fps).
     #[arg(long, default_value_t = 60.0, value_parser = parse_fps)]
     pub fps: f64,
+}
+
+/// `drape run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Scene and overrides.
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Duration and frame rate.
+    #[command(flatten)]
+    pub time: TimeArgs,
     /// Write the frames into this folder (frame_00000.* is the initial state).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -81,12 +89,9 @@ pub struct RenderArgs {
     /// Scene and overrides.
     #[command(flatten)]
     pub scene: SceneArgs,
-    /// Simulated seconds.
-    #[arg(long, default_value_t = 2.0, value_parser = parse_duration)]
-    pub duration: f64,
-    /// Frames per simulated second.
-    #[arg(long, default_value_t = 60.0, value_parser = parse_fps)]
-    pub fps: f64,
+    /// Duration and frame rate.
+    #[command(flatten)]
+    pub time: TimeArgs,
     /// Folder for frame_00000.png, frame_00001.png, ...
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,

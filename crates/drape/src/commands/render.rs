@@ -37,17 +37,17 @@ pub fn render(args: &RenderArgs, verbosity: Verbosity) -> Result<Summary> {
     let target = RenderTarget::new(&gpu.device, args.size.0, args.size.1);
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create output folder {}", args.out.display()))?;
 
-    let timeline = Timeline::new(args.duration, args.fps, scene.solver.dt as f64);
-    timeline.note_adjusted(scene.solver.dt, args.fps, verbosity);
+    let timeline = Timeline::new(args.time.duration, args.time.fps, scene.solver.dt as f64);
+    timeline.note_adjusted(scene.solver.dt, args.time.fps, verbosity);
     let outcome = driver::drive(&mut sim, &timeline, verbosity, |sim, frame| {
         renderer.draw(&gpu.device, &gpu.queue, &target, sim, &view, &Overlay::default());
         let png = encode_png(&target.read(&gpu.device, &gpu.queue))?;
         atomic::write(&args.out.join(format!("frame_{frame:05}.png")), |w| w.write_all(&png))
     })?;
     if let Some(video) = &args.video {
-        encode_video(&args.out, args.fps, video)?;
+        encode_video(&args.out, args.time.fps, video)?;
     }
-    let summary = summarise(&scene.name, &sim, &timeline, args.fps, outcome, started.elapsed().as_secs_f64());
+    let summary = summarise(&scene.name, &sim, &timeline, args.time.fps, outcome, started.elapsed().as_secs_f64());
     if let Some(path) = &args.summary {
         write_summary(path, &summary)?;
     }

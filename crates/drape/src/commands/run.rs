@@ -15,8 +15,8 @@ use crate::summary::{Failure, Final, Summary};
 pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<Summary> {
     let started = Instant::now();
     let driver::Prepared { scene, mut sim, .. } = driver::prepare(&args.scene)?;
-    let timeline = Timeline::new(args.duration, args.fps, scene.solver.dt as f64);
-    timeline.note_adjusted(scene.solver.dt, args.fps, verbosity);
+    let timeline = Timeline::new(args.time.duration, args.time.fps, scene.solver.dt as f64);
+    timeline.note_adjusted(scene.solver.dt, args.time.fps, verbosity);
     let mut exporter = match &args.out {
         Some(dir) => Some(Exporter::new(dir, &args.format, timeline.frames + 1, &scene.name)?),
         None => None,
@@ -28,7 +28,7 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<Summary> {
     if let Some(e) = &exporter {
         e.finish(&sim)?;
     }
-    let summary = summarise(&scene.name, &sim, &timeline, args.fps, outcome, started.elapsed().as_secs_f64());
+    let summary = summarise(&scene.name, &sim, &timeline, args.time.fps, outcome, started.elapsed().as_secs_f64());
     if let Some(path) = &args.summary {
         write_summary(path, &summary)?;
     }
