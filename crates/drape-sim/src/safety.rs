@@ -81,17 +81,18 @@ impl std::fmt::Display for Fault {
 }
 
 /// The first fault in `state`, if any: non-finite values, escape, runaway speed, or a
-/// structural spring stretched past the limit.
-pub fn check(model: &Model, state: &State, limits: &SafetyLimits) -> Option<Fault> {
-    check_particles(state, limits).or_else(|| check_stretch(model, &state.positions, limits.max_stretch))
+/// structural spring stretched past the limit. Springs touching a fixed particle or the
+/// `grabbed` one are left out of the stretch check: the user moves those, and a quick pin
+/// or mouse move may stretch them for an instant.
+pub fn check(model: &Model, state: &State, limits: &SafetyLimits, grabbed: Option<u32>) -> Option<Fault> {
+    check_particles(state, limits).or_else(|| check_stretch(model, &state.positions, limits.max_stretch, grabbed))
 }
 
-fn check_stretch(model: &Model, x: &[Vec3], limit: f32) -> Option<Fault> {
+fn check_stretch(model: &Model, x: &[Vec3], limit: f32, grabbed: Option<u32>) -> Option<Fault> {
+    let commanded = |i: u32| model.fixed[i as usize] || grabbed == Some(i);
     let mut worst: Option<(u32, f32)> = None;
     for (i, s) in model.springs.iter().enumerate() {
-        // Springs on a fixed particle are left out: a pin moved by command may stretch them
-        // for an instant, which is the user's doing, not the solver's.
-        if s.kind != SpringKind::Structural || s.rest <= 0.0 || model.fixed[s.a as usize] || model.fixed[s.b as usize] {
+        if s.kind != SpringKind::Structural || s.rest <= 0.0 || commanded(s.a) || commanded(s.b) {
             continue;
         }
         let stretch = x[s.a as usize].distance(x[s.b as usize]) / s.rest - 1.0;
@@ -132,9 +133,9 @@ mod tests {
     fn torn_springs_are_a_fault() {
         let rope = RopeSpec { segments: 4, ..RopeSpec::default() }.build().unwrap();
         let mut state = State::new(rope.positions.clone(), Vec3::ZERO);
-        assert_eq!(check(&rope.model, &state, &SafetyLimits::default()), None);
+        assert_eq!(check(&rope.model, &state, &SafetyLimits::default(), None), None);
         state.positions[4].x += 1.0; // the last 0.25 m segment becomes 1.25 m long
-        match check(&rope.model, &state, &SafetyLimits::default()) {
+        match check(&rope.model, &state, &SafetyLimits::default(), None) {
             Some(Fault::Overstretched { spring: 3, stretch, .. }) => assert!((stretch - 4.0).abs() < 1e-4),
             other => panic!("{other:?}"),
         }

@@ -113,7 +113,8 @@ impl Simulation {
         for pin in &self.control.pins {
             self.state.positions[pin.particle as usize] = pin.target;
         }
-        if let Some(fault) = safety::check(&self.model, &self.state, &self.limits) {
+        let grabbed = self.control.grab.map(|g| g.particle);
+        if let Some(fault) = safety::check(&self.model, &self.state, &self.limits, grabbed) {
             self.state.copy_from(&self.backup);
             let error = SimError::Unstable { time: self.time, step: self.steps, integrator: self.integrator.kind().name(), fault };
             self.failure = Some(error.clone());
