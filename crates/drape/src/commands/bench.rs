@@ -16,7 +16,7 @@ use serde::Serialize;
 
 use crate::cli::BenchArgs;
 use crate::export::atomic;
-use crate::progress::Verbosity;
+use crate::progress::{Progress, Verbosity};
 
 /// One run's result.
 #[derive(Debug, Serialize)]
@@ -90,7 +90,7 @@ pub fn bench(args: &BenchArgs, verbosity: Verbosity) -> Result<Report> {
             if crate::commands::driver::interrupted() {
                 break;
             }
-            let row = run_one(n, kind, args)?;
+            let row = run_one(n, kind, args, verbosity)?;
             if verbosity != Verbosity::Quiet {
                 println!("{}", format_row(&row));
             }
@@ -125,9 +125,10 @@ pub fn setup(n: u64, kind: IntegratorKind, substeps: Option<u32>) -> Result<(Sim
     Ok((sim, dt))
 }
 
-fn run_one(n: u64, kind: IntegratorKind, args: &BenchArgs) -> Result<Row> {
+fn run_one(n: u64, kind: IntegratorKind, args: &BenchArgs, verbosity: Verbosity) -> Result<Row> {
     let (mut sim, dt) = setup(n, kind, args.substeps)?;
     let steps = (args.duration / dt).round() as u64;
+    let mut progress = Progress::new(steps, &format!("steps of {kind} at N = {n}"), verbosity);
     let (mut peak, mut reach) = (0.0f32, f32::INFINITY);
     let (mut wall, mut substeps_done) = (0.0f64, 0u64);
     let mut stable = true;
@@ -142,6 +143,7 @@ fn run_one(n: u64, kind: IntegratorKind, args: &BenchArgs) -> Result<Row> {
             }
         }
         wall += t0.elapsed().as_secs_f64();
+        progress.set(sim.steps());
         let d = sim.diagnostics();
         peak = peak.max(d.max_stretch);
         reach = reach.min(d.center_of_mass.z);
@@ -149,6 +151,7 @@ fn run_one(n: u64, kind: IntegratorKind, args: &BenchArgs) -> Result<Row> {
             break;
         }
     }
+    progress.finish();
     let sim_seconds = sim.time();
     let particles = sim.model.particle_count();
     Ok(Row {
