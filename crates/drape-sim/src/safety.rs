@@ -72,7 +72,7 @@ impl std::fmt::Display for Fault {
             Fault::Escaped { particle, distance } => write!(f, "particle {particle} flew {distance:.3e} m from the origin"),
             Fault::Overstretched { spring, stretch, limit } => write!(
                 f,
-                "structural spring {spring} is stretched by {:.0} % (limit {:.0} %): the solve did not hold the cloth together",
+                "structural spring {spring} is stretched by {:.0} % (limit {:.0} %): the cloth tore (a collider moved into it, or the solve did not hold it together)",
                 100.0 * stretch,
                 100.0 * limit
             ),

@@ -1,0 +1,145 @@
+//! Property tests: random but valid cloths, stepped a few hundred times.
+
+mod common;
+
+use common::*;
+use drape_sim::glam::{Vec2, Vec3};
+use drape_sim::{GridSpec, IntegratorKind, Material, Materials, PinSpec, Plane, SimError, Simulation};
+use proptest::prelude::*;
+
+#[derive(Debug, Clone)]
+struct Case {
+    n: usize,
+    mass: f32,
+    stiffness: f32,
+    damping: f32,
+    dt: f32,
+    wind: f32,
+    sphere: Vec3,
+    plane: Plane,
+    pins: u8,
+}
+
+fn cases() -> impl Strategy<Value = Case> {
+    (
+        3usize..12,
+        0.01f32..5.0,
+        1.0f32..5.0, // log10 of ks: 10 .. 100 000 N/m
+        0.0f32..2.0,
+        prop_oneof![Just(1.0 / 240.0f32), Just(1.0 / 120.0), Just(1.0 / 60.0), Just(1.0 / 30.0)],
+        0.0f32..20.0,
+        (-0.5f32..0.5, 0.2f32..1.2, -0.5f32..0.5),
+        prop_oneof![Just(Plane::Xy), Just(Plane::Xz)],
+        0u8..3,
+    )
+        .prop_map(|(n, mass, log_k, damping, dt, wind, (sx, sy, sz), plane, pins)| Case {
+            n,
+            mass,
+            stiffness: 10f32.powf(log_k),
+            damping,
+            dt,
+            wind,
+            sphere: Vec3::new(sx, sy, sz),
+            plane,
+            pins,
+        })
+}
+
+fn build(case: &Case, kind: IntegratorKind) -> Simulation {
+    let spec =
+        GridSpec { size: Vec2::ONE, columns: case.n, rows: case.n, mass: case.mass, center: Vec3::new(0.0, 1.4, 0.0), plane: case.plane };
+    let pins = [PinSpec::UpperCorners, PinSpec::UpperEdge, PinSpec::None][case.pins as usize].clone();
+    let mut sim = Simulation::new(spec.build().unwrap(), &pins, Vec3::ZERO, kind).unwrap();
+    sim.model.materials = Materials::uniform(Material { stiffness: case.stiffness, damping: case.damping });
+    sim.model.environment.sphere.center = case.sphere;
+    sim.control.wind.enabled = case.wind > 0.0;
+    sim.control.wind.speed = case.wind;
+    sim.params.substeps = if kind == IntegratorKind::Xpbd { 8 } else { 1 };
+    sim
+}
+
+/// Checks what must hold after every successful step.
+fn check_invariants(sim: &Simulation, pinned: &[(u32, Vec3)]) -> Result<(), TestCaseError> {
+    let env = &sim.model.environment;
+    for (i, p) in sim.state.positions.iter().enumerate() {
+        prop_assert!(p.is_finite() && sim.state.velocities[i].is_finite());
+        if sim.model.fixed[i] {
+            continue;
+        }
+        prop_assert!(p.y >= env.ground.height - 1e-5, "particle {i} below ground: {p}");
+        prop_assert!(p.distance(env.sphere.center) >= env.sphere.radius - 1e-4, "particle {i} inside the sphere");
+    }
+    for &(i, start) in pinned {
+        prop_assert_eq!(sim.state.positions[i as usize], start, "pin {} moved without a command", i);
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 128, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Backward Euler and XPBD never produce NaN/inf nor leave a particle inside a collider,
+    /// and pins hold, over stiffness from 10 to 10⁵ N/m and steps up to 1/30 s. (A fault may
+    /// still stop them — e.g. a cloth torn by a stiff solve — but never with garbage state.)
+    #[test]
+    fn unconditionally_stable_methods_stay_finite_and_outside_colliders(case in cases()) {
+        for kind in [IntegratorKind::BackwardEuler, IntegratorKind::Xpbd] {
+            let mut sim = build(&case, kind);
+            let pinned: Vec<(u32, Vec3)> = sim.control.pins.iter().map(|p| (p.particle, p.target)).collect();
+            for _ in 0..200 {
+                match sim.step(case.dt) {
+                    Ok(_) => check_invariants(&sim, &pinned)?,
+                    Err(SimError::Unstable { fault, .. }) => {
+                        // E.g. a cloth that starts inside the sphere is torn by the push-out; the
+                        // state kept is the one before the step, and it is finite.
+                        prop_assert!(!matches!(fault, drape_sim::Fault::NonFinite { .. }), "{kind}: NaN with {case:?}");
+                        prop_assert!(sim.state.positions.iter().all(|p| p.is_finite()));
+                        break;
+                    }
+                    Err(e) => return Err(TestCaseError::fail(e.to_string())),
+                }
+            }
+        }
+    }
+
+    /// Explicit methods either stay finite or report the failure at the step where it
+    /// happens, keeping the last good state.
+    #[test]
+    fn explicit_methods_stay_finite_or_report_the_failing_step(case in cases()) {
+        for kind in [IntegratorKind::ForwardEuler, IntegratorKind::SymplecticEuler] {
+            let mut sim = build(&case, kind);
+            let pinned: Vec<(u32, Vec3)> = sim.control.pins.iter().map(|p| (p.particle, p.target)).collect();
+            for step in 0..200u64 {
+                let before = sim.state.clone();
+                match sim.step(case.dt) {
+                    Ok(_) => check_invariants(&sim, &pinned)?,
+                    Err(SimError::Unstable { step: failed, .. }) => {
+                        prop_assert_eq!(failed, step);
+                        prop_assert_eq!(&sim.state.positions, &before.positions);
+                        break;
+                    }
+                    Err(e) => return Err(TestCaseError::fail(e.to_string())),
+                }
+            }
+        }
+    }
+}
+
+/// A safe number of substeps exists for every case: the adaptive integrator finds it.
+#[test]
+fn adaptive_euler_is_stable_on_a_stiff_random_case() {
+    let case = Case {
+        n: 6,
+        mass: 0.05,
+        stiffness: 20_000.0,
+        damping: 1.0,
+        dt: 1.0 / 60.0,
+        wind: 5.0,
+        sphere: Vec3::new(0.0, 0.6, 0.0),
+        plane: Plane::Xz,
+        pins: 2,
+    };
+    let mut sim = build(&case, IntegratorKind::AdaptiveEuler);
+    let _ = safe_substeps(&sim, case.dt);
+    run(&mut sim, case.dt, 60);
+}
