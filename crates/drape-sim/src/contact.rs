@@ -26,14 +26,13 @@ pub fn resolve(env: &Environment, fixed: &[bool], x: &mut [Vec3], v: &mut [Vec3]
     });
 }
 
-/// Contact response for one particle.
+/// Contact response for one particle: sphere, then ground; a particle the ground pushed back
+/// into the sphere (in the crevice where a low sphere meets the ground) leaves it horizontally,
+/// which keeps it above the ground.
 #[inline]
 pub fn resolve_particle(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_speed: f32) {
-    let ground = &env.ground;
-    if ground.enabled && x.y < ground.height {
-        respond(x, v, Vec3::Y, ground.height - x.y, ground.contact, resting_speed);
-    }
     let sphere = &env.sphere;
+    let ground = &env.ground;
     if sphere.enabled {
         let offset = *x - sphere.center;
         let distance = offset.length();
@@ -43,6 +42,27 @@ pub fn resolve_particle(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_s
             respond(x, v, normal, 0.0, sphere.contact, resting_speed);
         }
     }
+    if ground.enabled && x.y < ground.height {
+        respond(x, v, Vec3::Y, ground.height - x.y, ground.contact, resting_speed);
+        if sphere.enabled {
+            leave_sphere_horizontally(env, x, v, resting_speed);
+        }
+    }
+}
+
+/// Moves a particle inside the sphere out along the horizontal radius at its height.
+fn leave_sphere_horizontally(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_speed: f32) {
+    let sphere = &env.sphere;
+    let offset = *x - sphere.center;
+    if offset.length() >= sphere.radius {
+        return;
+    }
+    let ring = (sphere.radius * sphere.radius - offset.y * offset.y).max(0.0).sqrt();
+    let across = Vec3::new(offset.x, 0.0, offset.z);
+    let normal = across.try_normalize().unwrap_or(Vec3::X);
+    let target = sphere.center + Vec3::new(0.0, offset.y, 0.0) + normal * ring;
+    *x = target;
+    respond(x, v, normal, 0.0, sphere.contact, resting_speed);
 }
 
 /// Pushes `x` out by `depth` along `normal` and applies restitution and friction to `v`.
@@ -75,6 +95,18 @@ mod tests {
         resolve_particle(&env, &mut x, &mut v, 0.1);
         assert_eq!(x.y, 0.0);
         assert!((v - Vec3::new(1.0, 1.0, 0.0)).length() < 1e-6);
+    }
+
+    #[test]
+    fn particle_in_the_crevice_of_a_sunken_sphere_ends_outside_both() {
+        let mut env = Environment::default();
+        env.sphere.center = Vec3::new(0.0, 0.1, 0.0);
+        // Just inside the sphere near its bottom, so the radial push-out goes below the ground.
+        let mut x = Vec3::new(0.05, 0.0 - 0.15, 0.0);
+        let mut v = Vec3::ZERO;
+        resolve_particle(&env, &mut x, &mut v, 0.1);
+        assert!(x.y >= -1e-6, "above ground: {x}");
+        assert!(x.distance(env.sphere.center) >= env.sphere.radius - 1e-5, "outside the sphere: {x}");
     }
 
     #[test]

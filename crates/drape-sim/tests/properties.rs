@@ -6,6 +6,7 @@ use common::*;
 use drape_sim::glam::{Vec2, Vec3};
 use drape_sim::{GridSpec, IntegratorKind, Material, Materials, PinSpec, Plane, SimError, Simulation};
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 
 #[derive(Debug, Clone)]
 struct Case {
@@ -76,7 +77,13 @@ fn check_invariants(sim: &Simulation, pinned: &[(u32, Vec3)]) -> Result<(), Test
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 128, failure_persistence: None, ..ProptestConfig::default() })]
+    // A fixed seed keeps CI reproducible; set PROPTEST_RNG_SEED to explore other cases.
+    #![proptest_config(ProptestConfig {
+        cases: 128,
+        failure_persistence: None,
+        rng_seed: std::env::var("PROPTEST_RNG_SEED").ok().and_then(|s| s.parse().ok()).map_or(RngSeed::Fixed(20261213), RngSeed::Fixed),
+        ..ProptestConfig::default()
+    })]
 
     /// Backward Euler and XPBD never produce NaN/inf nor leave a particle inside a collider,
     /// and pins hold, over stiffness from 10 to 10⁵ N/m and steps up to 1/30 s. (A fault may
