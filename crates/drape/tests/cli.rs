@@ -308,3 +308,15 @@ fn bench_prints_a_table_and_writes_json() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(text(&bad.stderr).contains("rk4"));
 }
+
+#[test]
+fn writing_the_summary_to_dev_null_leaves_dev_null_a_device() {
+    let result = drape(&["run", "--duration", "0.02", "--resolution", "4", "--summary", "/dev/null"]);
+    assert!(result.status.success(), "{}", text(&result.stderr));
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        let kind = std::fs::metadata("/dev/null").unwrap().file_type();
+        assert!(kind.is_char_device(), "/dev/null must stay a character device");
+    }
+}
