@@ -49,6 +49,12 @@ impl Colouring {
         Colouring { order, ranges }
     }
 
+    /// The same colours for springs reordered by [`Colouring::order`]: colour `c` is then the
+    /// contiguous run `ranges[c]..ranges[c + 1]`.
+    pub fn sorted(&self) -> Self {
+        Colouring { order: (0..self.order.len() as u32).collect(), ranges: self.ranges.clone() }
+    }
+
     /// Number of colours.
     pub fn colour_count(&self) -> usize {
         self.ranges.len().saturating_sub(1)

@@ -64,8 +64,7 @@ impl Model {
         let inv_mass = mass.iter().map(|&m| 1.0 / m).collect();
         let by_colour = Colouring::greedy(n, &springs);
         let springs: Vec<Spring> = by_colour.order.iter().map(|&i| springs[i as usize]).collect();
-        let colouring = Colouring::greedy(n, &springs);
-        assert!(colouring.order.iter().enumerate().all(|(k, &i)| k == i as usize), "colours are contiguous after sorting");
+        let colouring = by_colour.sorted();
         let spring_incidence = Incidence::build(n, springs.iter().map(|s| [s.a, s.b]));
         let triangle_incidence = Incidence::build(n, triangles.iter().copied());
         Model {
