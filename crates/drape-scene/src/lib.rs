@@ -175,6 +175,7 @@ impl Scene {
             iterations: v.iterations as u32,
             cg_tolerance: v.cg_tolerance,
             cg_max_iterations: v.cg_max_iterations as u32,
+            tethers: v.tethers,
             ..IntegrationParameters::default()
         };
         sim.limits = SafetyLimits { max_speed: v.max_speed, max_stretch: v.max_stretch, ..SafetyLimits::default() };
@@ -210,6 +211,7 @@ impl Scene {
         self.solver.iterations = p.iterations as u64;
         self.solver.cg_tolerance = p.cg_tolerance;
         self.solver.cg_max_iterations = p.cg_max_iterations as u64;
+        self.solver.tethers = p.tethers;
         self.solver.max_speed = sim.limits.max_speed;
         self.solver.max_stretch = sim.limits.max_stretch;
     }

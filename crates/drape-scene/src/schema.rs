@@ -225,6 +225,8 @@ pub struct Solver {
     pub max_speed: f32,
     /// Structural stretch l / L0 − 1 above which the cloth counts as torn (1 = doubled).
     pub max_stretch: f32,
+    /// XPBD: tether free particles to the pins (long-range attachments).
+    pub tethers: bool,
 }
 
 impl Default for Solver {
@@ -239,6 +241,7 @@ impl Default for Solver {
             cg_max_iterations: p.cg_max_iterations as u64,
             max_speed: drape_sim::SafetyLimits::default().max_speed,
             max_stretch: drape_sim::SafetyLimits::default().max_stretch,
+            tethers: p.tethers,
         }
     }
 }

@@ -43,6 +43,7 @@ pub mod simulation;
 pub mod solver;
 pub mod spring;
 pub mod state;
+pub mod tethers;
 
 pub use build::{Blueprint, BuildError, GridSpec, MeshSpec, PinSpec, Plane, RopeSpec};
 pub use control::{Control, Grab, Pin, Wind};

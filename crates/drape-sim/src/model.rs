@@ -1,11 +1,12 @@
 //! The model: what stays fixed while stepping (masses, connectivity, materials, environment).
 
-use glam::Vec2;
+use glam::{Vec2, Vec3};
 
 use crate::colouring::Colouring;
 use crate::environment::Environment;
 use crate::incidence::Incidence;
 use crate::spring::{Materials, Spring, SpringKind};
+use crate::tethers::Tethers;
 
 /// How the particles were laid out; pin choices are resolved against it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -51,6 +52,7 @@ pub struct Model {
     spring_incidence: Incidence,
     triangle_incidence: Incidence,
     colouring: Colouring,
+    tethers: Tethers,
 }
 
 impl Model {
@@ -80,6 +82,7 @@ impl Model {
             spring_incidence,
             triangle_incidence,
             colouring,
+            tethers: Tethers::default(),
         }
     }
 
@@ -93,8 +96,10 @@ impl Model {
         self.mass.iter().sum()
     }
 
-    /// Marks exactly `indices` as fixed (inverse mass 0), every other particle as free.
-    pub(crate) fn set_fixed(&mut self, indices: &[u32]) {
+    /// Marks exactly `indices` as fixed (inverse mass 0), every other particle as free, and
+    /// rebuilds the tethers from the rest shape `rest` and the positions `now` (see
+    /// [`Tethers::build`]).
+    pub(crate) fn set_fixed(&mut self, indices: &[u32], rest: &[Vec3], now: &[Vec3]) {
         self.fixed.fill(false);
         for &i in indices {
             self.fixed[i as usize] = true;
@@ -102,6 +107,12 @@ impl Model {
         for (i, w) in self.inv_mass.iter_mut().enumerate() {
             *w = if self.fixed[i] { 0.0 } else { 1.0 / self.mass[i] };
         }
+        self.tethers = Tethers::build(self, rest, now);
+    }
+
+    /// Long-range attachments of the free particles to the fixed ones.
+    pub fn tethers(&self) -> &Tethers {
+        &self.tethers
     }
 
     /// Indices of the fixed particles, ascending.

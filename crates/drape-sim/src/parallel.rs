@@ -7,7 +7,7 @@ use rayon::prelude::*;
 /// Below this many items a loop runs on the calling thread.
 pub const PARALLEL_MIN_ITEMS: usize = 8192;
 /// Items per parallel task.
-const CHUNK: usize = 2048;
+pub const CHUNK: usize = 2048;
 
 /// Calls `f(i, &mut out[i])` for every item, in parallel when `out` is large.
 pub fn for_each_mut<T: Send>(out: &mut [T], f: impl Fn(usize, &mut T) + Sync + Send) {

@@ -65,7 +65,7 @@ impl Simulation {
     pub fn new(blueprint: Blueprint, pins: &PinSpec, velocity: Vec3, integrator: IntegratorKind) -> Result<Self, BuildError> {
         let Blueprint { mut model, positions } = blueprint;
         let pin_indices = pins.resolve(model.topology, &positions)?;
-        model.set_fixed(&pin_indices);
+        model.set_fixed(&pin_indices, &positions, &positions);
         let mut state = State::new(positions, velocity);
         for &i in &pin_indices {
             state.velocities[i as usize] = Vec3::ZERO;
@@ -168,7 +168,7 @@ impl Simulation {
     /// Materials, environment, wind and solver settings stay as they are.
     pub fn reset(&mut self) {
         self.state.copy_from(&self.initial_state);
-        self.model.set_fixed(&self.initial_pins);
+        self.model.set_fixed(&self.initial_pins, &self.initial_state.positions, &self.initial_state.positions);
         self.control.pins = pins_at(&self.initial_pins, &self.state.positions);
         self.control.grab = None;
         self.time = 0.0;
@@ -180,7 +180,7 @@ impl Simulation {
     /// Changes which particles are fixed; newly fixed particles stay where they are now.
     pub fn set_pins(&mut self, pins: &PinSpec) -> Result<(), BuildError> {
         let indices = pins.resolve(self.model.topology, &self.state.positions)?;
-        self.model.set_fixed(&indices);
+        self.model.set_fixed(&indices, &self.initial_state.positions, &self.state.positions);
         for &i in &indices {
             self.state.velocities[i as usize] = Vec3::ZERO;
         }
@@ -193,7 +193,7 @@ impl Simulation {
 
     /// Unpins everything: the cloth drops.
     pub fn drop_cloth(&mut self) {
-        self.model.set_fixed(&[]);
+        self.model.set_fixed(&[], &[], &[]);
         self.control.pins.clear();
     }
 

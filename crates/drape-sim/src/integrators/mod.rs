@@ -19,6 +19,7 @@ mod explicit;
 mod forward_euler;
 mod symplectic_euler;
 mod xpbd;
+mod xpbd_grid;
 
 pub use adaptive_euler::{AdaptiveEuler, explicit_step_bound};
 pub use backward_euler::BackwardEuler;
@@ -48,11 +49,22 @@ pub struct IntegrationParameters {
     pub cg_max_iterations: u32,
     /// Most substeps adaptive Euler may take in one step.
     pub max_substeps: u32,
+    /// XPBD: long-range attachments to the pins (see [`crate::tethers`]). Off by default:
+    /// they forbid any stretch away from the pins, right for nearly inextensible cloth (a few
+    /// percent of stretch) and wrong for an elastic one.
+    pub tethers: bool,
 }
 
 impl Default for IntegrationParameters {
     fn default() -> Self {
-        IntegrationParameters { substeps: 1, iterations: 1, cg_tolerance: 1e-4, cg_max_iterations: 200, max_substeps: 20_000 }
+        IntegrationParameters {
+            substeps: 1,
+            iterations: 1,
+            cg_tolerance: 1e-4,
+            cg_max_iterations: 200,
+            max_substeps: 20_000,
+            tethers: false,
+        }
     }
 }
 

@@ -12,12 +12,13 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
+use super::xpbd_grid::GridSweep;
 use super::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
 use crate::colouring::Colouring;
 use crate::contact;
 use crate::control::{Control, Grab};
 use crate::forces::{self, ForceBuffers, ForceSet};
-use crate::model::Model;
+use crate::model::{Model, Topology};
 use crate::parallel;
 use crate::state::State;
 
@@ -32,6 +33,14 @@ pub struct Xpbd {
     /// Positions predicted from velocities, before constraints.
     predicted: Vec<Vec3>,
     lambda: Vec<f32>,
+    /// The springs as this step's constraints, in the model's (colour-sorted) order.
+    constraints: Vec<Constraint>,
+    /// The vectorised sweep, when the model is a regular grid (see [`GridSweep`]).
+    grid: Option<GridSweep>,
+    /// What `grid` was detected for: particle count, spring count, topology.
+    grid_key: Option<(usize, usize, Topology)>,
+    /// Never take the grid path (for comparing the two sweeps).
+    generic_only: bool,
 }
 
 impl Integrator for Xpbd {
@@ -43,28 +52,68 @@ impl Integrator for Xpbd {
         let substeps = params.substeps.max(1);
         let iterations = params.iterations.max(1);
         let h = dt / substeps as f32;
+        self.prepare(model, h);
         for _ in 0..substeps {
-            self.substep(model, state, control, iterations, h);
+            self.substep(model, state, control, iterations, params.tethers, h);
         }
         StepStats { substeps, iterations: substeps * iterations, residual: 0.0 }
     }
 }
 
 impl Xpbd {
-    fn substep(&mut self, model: &Model, state: &mut State, control: &Control, iterations: u32, h: f32) {
+    /// XPBD that always runs the generic coloured sweep, even on a grid (the default picks
+    /// the vectorised grid sweep when it applies; both solve the same constraints).
+    pub fn generic() -> Self {
+        Xpbd { generic_only: true, ..Xpbd::default() }
+    }
+
+    /// True when the last step used the vectorised grid sweep.
+    pub fn uses_grid_sweep(&self) -> bool {
+        self.grid.is_some()
+    }
+
+    /// Builds this step's constraint records (materials may change between steps).
+    fn prepare(&mut self, model: &Model, h: f32) {
+        let key = (model.particle_count(), model.springs.len(), model.topology);
+        if self.grid_key != Some(key) {
+            self.grid = if self.generic_only { None } else { GridSweep::detect(model) };
+            self.grid_key = Some(key);
+        }
+        if self.grid.is_some() {
+            return;
+        }
+        self.constraints.resize(model.springs.len(), Constraint::default());
+        parallel::for_each_mut(&mut self.constraints, |s, out| *out = Constraint::new(model, s, h));
+    }
+
+    fn substep(&mut self, model: &Model, state: &mut State, control: &Control, iterations: u32, tethers: bool, h: f32) {
         let n = model.particle_count();
         self.previous.resize(n, Vec3::ZERO);
         self.predicted.resize(n, Vec3::ZERO);
         self.lambda.resize(model.springs.len(), 0.0);
         self.lambda.fill(0.0);
 
-        forces::accumulate(model, &state.positions, &state.velocities, control, ForceSet::EXTERNAL, &mut self.buffers);
-        self.predict(model, state, h);
+        self.predict(model, state, control, h);
         let mut grab_lambda = Vec3::ZERO;
-        for _ in 0..iterations {
-            project_springs(model, &mut state.positions, &self.previous, &mut self.lambda, h);
+        if let Some(grid) = &mut self.grid {
+            grid.begin(model, &state.positions, &self.previous);
+        }
+        for iteration in 0..iterations {
+            match &mut self.grid {
+                Some(grid) => {
+                    if iteration > 0 {
+                        grid.reload(&state.positions);
+                    }
+                    grid.sweep(&model.materials, h);
+                    grid.end(&mut state.positions);
+                }
+                None => project_springs(model, &self.constraints, &mut state.positions, &self.previous, &mut self.lambda),
+            }
             if let Some(grab) = control.grab {
                 project_grab(model, &grab, &mut state.positions, &self.previous, &mut grab_lambda, h);
+            }
+            if tethers {
+                model.tethers().project(&mut state.positions);
             }
         }
         // v = (x − x_prev) / h, written as v_pred + (x − x_pred) / h: the same in exact
@@ -82,19 +131,34 @@ impl Xpbd {
     }
 
     /// v += h f_ext / m; x_prev = x; x += h v; x_pred = x (fixed particles drift with their
-    /// velocity).
-    fn predict(&mut self, model: &Model, state: &mut State, h: f32) {
+    /// velocity). Without drag the external force is gravity and air damping, applied here
+    /// directly instead of through a force pass.
+    fn predict(&mut self, model: &Model, state: &mut State, control: &Control, h: f32) {
+        let env = &model.environment;
+        let drag = env.air.density > 0.0 && env.air.drag > 0.0;
+        if drag {
+            forces::accumulate(model, &state.positions, &state.velocities, control, ForceSet::EXTERNAL, &mut self.buffers);
+        }
         let force = &self.buffers.total;
-        let inv_mass = &model.inv_mass;
-        parallel::for_each_mut2(&mut self.previous, &mut state.velocities, |i, prev, v| {
-            *v += force[i] * (inv_mass[i] * h);
-            *prev = state.positions[i];
-        });
-        let velocities = &state.velocities;
-        parallel::for_each_mut2(&mut state.positions, &mut self.predicted, |i, x, pred| {
-            *x += velocities[i] * h;
+        let (fixed, inv_mass, g, damping) = (&model.fixed, &model.inv_mass, env.gravity, env.air.damping);
+        let one = |i: usize, x: &mut Vec3, v: &mut Vec3, prev: &mut Vec3, pred: &mut Vec3| {
+            if !fixed[i] {
+                *v += if drag { force[i] * (inv_mass[i] * h) } else { (g - damping * *v) * h };
+            }
+            *prev = *x;
+            *x += *v * h;
             *pred = *x;
-        });
+        };
+        let (x, v) = (&mut state.positions[..], &mut state.velocities[..]);
+        let (prev, pred) = (&mut self.previous[..], &mut self.predicted[..]);
+        if x.len() < parallel::PARALLEL_MIN_ITEMS {
+            for (i, (((x, v), prev), pred)) in x.iter_mut().zip(v).zip(prev).zip(pred).enumerate() {
+                one(i, x, v, prev, pred);
+            }
+        } else {
+            let all = x.par_iter_mut().zip(v).zip(prev).zip(pred).with_min_len(parallel::CHUNK);
+            all.enumerate().for_each(|(i, (((x, v), prev), pred))| one(i, x, v, prev, pred));
+        }
     }
 }
 
@@ -112,7 +176,7 @@ const SWEEP_CHUNK: usize = 1024;
 const PARALLEL_COLOUR: usize = 4096;
 
 /// One coloured Gauss-Seidel sweep over every spring.
-fn project_springs(model: &Model, x: &mut [Vec3], previous: &[Vec3], lambda: &mut [f32], h: f32) {
+fn project_springs(model: &Model, constraints: &[Constraint], x: &mut [Vec3], previous: &[Vec3], lambda: &mut [f32]) {
     let colouring: &Colouring = model.colouring();
     let shared = SharedPositions(x.as_mut_ptr());
     let lambda_ptr = SharedLambda(lambda.as_mut_ptr());
@@ -121,7 +185,7 @@ fn project_springs(model: &Model, x: &mut [Vec3], previous: &[Vec3], lambda: &mu
         let range = colouring.ranges[c] as usize..colouring.ranges[c + 1] as usize;
         let run = |s: usize| {
             // SAFETY: springs of one colour touch disjoint particles and have distinct indices.
-            unsafe { project_spring(model, shared, previous, lambda_ptr, s, h) }
+            unsafe { constraints[s].project(shared, previous, lambda_ptr, s) }
         };
         // Measured on 2 cores: below ~4096 springs a colour is faster on one thread.
         if range.len() < PARALLEL_COLOUR || Colouring::is_overflow(c) {
@@ -138,35 +202,62 @@ struct SharedLambda(*mut f32);
 unsafe impl Send for SharedLambda {}
 unsafe impl Sync for SharedLambda {}
 
-/// Projects spring `s` (distance constraint C = l − L0 with compliance 1/ks and damping kd):
-/// Δλ = −(ks h² C + λ + kd h ∇C·(x − x_prev)) / ((ks h² + kd h) w + 1), Δx_i = w_i ∇_i C Δλ,
-/// which is XPBD's update multiplied through by ks h² so that ks = 0 is well defined.
-///
-/// # Safety
-/// No other thread may touch spring `s`'s particles or λ while this runs.
-unsafe fn project_spring(model: &Model, x: SharedPositions, previous: &[Vec3], lambda: SharedLambda, s: usize, h: f32) {
-    let spring = model.springs[s];
-    let (a, b) = (spring.a as usize, spring.b as usize);
-    let (wa, wb) = (model.inv_mass[a], model.inv_mass[b]);
-    let w = wa + wb;
-    if w == 0.0 {
-        return;
+/// XPBD's update of one distance constraint C = l − L0 with compliance 1/ks and damping kd
+/// (Macklin et al. 2016, eq. 18 and 26), multiplied through by ks h² so that ks = 0 is well
+/// defined: for d = x_b − x_a, the motion m = (x_b − x_b,prev) − (x_a − x_a,prev) and
+/// w = w_a + w_b,
+/// Δλ = −(ks h² C + λ + kd h (d/l)·m) / ((ks h² + kd h) w + 1), Δx_a = −w_a (d/l) Δλ,
+/// Δx_b = +w_b (d/l) Δλ. Returns (Δλ, Δλ / l); `k` = ks h², `c` = kd h. Plain scalar code
+/// (no branches) so that loops over it vectorise; a zero-length spring does not move.
+#[inline(always)]
+pub(super) fn constraint_delta(d: [f32; 3], motion: [f32; 3], rest: f32, k: f32, c: f32, w: f32, lambda: f32) -> (f32, f32) {
+    let length = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let inv_length = if length > 0.0 { 1.0 / length } else { 0.0 };
+    let relative_motion = (d[0] * motion[0] + d[1] * motion[1] + d[2] * motion[2]) * inv_length;
+    let delta = -(k * (length - rest) + lambda + c * relative_motion) / ((k + c) * w + 1.0);
+    (delta, delta * inv_length)
+}
+
+/// A spring as this step's constraint, with what stays fixed during a step gathered in one
+/// record (28 bytes, read in order).
+#[derive(Clone, Copy, Debug, Default)]
+struct Constraint {
+    a: u32,
+    b: u32,
+    wa: f32,
+    wb: f32,
+    rest: f32,
+    /// ks h².
+    k: f32,
+    /// kd h.
+    c: f32,
+}
+
+impl Constraint {
+    fn new(model: &Model, s: usize, h: f32) -> Self {
+        let spring = model.springs[s];
+        let (wa, wb) = (model.inv_mass[spring.a as usize], model.inv_mass[spring.b as usize]);
+        let m = model.materials.get(spring.kind);
+        Constraint { a: spring.a, b: spring.b, wa, wb, rest: spring.rest, k: m.stiffness * h * h, c: m.damping * h }
     }
-    // SAFETY: a and b are in range (model invariant) and exclusively ours (caller's contract).
-    let (xa, xb, l) = unsafe { (&mut *x.0.add(a), &mut *x.0.add(b), &mut *lambda.0.add(s)) };
-    let d = *xb - *xa;
-    let length = d.length();
-    if length == 0.0 {
-        return;
+
+    /// Projects the constraint once ([`constraint_delta`]).
+    ///
+    /// # Safety
+    /// No other thread may touch this constraint's particles or its λ (index `s`) meanwhile.
+    #[inline(always)]
+    unsafe fn project(&self, x: SharedPositions, previous: &[Vec3], lambda: SharedLambda, s: usize) {
+        let (a, b) = (self.a as usize, self.b as usize);
+        // SAFETY: a and b are in range (model invariant) and exclusively ours (caller's contract).
+        let (xa, xb, l) = unsafe { (&mut *x.0.add(a), &mut *x.0.add(b), &mut *lambda.0.add(s)) };
+        let d = *xb - *xa;
+        let motion = (*xb - previous[b]) - (*xa - previous[a]);
+        let (delta, scale) = constraint_delta(d.to_array(), motion.to_array(), self.rest, self.k, self.c, self.wa + self.wb, *l);
+        *l += delta;
+        let step = d * scale;
+        *xa -= step * self.wa;
+        *xb += step * self.wb;
     }
-    let e = d / length;
-    let m = model.materials.get(spring.kind);
-    let (k, c) = (m.stiffness * h * h, m.damping * h);
-    let relative_motion = e.dot((*xb - previous[b]) - (*xa - previous[a]));
-    let delta = -(k * (length - spring.rest) + *l + c * relative_motion) / ((k + c) * w + 1.0);
-    *l += delta;
-    *xa -= e * (wa * delta);
-    *xb += e * (wb * delta);
 }
 
 /// Pulls the grabbed particle towards its target: a zero-length spring of stiffness k and

@@ -1,8 +1,9 @@
 //! `drape bench`: throughput of every integrator on the standard benchmark scene.
 //!
 //! Each integrator runs at its fastest setting that is stable on this scene: backward Euler
-//! at the 60 Hz frame step; XPBD at 60 Hz with substeps growing with the resolution (its
-//! Gauss-Seidel sweeps need more of them to keep a large cloth from stretching); forward and
+//! at the 60 Hz frame step; XPBD at 60 Hz with tethers to the pins and substeps growing with
+//! the resolution (its Gauss-Seidel sweeps need more of them to keep a large cloth from
+//! stretching); forward and
 //! symplectic Euler with as many substeps as the forward-Euler stability bound asks for;
 //! adaptive Euler choosing its own.
 
@@ -114,7 +115,9 @@ pub fn setup(n: u64, kind: IntegratorKind, substeps: Option<u32>) -> Result<(Sim
     let dt = 1.0 / 60.0;
     sim.params.substeps = substeps.unwrap_or_else(|| match kind {
         IntegratorKind::BackwardEuler | IntegratorKind::AdaptiveEuler => 1,
-        IntegratorKind::Xpbd => (n as u32 / 2).max(10),
+        // With tethers, 5 N / 32 substeps keep the peak stretch under 15 % (measured at
+        // N = 32, 64, 128 and 256).
+        IntegratorKind::Xpbd => (n as u32 * 5).div_ceil(32).max(4),
         IntegratorKind::ForwardEuler | IntegratorKind::SymplecticEuler => {
             let bound = explicit_step_bound(&sim.model, &sim.control);
             // The same 0.8 of the Gershgorin bound that adaptive Euler uses (0.9 is unstable at N = 64).
@@ -122,6 +125,8 @@ pub fn setup(n: u64, kind: IntegratorKind, substeps: Option<u32>) -> Result<(Sim
         }
     });
     sim.params.max_substeps = 100_000;
+    // XPBD's benchmark setting: tethers to the two pins (the material stretches about 1 %).
+    sim.params.tethers = kind == IntegratorKind::Xpbd;
     Ok((sim, dt))
 }
 

@@ -58,6 +58,10 @@ pub fn ui(ui: &mut Ui, session: &mut Session, stats: FrameStats) {
                     .on_hover_text("XPBD sweeps per substep: 1 to 100");
             }
         });
+        if kind == IntegratorKind::Xpbd {
+            ui.checkbox(&mut session.sim.params.tethers, "Tethers to pins")
+                .on_hover_text("Long-range attachments: no particle drifts further from a pin than the cloth between them allows");
+        }
     });
     if adaptive {
         ui.label(format!("Adaptive substeps: {}", session.sim.last_stats().substeps));

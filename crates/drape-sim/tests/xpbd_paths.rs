@@ -1,0 +1,83 @@
+//! XPBD's two sweeps (vectorised grid sweep and generic coloured sweep) solve the same
+//! constraints, and tethers keep a hanging cloth from sagging past its material's stretch.
+
+mod common;
+
+use common::*;
+use drape_sim::glam::Vec3;
+use drape_sim::integrators::Xpbd;
+use drape_sim::{Integrator, IntegratorKind, MeshSpec, PinSpec, Plane, Simulation};
+
+/// The benchmark cloth (1 m, 0.2 kg, ks = 5000 N/m) at N × N, flat at 1 m, two corners pinned.
+fn hanging(n: usize, substeps: u32) -> Simulation {
+    let mut sim = sim_of(grid(n, Plane::Xz, Vec3::new(0.0, 1.0, 0.0)), PinSpec::UpperCorners, IntegratorKind::Xpbd);
+    no_air_no_colliders(&mut sim);
+    let stiff = drape_sim::Material { stiffness: 5000.0, damping: 0.2 };
+    sim.model.materials =
+        drape_sim::Materials { structural: stiff, shear: stiff, bending: drape_sim::Material { stiffness: 500.0, damping: 0.02 } };
+    sim.params.substeps = substeps;
+    sim.params.tethers = true;
+    sim
+}
+
+/// Steps `integrator` directly on `sim`'s model (pins stay put, so no pin targets move).
+fn run_with(sim: &Simulation, integrator: &mut Xpbd, steps: usize) -> drape_sim::State {
+    let mut state = sim.state.clone();
+    for _ in 0..steps {
+        integrator.step(&sim.model, &mut state, &sim.control, &sim.params, 1.0 / 60.0);
+    }
+    state
+}
+
+#[test]
+fn grid_sweep_and_generic_sweep_agree_on_a_hanging_cloth() {
+    let sim = hanging(24, 8);
+    let mut fast = Xpbd::default();
+    let mut generic = Xpbd::generic();
+    let a = run_with(&sim, &mut fast, 60);
+    let b = run_with(&sim, &mut generic, 60);
+    assert!(fast.uses_grid_sweep() && !generic.uses_grid_sweep());
+    let (da, db) = (
+        drape_sim::diagnostics::diagnose(&sim.model, &a.positions, &a.velocities),
+        drape_sim::diagnostics::diagnose(&sim.model, &b.positions, &b.velocities),
+    );
+    // Same constraints, different Gauss-Seidel order: the motion agrees to within a centimetre
+    // of the centre of mass after a second of swinging, the stretch to within a percent.
+    assert!(da.center_of_mass.distance(db.center_of_mass) < 0.01, "{} vs {}", da.center_of_mass, db.center_of_mass);
+    assert!((da.max_stretch - db.max_stretch).abs() < 0.01, "{} vs {}", da.max_stretch, db.max_stretch);
+    assert!(a.positions.iter().all(|p| p.is_finite()));
+}
+
+#[test]
+fn tethers_hold_a_large_cloth_near_its_material_stretch() {
+    // ks = 5000 N/m holds 0.2 kg at about 1 % stretch; without tethers eight substeps of one
+    // sweep leave a 48 × 48 cloth sagging far past that.
+    let mut sim = hanging(48, 8);
+    let with = run_with(&sim, &mut Xpbd::default(), 120);
+    sim.params.tethers = false;
+    let without = run_with(&sim, &mut Xpbd::default(), 120);
+    let stretch = |s: &drape_sim::State| drape_sim::diagnostics::diagnose(&sim.model, &s.positions, &s.velocities).max_stretch;
+    assert!(stretch(&with) < 0.05, "with tethers: {}", stretch(&with));
+    assert!(stretch(&without) > 2.0 * stretch(&with), "without {} vs with {}", stretch(&without), stretch(&with));
+}
+
+#[test]
+fn a_cloth_given_as_a_mesh_takes_the_generic_sweep_and_stays_deterministic() {
+    let blueprint = grid(100, Plane::Xy, Vec3::new(0.0, 1.5, 0.0));
+    let mesh = MeshSpec { positions: blueprint.positions.clone(), triangles: blueprint.model.triangles.clone(), uv: Vec::new(), mass: 0.2 };
+    let simulate = || {
+        let mut sim = sim_of(mesh.build().unwrap(), PinSpec::Indices(vec![0, 99]), IntegratorKind::Xpbd);
+        let stiff = drape_sim::Material { stiffness: 5000.0, damping: 0.2 };
+        sim.model.materials = drape_sim::Materials::uniform(stiff);
+        sim.params.substeps = 8;
+        sim.params.tethers = true;
+        assert_eq!(sim.model.tethers().len(), 2 * (100 * 100 - 2), "tethers from both pins along the mesh");
+        for _ in 0..10 {
+            sim.step(1.0 / 60.0).unwrap();
+        }
+        sim.state.positions
+    };
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(simulate);
+    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(simulate);
+    assert!(one.iter().zip(&two).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)));
+}
