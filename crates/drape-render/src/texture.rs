@@ -150,7 +150,12 @@ pub fn decode_texture(bytes: &[u8], name: &str) -> Result<RgbaImage, TextureErro
     let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| TextureError::Decode { path: name.to_string(), message: e.to_string() })?;
-    Ok(reader.decode().map_err(decode)?.to_rgba8())
+    // The decoders are third-party code fed untrusted bytes: png 0.18.1 panics on some
+    // corrupt palette images (found by `fuzz/`, kept in fuzz/regressions/texture). A panic
+    // there must be an error for this file, not a crash of the app.
+    let decoded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| reader.decode()))
+        .map_err(|_| TextureError::Decode { path: name.to_string(), message: "the image decoder failed on corrupt data".into() })?;
+    Ok(decoded.map_err(decode)?.to_rgba8())
 }
 
 #[cfg(test)]
@@ -168,6 +173,12 @@ mod tests {
     }
 
     #[test]
+    fn fuzzer_found_inputs_are_errors_not_crashes() {
+        let corrupt_palette = include_bytes!("../../../fuzz/regressions/texture/png-palette-panic.png");
+        assert!(matches!(decode_texture(corrupt_palette, "corrupt.png"), Err(TextureError::Decode { .. })));
+    }
+
+    #[test]
     fn garbage_and_oversized_textures_are_refused() {
         assert!(matches!(decode_texture(b"not an image", "x.png"), Err(TextureError::Decode { .. })));
         let mut png = Vec::new();
@@ -177,6 +188,11 @@ mod tests {
         let mut huge = png.clone();
         huge[16..20].copy_from_slice(&50_000u32.to_be_bytes());
         huge[20..24].copy_from_slice(&50_000u32.to_be_bytes());
-        assert!(matches!(decode_texture(&huge, "huge.png"), Err(TextureError::TooLarge { .. }) | Err(TextureError::Decode { .. })));
+        // A valid header: the IHDR chunk's CRC (over type and data, bytes 12..29) recomputed.
+        let crc = crc32fast::hash(&huge[12..29]);
+        huge[29..33].copy_from_slice(&crc.to_be_bytes());
+        let error = decode_texture(&huge, "huge.png").unwrap_err();
+        assert!(matches!(error, TextureError::TooLarge { width: 50_000, height: 50_000, .. }), "{error}");
+        assert!(error.to_string().contains("8192"), "the message names the limit: {error}");
     }
 }

@@ -32,6 +32,7 @@ pub mod diagnostics;
 pub mod environment;
 pub mod error;
 pub mod forces;
+pub mod grid_families;
 pub mod incidence;
 pub mod integrators;
 pub mod model;

@@ -9,6 +9,14 @@ pub const PARALLEL_MIN_ITEMS: usize = 8192;
 /// Items per parallel task.
 pub const CHUNK: usize = 2048;
 
+/// Runs `f` on a worker of rayon's pool (at once if already on one). Every parallel loop
+/// started from outside the pool hands its work over and puts the caller to sleep until it
+/// is done — tens of microseconds of wake-ups each time; a whole step moved into the pool
+/// pays that once, and its loops then split work between workers by cheap work stealing.
+pub fn in_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    if rayon::current_thread_index().is_some() { f() } else { rayon::join(f, || ()).0 }
+}
+
 /// Calls `f(i, &mut out[i])` for every item, in parallel when `out` is large.
 pub fn for_each_mut<T: Send>(out: &mut [T], f: impl Fn(usize, &mut T) + Sync + Send) {
     if out.len() < PARALLEL_MIN_ITEMS {

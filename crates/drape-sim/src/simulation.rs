@@ -9,6 +9,7 @@ use crate::error::SimError;
 use crate::integrators::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
 use crate::model::Model;
 use crate::normals;
+use crate::parallel;
 use crate::pick::{self, Pick, Ray};
 use crate::safety::{self, SafetyLimits};
 use crate::state::State;
@@ -109,7 +110,13 @@ impl Simulation {
         } else {
             self.control.wind_velocity = Vec3::ZERO;
         }
-        let stats = self.integrator.step(&self.model, &mut self.state, &self.control, &self.params, dt);
+        let (integrator, model, state, control, params) = (&mut self.integrator, &self.model, &mut self.state, &self.control, &self.params);
+        // Small cloths never start a parallel loop: they step on the calling thread.
+        let stats = if model.springs.len() < parallel::PARALLEL_MIN_ITEMS {
+            integrator.step(model, state, control, params, dt)
+        } else {
+            parallel::in_pool(|| integrator.step(model, state, control, params, dt))
+        };
         for pin in &self.control.pins {
             self.state.positions[pin.particle as usize] = pin.target;
         }

@@ -4,6 +4,7 @@
 //! dampers, aerodynamic drag and the grab spring.
 
 pub mod drag;
+pub mod grid;
 pub mod spring;
 
 use glam::Vec3;
@@ -11,7 +12,7 @@ use glam::Vec3;
 use crate::control::{Control, Grab};
 use crate::model::Model;
 use crate::parallel;
-use spring::{SpringFrame, spring_force};
+use spring::spring_force_scale;
 
 /// Which force families to include.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -38,10 +39,19 @@ pub struct ForceBuffers {
     pub triangle: Vec<Vec3>,
     /// Total force on each particle (zero for fixed particles).
     pub total: Vec<Vec3>,
+    /// The vectorised spring pass, when the model is a regular grid.
+    grid: Option<grid::GridForces>,
+    /// What `grid` was detected for: particle count, spring count, topology.
+    grid_key: Option<(usize, usize, crate::model::Topology)>,
 }
 
 impl ForceBuffers {
     fn fit(&mut self, model: &Model) {
+        let key = (model.particle_count(), model.springs.len(), model.topology);
+        if self.grid_key != Some(key) {
+            self.grid = grid::GridForces::detect(model);
+            self.grid_key = Some(key);
+        }
         self.spring.resize(model.springs.len(), Vec3::ZERO);
         self.triangle.resize(model.triangles.len(), Vec3::ZERO);
         self.total.resize(model.particle_count(), Vec3::ZERO);
@@ -51,9 +61,17 @@ impl ForceBuffers {
 /// Computes the total force on every free particle into `buffers.total`.
 pub fn accumulate(model: &Model, x: &[Vec3], v: &[Vec3], control: &Control, set: ForceSet, buffers: &mut ForceBuffers) {
     buffers.fit(model);
-    if set.springs {
-        spring_forces(model, x, v, &mut buffers.spring);
-    }
+    let grid = match (&mut buffers.grid, set.springs) {
+        (Some(grid), true) => {
+            grid.compute(model, x, v);
+            Some(&*grid)
+        }
+        (None, true) => {
+            spring_forces(model, x, v, &mut buffers.spring);
+            None
+        }
+        (_, false) => None,
+    };
     let drag_on = model.environment.air.density > 0.0 && model.environment.air.drag > 0.0;
     if drag_on {
         drag_forces(model, x, v, control.wind_velocity, &mut buffers.triangle);
@@ -69,7 +87,10 @@ pub fn accumulate(model: &Model, x: &[Vec3], v: &[Vec3], control: &Control, set:
         let m = model.mass[i];
         let mut sum = env.gravity * m - env.air.damping * m * v[i];
         if set.springs {
-            sum += gather_springs(model, springs, i);
+            sum += match grid {
+                Some(grid) => grid.on(i),
+                None => gather_springs(model, springs, i),
+            };
         }
         if drag_on {
             sum += model.triangle_incidence().of(i).iter().map(|e| triangles[e.element as usize]).sum::<Vec3>();
@@ -102,7 +123,9 @@ pub fn spring_forces(model: &Model, x: &[Vec3], v: &[Vec3], out: &mut [Vec3]) {
     parallel::for_each_mut(out, |s, f| {
         let sp = springs[s];
         let (a, b) = (sp.a as usize, sp.b as usize);
-        *f = spring_force(SpringFrame::new(x[a], x[b]), sp.rest, v[a], v[b], materials.get(sp.kind));
+        let m = materials.get(sp.kind);
+        let d = x[b] - x[a];
+        *f = d * spring_force_scale(d.to_array(), (v[b] - v[a]).to_array(), sp.rest, m.stiffness, m.damping);
     });
 }
 

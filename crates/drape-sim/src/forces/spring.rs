@@ -27,8 +27,19 @@ impl SpringFrame {
 /// Force on the first particle: f_a = ks (l - L0) e - kd ((v_a - v_b)·e) e. The second gets -f_a.
 #[inline]
 pub fn spring_force(frame: SpringFrame, rest: f32, va: Vec3, vb: Vec3, m: Material) -> Vec3 {
-    let closing = (va - vb).dot(frame.dir);
-    frame.dir * (m.stiffness * (frame.length - rest) - m.damping * closing)
+    let d = frame.dir * frame.length;
+    d * spring_force_scale(d.to_array(), (vb - va).to_array(), rest, m.stiffness, m.damping)
+}
+
+/// The same force as a multiple of d = x_b − x_a: f_a = t d with
+/// t = (ks (l − L0) + kd (d/l)·(v_b − v_a)) / l, on plain `f32` components and without
+/// branches so that loops over springs vectorise; a zero-length spring exerts no force.
+#[inline(always)]
+pub fn spring_force_scale(d: [f32; 3], dv: [f32; 3], rest: f32, ks: f32, kd: f32) -> f32 {
+    let length = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+    let inv_length = if length > 0.0 { 1.0 / length } else { 0.0 };
+    let opening = (d[0] * dv[0] + d[1] * dv[1] + d[2] * dv[2]) * inv_length;
+    (ks * (length - rest) + kd * opening) * inv_length
 }
 
 /// Stiffness block K with ∂f_a/∂x_a = -K and ∂f_a/∂x_b = K:

@@ -13,11 +13,11 @@
 //! on the thread count.
 
 use glam::Vec3;
-use rayon::prelude::*;
 
 use super::xpbd::constraint_delta;
-use crate::model::{Model, Topology};
-use crate::spring::{Materials, SpringKind};
+use crate::grid_families::{GridFamilies, SharedSoa, Soa, for_class_rows, raw_slice};
+use crate::model::Model;
+use crate::spring::Materials;
 
 /// Fewest springs in a class before its rows are projected in parallel.
 const PARALLEL_CLASS: usize = 4096;
@@ -25,85 +25,20 @@ const PARALLEL_CLASS: usize = 4096;
 /// The grid's springs by family, positions as struct-of-arrays, and XPBD multipliers.
 #[derive(Debug, Default)]
 pub(super) struct GridSweep {
-    columns: usize,
-    rows: usize,
-    families: Vec<Family>,
+    grid: GridFamilies,
+    /// XPBD multiplier of each family's spring starting at particle a (indexed by a).
+    lambda: Vec<Vec<f32>>,
     x: Soa,
     previous: Soa,
     inv_mass: Vec<f32>,
 }
 
-/// One spring family: springs (r, c) – (r + dr, c + dc) for every r, c where both exist.
-#[derive(Debug)]
-struct Family {
-    kind: SpringKind,
-    dr: usize,
-    dc: isize,
-    /// Rest length of the spring starting at particle a (indexed by a).
-    rest: Vec<f32>,
-    /// XPBD multiplier of the spring starting at particle a.
-    lambda: Vec<f32>,
-}
-
-/// Positions as three `f32` arrays.
-#[derive(Debug, Default)]
-struct Soa {
-    x: Vec<f32>,
-    y: Vec<f32>,
-    z: Vec<f32>,
-}
-
-impl Soa {
-    fn load(&mut self, v: &[Vec3]) {
-        self.x.clear();
-        self.y.clear();
-        self.z.clear();
-        self.x.extend(v.iter().map(|p| p.x));
-        self.y.extend(v.iter().map(|p| p.y));
-        self.z.extend(v.iter().map(|p| p.z));
-    }
-
-    fn store(&self, v: &mut [Vec3]) {
-        for (i, p) in v.iter_mut().enumerate() {
-            *p = Vec3::new(self.x[i], self.y[i], self.z[i]);
-        }
-    }
-}
-
 impl GridSweep {
-    /// The grid layout of `model`'s springs, or `None` when they are not exactly the grid
-    /// families (a mesh, a rope, or springs added by hand): then the generic sweep runs.
+    /// The sweep for `model`, or `None` when its springs are not a grid's families.
     pub(super) fn detect(model: &Model) -> Option<GridSweep> {
-        let Topology::Grid { columns, rows } = model.topology else { return None };
-        let n = columns * rows;
-        if model.particle_count() != n {
-            return None;
-        }
-        let mut families: Vec<Family> = Vec::new();
-        let mut counts: Vec<usize> = Vec::new();
-        for s in &model.springs {
-            let (a, b) = (s.a.min(s.b) as usize, s.a.max(s.b) as usize);
-            let (ra, ca, rb, cb) = (a / columns, a % columns, b / columns, b % columns);
-            let (dr, dc) = (rb - ra, cb as isize - ca as isize);
-            if !matches!((dr, dc), (0, 1) | (0, 2) | (1, 0) | (2, 0) | (1, 1) | (1, -1)) {
-                return None;
-            }
-            let f = match families.iter().position(|f| f.kind == s.kind && f.dr == dr && f.dc == dc) {
-                Some(f) => f,
-                None => {
-                    families.push(Family { kind: s.kind, dr, dc, rest: vec![f32::NAN; n], lambda: vec![0.0; n] });
-                    counts.push(0);
-                    families.len() - 1
-                }
-            };
-            if !families[f].rest[a].is_nan() {
-                return None; // a duplicate spring
-            }
-            families[f].rest[a] = s.rest;
-            counts[f] += 1;
-        }
-        let complete = families.iter().zip(&counts).all(|(f, &count)| count == (rows - f.dr.min(rows)) * (columns - f.dc.unsigned_abs()));
-        complete.then_some(GridSweep { columns, rows, families, ..GridSweep::default() })
+        let grid = GridFamilies::detect(model)?;
+        let lambda = vec![vec![0.0; model.particle_count()]; grid.families.len()];
+        Some(GridSweep { grid, lambda, ..GridSweep::default() })
     }
 
     /// Starts a substep: copies positions and the substep's start positions in, clears λ.
@@ -112,8 +47,8 @@ impl GridSweep {
         self.previous.load(previous);
         self.inv_mass.clear();
         self.inv_mass.extend_from_slice(&model.inv_mass);
-        for f in &mut self.families {
-            f.lambda.fill(0.0);
+        for lambda in &mut self.lambda {
+            lambda.fill(0.0);
         }
     }
 
@@ -129,19 +64,17 @@ impl GridSweep {
 
     /// One Gauss-Seidel sweep over every spring, family by family, class by class.
     pub(super) fn sweep(&mut self, materials: &Materials, h: f32) {
-        let (columns, rows) = (self.columns, self.rows);
-        let x = Shared { x: self.x.x.as_mut_ptr(), y: self.x.y.as_mut_ptr(), z: self.x.z.as_mut_ptr() };
+        let (columns, rows) = (self.grid.columns, self.grid.rows);
+        let x = SharedSoa::new(&mut self.x);
         let ctx = Context { previous: &self.previous, inv_mass: &self.inv_mass, columns };
-        for family in &mut self.families {
+        for (family, lambda) in self.grid.families.iter().zip(&mut self.lambda) {
             let m = materials.get(family.kind);
             let (k, c) = (m.stiffness * h * h, m.damping * h);
-            let lambda = family.lambda.as_mut_ptr() as usize;
-            let (dr, dc, rest) = (family.dr, family.dc, &family.rest[..]);
+            let lambda = lambda.as_mut_ptr() as usize;
+            let (dr, dc, rest, offset) = (family.dr, family.dc, &family.rest[..], family.offset(columns));
             for class in 0..2 {
-                // Rows holding this class's springs, and about how many springs it has.
-                let row_count = rows - dr.min(rows);
-                let in_class = move |r: &usize| dr == 0 || (r / dr) % 2 == class;
-                let springs = if dr == 0 { rows * columns / 2 } else { row_count * columns / 2 };
+                let row_count = family.row_count(rows);
+                let springs = row_count * columns / 2;
                 let run = |r: usize| {
                     let lambda = lambda as *mut f32;
                     // SAFETY: within a class, the rows' springs touch pairwise disjoint
@@ -151,30 +84,16 @@ impl GridSweep {
                         if dr == 0 {
                             ctx.row_pairs(x, rest, lambda, r, dc as usize, class, k, c);
                         } else {
-                            ctx.row_to_row(x, rest, lambda, r, dr, dc, k, c);
+                            let (a0, m) = family.row_span(r, columns);
+                            ctx.row_to_row(x, rest, lambda, a0, a0 + offset, m, k, c);
                         }
                     }
                 };
-                if springs < PARALLEL_CLASS {
-                    (0..row_count).filter(in_class).for_each(run);
-                } else {
-                    (0..row_count).into_par_iter().with_min_len(8).filter(in_class).for_each(run);
-                }
+                for_class_rows(row_count, dr, class, springs, PARALLEL_CLASS, run);
             }
         }
     }
 }
-
-/// Raw pointers to the position arrays, shared by the tasks of one class.
-#[derive(Clone, Copy)]
-struct Shared {
-    x: *mut f32,
-    y: *mut f32,
-    z: *mut f32,
-}
-// SAFETY: tasks of one class write disjoint particles (module documentation).
-unsafe impl Send for Shared {}
-unsafe impl Sync for Shared {}
 
 /// What every row projection reads.
 #[derive(Clone, Copy)]
@@ -198,30 +117,26 @@ struct Lanes<'a> {
 }
 
 impl Context<'_> {
-    /// Springs from row r to row r + dr (dr > 0): two disjoint contiguous runs.
+    /// Springs a0 + i – b0 + i for i < m, from one row to a later one: two disjoint
+    /// contiguous runs.
     ///
     /// # Safety
-    /// No other thread may touch rows r and r + dr of the positions, or the λ of row r.
+    /// No other thread may touch either run of the positions, or the λ of the first.
     #[allow(clippy::too_many_arguments)]
-    unsafe fn row_to_row(&self, x: Shared, rest: &[f32], lambda: *mut f32, r: usize, dr: usize, dc: isize, k: f32, c: f32) {
-        let cols = self.columns;
-        let (c0, c1) = if dc < 0 { (dc.unsigned_abs(), cols) } else { (0, cols - dc as usize) };
-        let a0 = r * cols + c0;
-        let b0 = ((r + dr) * cols + c0) as isize + dc;
-        let (m, b0) = (c1 - c0, b0 as usize);
+    unsafe fn row_to_row(&self, x: SharedSoa, rest: &[f32], lambda: *mut f32, a0: usize, b0: usize, m: usize, k: f32, c: f32) {
         let p = self.previous;
         // SAFETY: a0..a0 + m lies in row r and b0..b0 + m in row r + dr, both in bounds and
         // disjoint; the caller guarantees no one else touches them.
         let lanes = unsafe {
             Lanes {
-                a: [slice(x.x, a0, m), slice(x.y, a0, m), slice(x.z, a0, m)],
-                b: [slice(x.x, b0, m), slice(x.y, b0, m), slice(x.z, b0, m)],
+                a: x.range(a0, m),
+                b: x.range(b0, m),
                 previous_a: [&p.x[a0..a0 + m], &p.y[a0..a0 + m], &p.z[a0..a0 + m]],
                 previous_b: [&p.x[b0..b0 + m], &p.y[b0..b0 + m], &p.z[b0..b0 + m]],
                 wa: &self.inv_mass[a0..a0 + m],
                 wb: &self.inv_mass[b0..b0 + m],
                 rest: &rest[a0..a0 + m],
-                lambda: slice(lambda, a0, m),
+                lambda: raw_slice(lambda, a0, m),
             }
         };
         project_lanes(lanes, k, c);
@@ -233,11 +148,11 @@ impl Context<'_> {
     /// # Safety
     /// No other thread may touch row r of the positions or its λ.
     #[allow(clippy::too_many_arguments)]
-    unsafe fn row_pairs(&self, x: Shared, rest: &[f32], lambda: *mut f32, r: usize, dc: usize, class: usize, k: f32, c: f32) {
+    unsafe fn row_pairs(&self, x: SharedSoa, rest: &[f32], lambda: *mut f32, r: usize, dc: usize, class: usize, k: f32, c: f32) {
         let cols = self.columns;
         let row = r * cols;
         // SAFETY: row r is in bounds and the caller's alone.
-        let (xs, ys, zs, ls) = unsafe { (slice(x.x, row, cols), slice(x.y, row, cols), slice(x.z, row, cols), slice(lambda, row, cols)) };
+        let ([xs, ys, zs], ls) = unsafe { (x.range(row, cols), raw_slice(lambda, row, cols)) };
         let p = self.previous;
         let span = row..row + cols;
         let (px, py, pz) = (&p.x[span.clone()], &p.y[span.clone()], &p.z[span.clone()]);
@@ -305,12 +220,6 @@ impl Row<'_> {
     }
 }
 
-/// # Safety
-/// `ptr[start..start + len]` must be in bounds and not aliased for the slice's lifetime.
-unsafe fn slice<'a>(ptr: *mut f32, start: usize, len: usize) -> &'a mut [f32] {
-    unsafe { std::slice::from_raw_parts_mut(ptr.add(start), len) }
-}
-
 /// Projects independent springs a[i] – b[i]: a straight loop the compiler vectorises.
 fn project_lanes(l: Lanes, k: f32, c: f32) {
     let m = l.rest.len();
@@ -329,23 +238,5 @@ fn project_lanes(l: Lanes, k: f32, c: f32) {
         bx[i] += d[0] * scale * wb[i];
         by[i] += d[1] * scale * wb[i];
         bz[i] += d[2] * scale * wb[i];
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::build::{GridSpec, MeshSpec};
-
-    #[test]
-    fn grids_are_detected_and_meshes_are_not() {
-        let grid = GridSpec { columns: 7, rows: 5, ..GridSpec::default() }.build().unwrap();
-        let sweep = GridSweep::detect(&grid.model).expect("a grid's springs form the six families");
-        assert_eq!(sweep.families.len(), 6);
-        let mesh = MeshSpec { positions: grid.positions.clone(), triangles: grid.model.triangles.clone(), uv: Vec::new(), mass: 1.0 };
-        assert!(GridSweep::detect(&mesh.build().unwrap().model).is_none());
-        let mut missing = grid.model.clone();
-        missing.springs.pop();
-        assert!(GridSweep::detect(&missing).is_none(), "an incomplete family falls back to the generic sweep");
     }
 }
