@@ -16,5 +16,5 @@ fn main() {
     let gpu = Gpu::headless().unwrap();
     eprintln!("adapter: {}", gpu.adapter);
     let mut renderer = Renderer::new(&gpu.device, &gpu.queue);
-    render_image(&gpu, &mut renderer, &sim, &ViewSettings::default(), 960, 600).save(&out).unwrap();
+    render_image(&gpu, &mut renderer, &sim, &ViewSettings::default(), 960, 600).unwrap().save(&out).unwrap();
 }

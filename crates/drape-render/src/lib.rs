@@ -32,7 +32,7 @@ pub fn render_image(
     view: &ViewSettings,
     width: u32,
     height: u32,
-) -> image::RgbaImage {
+) -> Result<image::RgbaImage, GpuError> {
     let target = RenderTarget::new(&gpu.device, width, height);
     renderer.draw(&gpu.device, &gpu.queue, &target, sim, view, &Overlay::default());
     target.read(&gpu.device, &gpu.queue)

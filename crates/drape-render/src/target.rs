@@ -2,6 +2,8 @@
 
 use image::RgbaImage;
 
+use crate::gpu::GpuError;
+
 /// Colour format of every Drape render target: 8-bit RGBA holding sRGB-encoded values (the
 /// shaders encode), so readback and display see the same bytes.
 pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -65,7 +67,7 @@ impl RenderTarget {
     }
 
     /// Copies the finished frame back to the CPU (blocks until the GPU is done).
-    pub fn read(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> RgbaImage {
+    pub fn read(&self, device: &wgpu::Device, queue: &wgpu::Queue) -> Result<RgbaImage, GpuError> {
         let (width, height) = self.size;
         let row = 4 * width;
         let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
@@ -90,9 +92,18 @@ impl RenderTarget {
             wgpu::Extent3d { width, height, depth_or_array_layers: 1 },
         );
         queue.submit([encoder.finish()]);
-        buffer.map_async(wgpu::MapMode::Read, .., |_| {});
-        device.poll(wgpu::PollType::wait_indefinitely()).expect("GPU readback");
-        let data = buffer.get_mapped_range(..).expect("mapped readback buffer");
+        let (sender, receiver) = std::sync::mpsc::channel();
+        buffer.map_async(wgpu::MapMode::Read, .., move |result| {
+            let _ = sender.send(result);
+        });
+        let failed = |e: &dyn std::fmt::Display| GpuError::Readback(e.to_string());
+        device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| failed(&e))?;
+        match receiver.recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return Err(failed(&e)),
+            Err(e) => return Err(failed(&e)),
+        }
+        let data = buffer.get_mapped_range(..).map_err(|e| failed(&e))?;
         let mut pixels = Vec::with_capacity((row * height) as usize);
         for y in 0..height as usize {
             let start = y * padded as usize;
@@ -100,6 +111,6 @@ impl RenderTarget {
         }
         drop(data);
         buffer.unmap();
-        RgbaImage::from_raw(width, height, pixels).expect("sized buffer")
+        Ok(RgbaImage::from_raw(width, height, pixels).expect("the buffer holds width × height pixels"))
     }
 }

@@ -174,8 +174,12 @@ mod tests {
 
     #[test]
     fn fuzzer_found_inputs_are_errors_not_crashes() {
-        let corrupt_palette = include_bytes!("../../../fuzz/regressions/texture/png-palette-panic.png");
-        assert!(matches!(decode_texture(corrupt_palette, "corrupt.png"), Err(TextureError::Decode { .. })));
+        for corrupt_palette in [
+            &include_bytes!("../../../fuzz/regressions/texture/png-palette-panic.png")[..],
+            &include_bytes!("../../../fuzz/regressions/texture/png-palette-panic-2.png")[..],
+        ] {
+            assert!(matches!(decode_texture(corrupt_palette, "corrupt.png"), Err(TextureError::Decode { .. })));
+        }
     }
 
     #[test]

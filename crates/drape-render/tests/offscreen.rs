@@ -46,7 +46,7 @@ fn view(front: bool) -> ViewSettings {
 fn render(sim: &Simulation, view: &ViewSettings) -> RgbaImage {
     let mut guard = gpu().lock().unwrap();
     let (gpu, renderer) = &mut *guard;
-    render_image(gpu, renderer, sim, view, W, H)
+    render_image(gpu, renderer, sim, view, W, H).expect("readback")
 }
 
 fn set_texture(texture: BuiltinTexture) {
@@ -137,4 +137,17 @@ fn ground_and_sphere_are_drawn() {
     let without = render(&sim, &v);
     let bottom_changed = (0..W).filter(|&x| differs(pixel(&with, x, H - 5), pixel(&without, x, H - 5)) > 10.0).count();
     assert!(bottom_changed > W as usize / 2, "ground fills the bottom row: {bottom_changed} px");
+}
+
+#[test]
+fn a_lost_device_is_noticed_with_its_reason() {
+    // A device of its own: destroying it must not disturb the other tests' shared one.
+    let gpu = Gpu::headless().expect("a software adapter (Mesa) is available");
+    let watch = drape_render::gpu::DeviceWatch::default();
+    watch.arm(&gpu.device);
+    assert_eq!(watch.lost(), None);
+    gpu.device.destroy();
+    let _ = gpu.device.poll(wgpu::PollType::wait_indefinitely());
+    let reason = watch.lost().expect("the lost-device callback ran");
+    assert!(reason.contains("destroyed"), "{reason}");
 }

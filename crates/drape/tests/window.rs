@@ -74,6 +74,54 @@ fn require(tool: &str) {
     assert!(found, "`{tool}` is not installed: run `bash scripts/setup.sh` (Debian: apt-get install xvfb xauth imagemagick xdotool)");
 }
 
+/// Starts a virtual X server on `display` (":N") and waits for its socket.
+fn xvfb(display: &str) -> Killer {
+    let number = display.trim_start_matches(':');
+    let _ = std::fs::remove_file(format!("/tmp/.X{number}-lock"));
+    let server = Command::new("Xvfb")
+        .args([display, "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("Xvfb starts");
+    let socket = PathBuf::from(format!("/tmp/.X11-unix/X{number}"));
+    let started = Instant::now();
+    while !socket.exists() && started.elapsed() < Duration::from_secs(10) {
+        sleep(Duration::from_millis(100));
+    }
+    Killer(vec![server])
+}
+
+#[test]
+fn a_lost_gpu_device_closes_the_app_with_a_message_instead_of_hanging() {
+    require("Xvfb");
+    let display = ":98";
+    let mut guard = xvfb(display);
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/ui-test");
+    std::fs::create_dir_all(&dir).unwrap();
+    let log_path = dir.join("device-lost.log");
+    let log = std::fs::File::create(&log_path).unwrap();
+    let app = Command::new(env!("CARGO_BIN_EXE_drape"))
+        .env("DISPLAY", display)
+        .env("DRAPE_LOSE_DEVICE_AFTER_FRAMES", "20")
+        .stdout(Stdio::null())
+        .stderr(log)
+        .spawn()
+        .expect("app starts");
+    guard.0.push(app);
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = guard.0.last_mut().unwrap().try_wait().unwrap() {
+            break status;
+        }
+        assert!(started.elapsed() < Duration::from_secs(60), "the app still runs a minute after losing its device");
+        sleep(Duration::from_millis(100));
+    };
+    let stderr = std::fs::read_to_string(&log_path).unwrap();
+    assert!(!status.success(), "a lost device is an error exit: {status}");
+    assert!(stderr.contains("the GPU device was lost"), "the message says why: {stderr}");
+    assert!(!stderr.contains("panicked"), "no panic is shown: {stderr}");
+}
+
 #[test]
 fn real_window_moves_pins_with_keys_and_cloth_with_a_grab_drag() {
     for tool in ["Xvfb", "xdotool", "import"] {
@@ -81,18 +129,7 @@ fn real_window_moves_pins_with_keys_and_cloth_with_a_grab_drag() {
     }
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/ui-test");
     std::fs::create_dir_all(&dir).unwrap();
-    let _ = std::fs::remove_file("/tmp/.X97-lock");
-    let xvfb = Command::new("Xvfb")
-        .args([DISPLAY, "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("Xvfb starts");
-    let mut guard = Killer(vec![xvfb]);
-    let socket = Path::new("/tmp/.X11-unix/X97");
-    let started = Instant::now();
-    while !socket.exists() && started.elapsed() < Duration::from_secs(10) {
-        sleep(Duration::from_millis(100));
-    }
+    let mut guard = xvfb(DISPLAY);
     let log = std::fs::File::create(dir.join("app.log")).unwrap();
     let app =
         Command::new(env!("CARGO_BIN_EXE_drape")).env("DISPLAY", DISPLAY).stdout(Stdio::null()).stderr(log).spawn().expect("app starts");

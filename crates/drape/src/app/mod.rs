@@ -9,9 +9,11 @@ pub mod session;
 mod viewport;
 
 use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use drape_render::Overlay;
+use drape_render::gpu::DeviceWatch;
 use egui::{Color32, RichText};
 
 use messages::Level;
@@ -23,14 +25,45 @@ use viewport::Viewport;
 pub fn run(scene: Option<PathBuf>) -> anyhow::Result<()> {
     let file = crate::commands::load_scene(scene.as_deref())?;
     let session = Session::new(file).map_err(anyhow::Error::msg)?;
+    let watch = DeviceWatch::default();
+    let app_watch = watch.clone();
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default().with_title("Drape").with_inner_size([1280.0, 800.0]).with_min_inner_size([640.0, 420.0]),
         renderer: eframe::Renderer::Wgpu,
         ..Default::default()
     };
-    eframe::run_native("Drape", options, Box::new(move |cc| Ok(Box::new(DrapeApp::new(cc, session)?))))
-        .map_err(|e| anyhow::anyhow!("cannot open the window: {e}"))
+    // On a lost device egui's own renderer may panic while painting the last frame. Panics
+    // during the run are therefore held (message, place, backtrace) until it is clear
+    // whether the device was lost: then the loss is reported as an error; otherwise the
+    // panic is printed as usual and goes on.
+    let held: Arc<Mutex<Option<String>>> = Arc::default();
+    let hook_held = held.clone();
+    std::panic::set_hook(Box::new(move |info| {
+        let text = format!("{info}\n{}", std::backtrace::Backtrace::capture());
+        if let Ok(mut slot) = hook_held.lock() {
+            slot.get_or_insert(text);
+        }
+    }));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        eframe::run_native("Drape", options, Box::new(move |cc| Ok(Box::new(DrapeApp::new(cc, session, app_watch)?))))
+    }));
+    let _ = std::panic::take_hook(); // back to the default hook
+    match (result, watch.check()) {
+        (_, Some(reason)) => {
+            Err(anyhow::anyhow!("the GPU device was lost ({reason}); Drape closed its window (nothing was saved or changed on disk)"))
+        }
+        (Ok(run), None) => run.map_err(|e| anyhow::anyhow!("cannot open the window: {e}")),
+        (Err(panic), None) => {
+            if let Some(text) = held.lock().ok().and_then(|slot| slot.clone()) {
+                eprintln!("{text}");
+            }
+            std::panic::resume_unwind(panic)
+        }
+    }
 }
+
+/// Test hook: destroy the GPU device after this many frames, to exercise device loss.
+const LOSE_DEVICE_VARIABLE: &str = "DRAPE_LOSE_DEVICE_AFTER_FRAMES";
 
 /// The app.
 pub struct DrapeApp {
@@ -40,12 +73,29 @@ pub struct DrapeApp {
     presets: Vec<PathBuf>,
     last_frame: Instant,
     fps: f32,
+    /// Notices a lost GPU device.
+    watch: DeviceWatch,
+    /// Frames drawn so far.
+    frames: u64,
+    /// From [`LOSE_DEVICE_VARIABLE`].
+    lose_device_after: Option<u64>,
+    /// The window was asked to close after a device loss.
+    closing: bool,
 }
 
 impl DrapeApp {
-    fn new(cc: &eframe::CreationContext<'_>, session: Session) -> Result<Self, Box<dyn std::error::Error + Send + Sync>> {
+    fn new(
+        cc: &eframe::CreationContext<'_>,
+        session: Session,
+        watch: DeviceWatch,
+    ) -> Result<Self, Box<dyn std::error::Error + Send + Sync>> {
         let state = cc.wgpu_render_state.as_ref().ok_or("Drape needs the wgpu renderer, which could not start")?;
+        watch.arm(&state.device);
         Ok(DrapeApp {
+            watch,
+            frames: 0,
+            closing: false,
+            lose_device_after: std::env::var(LOSE_DEVICE_VARIABLE).ok().and_then(|v| v.parse().ok()),
             session,
             viewport: Viewport::new(state),
             drag: input::Drag::default(),
@@ -65,6 +115,9 @@ impl eframe::App for DrapeApp {
             self.fps = 0.9 * self.fps + 0.1 / real_dt as f32;
         }
         let ctx = ui.ctx().clone();
+        if self.device_lost(&ctx, frame) {
+            return;
+        }
         input::keyboard(&ctx, &mut self.session);
         self.session.advance(real_dt);
         self.session.messages.expire();
@@ -88,6 +141,28 @@ impl eframe::App for DrapeApp {
             overlays(ui, rect, &mut self.session);
         });
         ctx.request_repaint();
+    }
+}
+
+impl DrapeApp {
+    /// True (and the window asked to close, the reason kept for [`run`] to report) once the GPU
+    /// device is lost: nothing can be drawn any more, and drawing on a dead device must not
+    /// be attempted.
+    fn device_lost(&mut self, ctx: &egui::Context, frame: &eframe::Frame) -> bool {
+        self.frames += 1;
+        if self.lose_device_after.is_some_and(|n| self.frames > n)
+            && let Some(state) = frame.wgpu_render_state()
+        {
+            self.lose_device_after = None;
+            state.device.destroy();
+        }
+        let Some(reason) = self.watch.check() else { return false };
+        if !self.closing {
+            self.closing = true;
+            eprintln!("drape: the GPU device was lost ({reason}); closing the window");
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        }
+        true
     }
 }
 

@@ -41,7 +41,7 @@ pub fn render(args: &RenderArgs, verbosity: Verbosity) -> Result<Summary> {
     timeline.note_adjusted(scene.solver.dt, args.time.fps, verbosity);
     let outcome = driver::drive(&mut sim, &timeline, verbosity, |sim, frame| {
         renderer.draw(&gpu.device, &gpu.queue, &target, sim, &view, &Overlay::default());
-        let png = encode_png(&target.read(&gpu.device, &gpu.queue))?;
+        let png = encode_png(&target.read(&gpu.device, &gpu.queue)?)?;
         atomic::write(&args.out.join(format!("frame_{frame:05}.png")), |w| w.write_all(&png))
     })?;
     if let Some(video) = &args.video {
