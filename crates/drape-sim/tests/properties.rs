@@ -19,6 +19,7 @@ struct Case {
     sphere: Vec3,
     plane: Plane,
     pins: u8,
+    tethers: bool,
 }
 
 fn cases() -> impl Strategy<Value = Case> {
@@ -32,8 +33,9 @@ fn cases() -> impl Strategy<Value = Case> {
         (-0.5f32..0.5, 0.2f32..1.2, -0.5f32..0.5),
         prop_oneof![Just(Plane::Xy), Just(Plane::Xz)],
         0u8..3,
+        any::<bool>(),
     )
-        .prop_map(|(n, mass, log_k, damping, dt, wind, (sx, sy, sz), plane, pins)| Case {
+        .prop_map(|(n, mass, log_k, damping, dt, wind, (sx, sy, sz), plane, pins, tethers)| Case {
             n,
             mass,
             stiffness: 10f32.powf(log_k),
@@ -43,6 +45,7 @@ fn cases() -> impl Strategy<Value = Case> {
             sphere: Vec3::new(sx, sy, sz),
             plane,
             pins,
+            tethers,
         })
 }
 
@@ -56,6 +59,7 @@ fn build(case: &Case, kind: IntegratorKind) -> Simulation {
     sim.control.wind.enabled = case.wind > 0.0;
     sim.control.wind.speed = case.wind;
     sim.params.substeps = if kind == IntegratorKind::Xpbd { 8 } else { 1 };
+    sim.params.tethers = case.tethers;
     sim
 }
 
@@ -145,6 +149,7 @@ fn adaptive_euler_is_stable_on_a_stiff_random_case() {
         sphere: Vec3::new(0.0, 0.6, 0.0),
         plane: Plane::Xz,
         pins: 2,
+        tethers: false,
     };
     let mut sim = build(&case, IntegratorKind::AdaptiveEuler);
     let _ = safe_substeps(&sim, case.dt);

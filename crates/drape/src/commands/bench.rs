@@ -125,8 +125,6 @@ pub fn setup(n: u64, kind: IntegratorKind, substeps: Option<u32>) -> Result<(Sim
         }
     });
     sim.params.max_substeps = 100_000;
-    // XPBD's benchmark setting: tethers to the two pins (the material stretches about 1 %).
-    sim.params.tethers = kind == IntegratorKind::Xpbd;
     Ok((sim, dt))
 }
 
