@@ -8,8 +8,14 @@
 
 use glam::Vec3;
 
+use rayon::prelude::*;
+
 use crate::model::{Model, Topology};
+use crate::parallel;
 use crate::spring::SpringKind;
+
+/// Most families a grid can have: six offsets, three kinds.
+pub const MAX_FAMILIES: usize = 18;
 
 /// The families of a grid's springs.
 #[derive(Clone, Debug, Default)]
@@ -20,6 +26,11 @@ pub struct GridFamilies {
     pub rows: usize,
     /// One entry per (kind, offset) present.
     pub families: Vec<Family>,
+    /// Runs of consecutive families with the same row offset dr: those of one group follow
+    /// the same class rule, so one parallel pass over rows handles all of them (fewer
+    /// fork-joins per sweep) while the families keep their order (which a Gauss-Seidel
+    /// sweep's result depends on).
+    pub groups: Vec<(usize, Vec<usize>)>,
 }
 
 /// Springs (r, c) – (r + dr, c + dc) for every r, c where both ends exist.
@@ -86,7 +97,14 @@ impl GridFamilies {
             counts[f] += 1;
         }
         let complete = families.iter().zip(&counts).all(|(f, &count)| count == f.row_count(rows) * (columns - f.dc.unsigned_abs()));
-        complete.then_some(GridFamilies { columns, rows, families })
+        let mut groups: Vec<(usize, Vec<usize>)> = Vec::new();
+        for (f, family) in families.iter().enumerate() {
+            match groups.last_mut() {
+                Some((dr, members)) if *dr == family.dr => members.push(f),
+                _ => groups.push((family.dr, vec![f])),
+            }
+        }
+        (complete && families.len() <= MAX_FAMILIES).then_some(GridFamilies { columns, rows, families, groups })
     }
 }
 
@@ -102,21 +120,28 @@ pub struct Soa {
 }
 
 impl Soa {
-    /// Copies `v` in (reusing the allocation).
+    /// Copies `v` in (reusing the allocation; in parallel for large inputs).
     pub fn load(&mut self, v: &[Vec3]) {
-        self.x.clear();
-        self.y.clear();
-        self.z.clear();
-        self.x.extend(v.iter().map(|p| p.x));
-        self.y.extend(v.iter().map(|p| p.y));
-        self.z.extend(v.iter().map(|p| p.z));
+        for c in [&mut self.x, &mut self.y, &mut self.z] {
+            c.resize(v.len(), 0.0);
+        }
+        let (x, y, z) = (&mut self.x[..], &mut self.y[..], &mut self.z[..]);
+        let copy = |start: usize, (x, y, z): (&mut [f32], &mut [f32], &mut [f32])| {
+            for (k, p) in v[start..start + x.len()].iter().enumerate() {
+                (x[k], y[k], z[k]) = (p.x, p.y, p.z);
+            }
+        };
+        if v.len() < parallel::PARALLEL_MIN_ITEMS {
+            copy(0, (x, y, z));
+        } else {
+            let chunks = x.par_chunks_mut(parallel::CHUNK).zip(y.par_chunks_mut(parallel::CHUNK)).zip(z.par_chunks_mut(parallel::CHUNK));
+            chunks.enumerate().for_each(|(c, ((x, y), z))| copy(c * parallel::CHUNK, (x, y, z)));
+        }
     }
 
-    /// Copies out into `v`.
+    /// Copies out into `v` (in parallel for large inputs).
     pub fn store(&self, v: &mut [Vec3]) {
-        for (i, p) in v.iter_mut().enumerate() {
-            *p = Vec3::new(self.x[i], self.y[i], self.z[i]);
-        }
+        parallel::for_each_mut(v, |i, p| *p = Vec3::new(self.x[i], self.y[i], self.z[i]));
     }
 
     /// `n` zero vectors (reusing the allocation).

@@ -17,6 +17,7 @@ use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 use crate::model::{Model, Topology};
 use crate::spring::SpringKind;
@@ -34,7 +35,12 @@ pub struct Tethers {
     pub anchor: Vec<u32>,
     /// Longest allowed distance, m.
     pub length: Vec<f32>,
+    /// Where parallel tasks start: about every [`TASK`] tethers, never inside one particle's.
+    starts: Vec<usize>,
 }
+
+/// Tethers per parallel task.
+const TASK: usize = 4096;
 
 impl Tethers {
     /// Builds the tethers of `model` (with its fixed flags set) whose rest shape is `rest`.
@@ -65,10 +71,17 @@ impl Tethers {
             t.2 = t.2.max(now[t.0 as usize].distance(now[t.1 as usize]));
         }
         tethers.sort_by_key(|t| (t.0, t.1));
+        let mut starts = vec![0];
+        for t in 1..tethers.len() {
+            if t - starts[starts.len() - 1] >= TASK && tethers[t].0 != tethers[t - 1].0 {
+                starts.push(t);
+            }
+        }
         Tethers {
             particle: tethers.iter().map(|t| t.0).collect(),
             anchor: tethers.iter().map(|t| t.1).collect(),
             length: tethers.iter().map(|t| t.2).collect(),
+            starts,
         }
     }
 
@@ -84,16 +97,48 @@ impl Tethers {
 
     /// Projects every tether once: a particle further than L from its anchor is moved onto the
     /// sphere of radius L around it (the anchor is fixed, so only the particle moves).
+    /// Tasks own whole particles and anchors are fixed (never moved here), so the tasks run
+    /// in parallel for large cloths with the same result.
     pub fn project(&self, x: &mut [Vec3]) {
-        for t in 0..self.len() {
-            let (i, a) = (self.particle[t] as usize, self.anchor[t] as usize);
-            let d = x[i] - x[a];
-            let length_squared = d.length_squared();
-            let limit = self.length[t];
-            if length_squared > limit * limit {
-                x[i] = x[a] + d * (limit / length_squared.sqrt());
+        let shared = SharedPositions(x.as_mut_ptr());
+        let n = x.len();
+        let task = |k: usize| {
+            let end = self.starts.get(k + 1).copied().unwrap_or(self.len());
+            for t in self.starts[k]..end {
+                let (i, a) = (self.particle[t] as usize, self.anchor[t] as usize);
+                assert!(i < n && a < n);
+                // SAFETY: in bounds (checked); particle i is this task's alone and anchor a is
+                // fixed, so no task writes it.
+                let (xi, xa) = unsafe { (&mut *shared.at(i), *shared.at(a)) };
+                let d = *xi - xa;
+                let length_squared = d.length_squared();
+                let limit = self.length[t];
+                if length_squared > limit * limit {
+                    *xi = xa + d * (limit / length_squared.sqrt());
+                }
             }
+        };
+        if self.starts.len() < 2 {
+            (0..self.starts.len()).for_each(task);
+        } else {
+            (0..self.starts.len()).into_par_iter().for_each(task);
         }
+    }
+}
+
+/// The positions, shared by the tasks of one projection.
+#[derive(Clone, Copy)]
+struct SharedPositions(*mut Vec3);
+// SAFETY: tasks write disjoint particles (see `Tethers::project`).
+unsafe impl Send for SharedPositions {}
+unsafe impl Sync for SharedPositions {}
+
+impl SharedPositions {
+    /// # Safety
+    /// `i` must be in bounds.
+    unsafe fn at(self, i: usize) -> *mut Vec3 {
+        // SAFETY: the caller's contract.
+        unsafe { self.0.add(i) }
     }
 }
 
@@ -226,7 +271,7 @@ mod tests {
 
     #[test]
     fn projection_pulls_only_overstretched_particles_back() {
-        let tethers = Tethers { particle: vec![1, 2], anchor: vec![0, 0], length: vec![1.0, 1.0] };
+        let tethers = Tethers { particle: vec![1, 2], anchor: vec![0, 0], length: vec![1.0, 1.0], starts: vec![0] };
         let mut x = vec![Vec3::ZERO, Vec3::new(3.0, 0.0, 0.0), Vec3::new(0.0, 0.5, 0.0)];
         tethers.project(&mut x);
         assert!((x[1] - Vec3::X).length() < 1e-6);

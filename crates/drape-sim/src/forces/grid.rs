@@ -11,7 +11,7 @@
 use glam::Vec3;
 
 use super::spring::spring_force_scale;
-use crate::grid_families::{GridFamilies, SharedSoa, Soa, for_class_rows};
+use crate::grid_families::{GridFamilies, MAX_FAMILIES, SharedSoa, Soa, for_class_rows};
 use crate::model::Model;
 
 /// Fewest springs in a class before its rows are summed in parallel.
@@ -46,32 +46,45 @@ impl GridForces {
         self.sum.zero(x.len());
         let (columns, rows) = (self.grid.columns, self.grid.rows);
         let sum = SharedSoa::new(&mut self.sum);
-        for (family, on_first) in self.grid.families.iter().zip(&mut self.on_first) {
-            let m = model.materials.get(family.kind);
-            let offset = family.offset(columns);
-            let out = SharedSoa::new(on_first);
-            let (xs, vs, rest) = (&self.x, &self.v, &family.rest[..]);
+        let (xs, vs) = (&self.x, &self.v);
+        // Each family's own output, shared by the tasks (which write disjoint rows of it).
+        let outputs: [Option<SharedSoa>; MAX_FAMILIES] = std::array::from_fn(|f| self.on_first.get_mut(f).map(SharedSoa::new));
+        for (dr, members) in &self.grid.groups {
+            let dr = *dr;
+            let row_count = rows - dr.min(rows);
+            let classes = if dr == 0 { 1 } else { 2 };
             let row = |r: usize| {
-                let (a0, len) = family.row_span(r, columns);
-                // SAFETY: row r's span of the family's own output is this task's alone; the
-                // class rule keeps the rows of first and second particles of concurrent tasks
-                // apart (dr = 0: one row per task; dr > 0: rows r and r + dr, and r + dr is in
-                // the other class).
-                unsafe {
-                    let mut f = out.range(a0, len);
-                    row_forces(&mut f, xs, vs, &rest[a0..a0 + len], a0, a0 + offset, m.stiffness, m.damping);
-                    for (s, f) in sum.range(a0, len).into_iter().zip(&f) {
-                        s.iter_mut().zip(f.iter()).for_each(|(s, f)| *s += f);
-                    }
-                    for (s, f) in sum.range(a0 + offset, len).into_iter().zip(&f) {
-                        s.iter_mut().zip(f.iter()).for_each(|(s, f)| *s -= f);
+                for &f in members {
+                    let family = &self.grid.families[f];
+                    let m = model.materials.get(family.kind);
+                    let (a0, len) = family.row_span(r, columns);
+                    let offset = family.offset(columns);
+                    let springs = RowSprings::new(xs, vs, &family.rest[a0..a0 + len], a0, a0 + offset, m.stiffness, m.damping);
+                    // SAFETY: row r's span of the family's own output is this task's alone; the
+                    // class rule keeps the rows of first and second particles of concurrent
+                    // tasks apart (dr = 0: one row per task; dr > 0: rows r and r + dr, and
+                    // r + dr is in the other class).
+                    unsafe {
+                        if dr > 0 {
+                            // The two runs lie in different rows: one pass forces and sums them.
+                            springs.add_into(sum.range(a0, len), sum.range(a0 + offset, len));
+                        } else {
+                            // The runs overlap (b = a + dc): forces first, then two sums.
+                            let mut f = outputs[f].expect("one output per family").range(a0, len);
+                            springs.write(&mut f);
+                            for (s, f) in sum.range(a0, len).into_iter().zip(&f) {
+                                s.iter_mut().zip(f.iter()).for_each(|(s, f)| *s += f);
+                            }
+                            for (s, f) in sum.range(a0 + offset, len).into_iter().zip(&f) {
+                                s.iter_mut().zip(f.iter()).for_each(|(s, f)| *s -= f);
+                            }
+                        }
                     }
                 }
             };
-            let classes = if family.dr == 0 { 1 } else { 2 };
             for class in 0..classes {
-                let springs = family.row_count(rows) * columns / classes;
-                for_class_rows(family.row_count(rows), family.dr, class, springs, PARALLEL_CLASS, row);
+                let springs = members.len() * row_count * columns / classes;
+                for_class_rows(row_count, dr, class, springs, PARALLEL_CLASS, row);
             }
         }
     }
@@ -83,22 +96,58 @@ impl GridForces {
     }
 }
 
-/// Forces of the springs a0 + i → b0 + i, i < len, on their first particles.
-#[allow(clippy::too_many_arguments)]
-fn row_forces([fx, fy, fz]: &mut [&mut [f32]; 3], x: &Soa, v: &Soa, rest: &[f32], a0: usize, b0: usize, ks: f32, kd: f32) {
-    let len = rest.len();
-    let (fx, fy, fz) = (&mut fx[..len], &mut fy[..len], &mut fz[..len]);
-    let (ax, ay, az) = (&x.x[a0..a0 + len], &x.y[a0..a0 + len], &x.z[a0..a0 + len]);
-    let (bx, by, bz) = (&x.x[b0..b0 + len], &x.y[b0..b0 + len], &x.z[b0..b0 + len]);
-    let (ux, uy, uz) = (&v.x[a0..a0 + len], &v.y[a0..a0 + len], &v.z[a0..a0 + len]);
-    let (wx, wy, wz) = (&v.x[b0..b0 + len], &v.y[b0..b0 + len], &v.z[b0..b0 + len]);
-    for i in 0..len {
-        let d = [bx[i] - ax[i], by[i] - ay[i], bz[i] - az[i]];
-        let dv = [wx[i] - ux[i], wy[i] - uy[i], wz[i] - uz[i]];
-        let t = spring_force_scale(d, dv, rest[i], ks, kd);
-        fx[i] = d[0] * t;
-        fy[i] = d[1] * t;
-        fz[i] = d[2] * t;
+/// The springs a0 + i → b0 + i, i < len, of one row: what their forces are computed from.
+struct RowSprings<'a> {
+    a: [&'a [f32]; 3],
+    b: [&'a [f32]; 3],
+    va: [&'a [f32]; 3],
+    vb: [&'a [f32]; 3],
+    rest: &'a [f32],
+    ks: f32,
+    kd: f32,
+}
+
+impl<'a> RowSprings<'a> {
+    #[allow(clippy::too_many_arguments)]
+    fn new(x: &'a Soa, v: &'a Soa, rest: &'a [f32], a0: usize, b0: usize, ks: f32, kd: f32) -> Self {
+        let len = rest.len();
+        let run = |s: &'a Soa, start: usize| [&s.x[start..start + len], &s.y[start..start + len], &s.z[start..start + len]];
+        RowSprings { a: run(x, a0), b: run(x, b0), va: run(v, a0), vb: run(v, b0), rest, ks, kd }
+    }
+
+    /// Force of spring i on its first particle ([`spring_force_scale`]).
+    #[inline(always)]
+    fn force(&self, i: usize) -> [f32; 3] {
+        let d = [self.b[0][i] - self.a[0][i], self.b[1][i] - self.a[1][i], self.b[2][i] - self.a[2][i]];
+        let dv = [self.vb[0][i] - self.va[0][i], self.vb[1][i] - self.va[1][i], self.vb[2][i] - self.va[2][i]];
+        let t = spring_force_scale(d, dv, self.rest[i], self.ks, self.kd);
+        [d[0] * t, d[1] * t, d[2] * t]
+    }
+
+    /// Writes each spring's force on its first particle into `f`.
+    fn write(&self, f: &mut [&mut [f32]; 3]) {
+        let len = self.rest.len();
+        let [fx, fy, fz] = f;
+        let (fx, fy, fz) = (&mut fx[..len], &mut fy[..len], &mut fz[..len]);
+        for i in 0..len {
+            [fx[i], fy[i], fz[i]] = self.force(i);
+        }
+    }
+
+    /// Adds each spring's force to its first particle's sum and subtracts it from its second's
+    /// (the two runs must not overlap).
+    fn add_into(&self, [ax, ay, az]: [&mut [f32]; 3], [bx, by, bz]: [&mut [f32]; 3]) {
+        let len = self.rest.len();
+        let (ax, ay, az, bx, by, bz) = (&mut ax[..len], &mut ay[..len], &mut az[..len], &mut bx[..len], &mut by[..len], &mut bz[..len]);
+        for i in 0..len {
+            let f = self.force(i);
+            ax[i] += f[0];
+            ay[i] += f[1];
+            az[i] += f[2];
+            bx[i] -= f[0];
+            by[i] -= f[1];
+            bz[i] -= f[2];
+        }
     }
 }
 

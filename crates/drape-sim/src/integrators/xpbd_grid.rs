@@ -15,7 +15,7 @@
 use glam::Vec3;
 
 use super::xpbd::constraint_delta;
-use crate::grid_families::{GridFamilies, SharedSoa, Soa, for_class_rows, raw_slice};
+use crate::grid_families::{GridFamilies, MAX_FAMILIES, SharedSoa, Soa, for_class_rows, raw_slice};
 use crate::model::Model;
 use crate::spring::Materials;
 
@@ -62,30 +62,43 @@ impl GridSweep {
         self.x.load(x);
     }
 
-    /// One Gauss-Seidel sweep over every spring, family by family, class by class.
+    /// One Gauss-Seidel sweep over every spring, group by group of families
+    /// ([`GridFamilies::groups`]): along rows each row on its own (both column classes),
+    /// otherwise in two row classes, every class one parallel pass over its rows.
     pub(super) fn sweep(&mut self, materials: &Materials, h: f32) {
-        let (columns, rows) = (self.grid.columns, self.grid.rows);
-        let x = SharedSoa::new(&mut self.x);
-        let ctx = Context { previous: &self.previous, inv_mass: &self.inv_mass, columns };
-        for (family, lambda) in self.grid.families.iter().zip(&mut self.lambda) {
-            let m = materials.get(family.kind);
-            let (k, c) = (m.stiffness * h * h, m.damping * h);
-            let lambda = lambda.as_mut_ptr() as usize;
-            let (dr, dc, rest, offset) = (family.dr, family.dc, &family.rest[..], family.offset(columns));
-            for class in 0..2 {
-                let row_count = family.row_count(rows);
-                let springs = row_count * columns / 2;
+        let GridSweep { grid, lambda, x, previous, inv_mass } = self;
+        let (columns, rows) = (grid.columns, grid.rows);
+        let x = SharedSoa::new(x);
+        let ctx = Context { previous, inv_mass, columns };
+        // Each family's λ as an address (shared by the tasks, which write disjoint parts).
+        let mut lambdas = [0usize; MAX_FAMILIES];
+        for (address, lambda) in lambdas.iter_mut().zip(lambda.iter_mut()) {
+            *address = lambda.as_mut_ptr() as usize;
+        }
+        for (dr, members) in &grid.groups {
+            let dr = *dr;
+            let row_count = rows - dr.min(rows);
+            let classes = if dr == 0 { 1 } else { 2 };
+            for class in 0..classes {
+                let springs = members.len() * row_count * columns / classes;
                 let run = |r: usize| {
-                    let lambda = lambda as *mut f32;
-                    // SAFETY: within a class, the rows' springs touch pairwise disjoint
-                    // particles (see the module documentation), and each spring's λ and rest
-                    // are indexed by its own first particle.
-                    unsafe {
-                        if dr == 0 {
-                            ctx.row_pairs(x, rest, lambda, r, dc as usize, class, k, c);
-                        } else {
-                            let (a0, m) = family.row_span(r, columns);
-                            ctx.row_to_row(x, rest, lambda, a0, a0 + offset, m, k, c);
+                    for &f in members {
+                        let family = &grid.families[f];
+                        let m = materials.get(family.kind);
+                        let (k, c) = (m.stiffness * h * h, m.damping * h);
+                        let (lambda, rest) = (lambdas[f] as *mut f32, &family.rest[..]);
+                        // SAFETY: within a class, the rows' springs touch pairwise disjoint
+                        // particles (see the module documentation), and each spring's λ and
+                        // rest are indexed by its own first particle.
+                        unsafe {
+                            if dr == 0 {
+                                for column_class in 0..2 {
+                                    ctx.row_pairs(x, rest, lambda, r, family.dc as usize, column_class, k, c);
+                                }
+                            } else {
+                                let (a0, len) = family.row_span(r, columns);
+                                ctx.row_to_row(x, rest, lambda, a0, a0 + family.offset(columns), len, k, c);
+                            }
                         }
                     }
                 };
