@@ -20,6 +20,7 @@ use crate::control::{Control, Grab};
 use crate::forces::{self, ForceBuffers, ForceSet};
 use crate::model::{Model, Topology};
 use crate::parallel;
+use crate::spring::SpringKind;
 use crate::state::State;
 
 /// XPBD with `substeps` substeps per step and `iterations` coloured Gauss-Seidel sweeps per
@@ -41,7 +42,14 @@ pub struct Xpbd {
     grid_key: Option<(usize, usize, Topology)>,
     /// Never take the grid path (for comparing the two sweeps).
     generic_only: bool,
+    /// Rest length of the shortest structural spring.
+    shortest_spring: f32,
 }
+
+/// Largest motion of a particle per substep, as a fraction of the shortest spring: measured
+/// on the benchmark cloth, 0.5 keeps the whip of its free corner under 12 % stretch at
+/// N = 128, where 0.7 lets it reach 16 %.
+pub const CFL: f32 = 0.5;
 
 impl Integrator for Xpbd {
     fn kind(&self) -> IntegratorKind {
@@ -49,7 +57,8 @@ impl Integrator for Xpbd {
     }
 
     fn step(&mut self, model: &Model, state: &mut State, control: &Control, params: &IntegrationParameters, dt: f32) -> StepStats {
-        let substeps = params.substeps.max(1);
+        self.refresh(model);
+        let substeps = params.substeps.max(1).max(self.speed_substeps(model, state, dt)).min(params.max_substeps.max(1));
         let iterations = params.iterations.max(1);
         let h = dt / substeps as f32;
         self.prepare(model, h);
@@ -72,13 +81,38 @@ impl Xpbd {
         self.grid.is_some()
     }
 
-    /// Builds this step's constraint records (materials may change between steps).
-    fn prepare(&mut self, model: &Model, h: f32) {
+    /// Substeps that keep every free particle moving less than [`CFL`] of the shortest
+    /// spring's rest length per substep: Gauss-Seidel sweeps repair a stretch only as fast
+    /// as one spring per sweep, so a fast particle — the tip of a swinging cloth cracks like
+    /// a whip — must not outrun its springs within one substep (a CFL condition).
+    fn speed_substeps(&self, model: &Model, state: &State, dt: f32) -> u32 {
+        let shortest = self.shortest_spring;
+        let fastest = state
+            .velocities
+            .iter()
+            .zip(&model.fixed)
+            .filter(|(_, fixed)| !**fixed)
+            .map(|(v, _)| v.length_squared())
+            .fold(0.0f32, f32::max)
+            .sqrt();
+        let needed = fastest * dt / (CFL * shortest);
+        if needed.is_finite() { needed.ceil().min(u32::MAX as f32) as u32 } else { 1 }
+    }
+
+    /// What depends only on the model's layout: the grid sweep and the shortest spring,
+    /// found again when the model is not the one they were found for.
+    fn refresh(&mut self, model: &Model) {
         let key = (model.particle_count(), model.springs.len(), model.topology);
         if self.grid_key != Some(key) {
             self.grid = if self.generic_only { None } else { GridSweep::detect(model) };
+            let structural = model.springs.iter().filter(|s| s.kind == SpringKind::Structural);
+            self.shortest_spring = structural.map(|s| s.rest).fold(f32::INFINITY, f32::min);
             self.grid_key = Some(key);
         }
+    }
+
+    /// Builds this step's constraint records (materials may change between steps).
+    fn prepare(&mut self, model: &Model, h: f32) {
         if self.grid.is_some() {
             return;
         }
