@@ -130,8 +130,10 @@ pub(crate) fn validate(scene: &Scene, checker: &mut Checker) {
         Shape::Grid => {
             checker.positive("cloth.size", c.size.x.min(c.size.y), limits::LENGTH);
             let [columns, rows] = c.resolution;
-            checker.count("cloth.resolution", columns.min(rows), 2, limits::GRID_SIDE);
-            checker.count("cloth.resolution", columns.max(rows), 2, limits::GRID_SIDE);
+            checker.count("cloth.resolution", columns, 2, limits::GRID_SIDE);
+            if rows != columns {
+                checker.count("cloth.resolution", rows, 2, limits::GRID_SIDE);
+            }
             checker.point("cloth.center", c.center, limits::LENGTH);
         }
         Shape::Rope => {
