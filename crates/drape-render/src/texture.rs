@@ -99,12 +99,12 @@ fn hash(x: u32, y: u32) -> u32 {
 #[derive(Debug, thiserror::Error)]
 pub enum TextureError {
     /// The file could not be opened or read.
-    #[error("cannot read texture {path}: {source}")]
+    #[error("cannot read texture {path}: {cause}")]
     Io {
         /// File.
         path: String,
-        /// Cause.
-        source: std::io::Error,
+        /// Cause (named so that error chains do not print it twice).
+        cause: std::io::Error,
     },
     /// Not a PNG or JPEG, or corrupt.
     #[error("cannot decode texture {path}: {message}")]
@@ -129,24 +129,37 @@ pub enum TextureError {
 /// Loads a PNG or JPEG file, refusing images over [`MAX_TEXTURE_SIDE`] before decoding them.
 pub fn load_texture(path: &Path) -> Result<RgbaImage, TextureError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|source| TextureError::Io { path: name.clone(), source })?;
+    let bytes = std::fs::read(path).map_err(|cause| TextureError::Io { path: name.clone(), cause })?;
     decode_texture(&bytes, &name)
+}
+
+/// Checks that the file at `path` is a PNG or JPEG within [`MAX_TEXTURE_SIDE`] by reading
+/// only its header (for `drape check`); returns its size.
+pub fn probe_texture(path: &Path) -> Result<(u32, u32), TextureError> {
+    let name = path.display().to_string();
+    let file = std::fs::File::open(path).map_err(|cause| TextureError::Io { path: name.clone(), cause })?;
+    header(image::ImageReader::new(std::io::BufReader::new(file)), &name)
+}
+
+/// The size in the header of a PNG or JPEG `reader`, refused when not PNG/JPEG or too large.
+fn header<R: std::io::BufRead + std::io::Seek>(reader: image::ImageReader<R>, name: &str) -> Result<(u32, u32), TextureError> {
+    let decode = |e: &dyn std::fmt::Display| TextureError::Decode { path: name.to_string(), message: e.to_string() };
+    let reader = reader.with_guessed_format().map_err(|e| decode(&e))?;
+    match reader.format() {
+        Some(image::ImageFormat::Png | image::ImageFormat::Jpeg) => {}
+        _ => return Err(decode(&"not a PNG or JPEG image")),
+    }
+    let (width, height) = reader.into_dimensions().map_err(|e| decode(&e))?;
+    if width > MAX_TEXTURE_SIDE || height > MAX_TEXTURE_SIDE || width == 0 || height == 0 {
+        return Err(TextureError::TooLarge { path: name.to_string(), width, height });
+    }
+    Ok((width, height))
 }
 
 /// Decodes PNG or JPEG bytes (see [`load_texture`]); `name` appears in errors.
 pub fn decode_texture(bytes: &[u8], name: &str) -> Result<RgbaImage, TextureError> {
     let decode = |e: image::ImageError| TextureError::Decode { path: name.to_string(), message: e.to_string() };
-    let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| TextureError::Decode { path: name.to_string(), message: e.to_string() })?;
-    match reader.format() {
-        Some(image::ImageFormat::Png | image::ImageFormat::Jpeg) => {}
-        _ => return Err(TextureError::Decode { path: name.to_string(), message: "not a PNG or JPEG image".into() }),
-    }
-    let (width, height) = reader.into_dimensions().map_err(decode)?;
-    if width > MAX_TEXTURE_SIDE || height > MAX_TEXTURE_SIDE || width == 0 || height == 0 {
-        return Err(TextureError::TooLarge { path: name.to_string(), width, height });
-    }
+    header(image::ImageReader::new(std::io::Cursor::new(bytes)), name)?;
     let reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| TextureError::Decode { path: name.to_string(), message: e.to_string() })?;

@@ -107,6 +107,27 @@ fn bad_scene_file_gets_file_line_and_key_and_exit_code_2() {
 }
 
 #[test]
+fn check_refuses_an_oversized_or_missing_texture_from_its_header() {
+    let dir = tempfile::tempdir().unwrap();
+    // A PNG whose header claims 50 000 x 50 000 pixels (valid CRC, no pixel data to speak of).
+    let mut png = Vec::new();
+    image::RgbaImage::new(1, 1).write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).unwrap();
+    png[16..20].copy_from_slice(&50_000u32.to_be_bytes());
+    png[20..24].copy_from_slice(&50_000u32.to_be_bytes());
+    let crc = crc32fast::hash(&png[12..29]);
+    png[29..33].copy_from_slice(&crc.to_be_bytes());
+    std::fs::write(dir.path().join("huge.png"), &png).unwrap();
+    for (texture, expected) in [("huge.png", "the limit is 8192 per side"), ("missing.png", "cannot read texture")] {
+        let scene = dir.path().join("scene.toml");
+        std::fs::write(&scene, format!("[view]\ntexture = \"{texture}\"\n")).unwrap();
+        let result = drape(&["check", scene.to_str().unwrap()]);
+        assert_eq!(result.status.code(), Some(2), "{texture}");
+        let err = text(&result.stderr);
+        assert!(err.contains("view.texture") && err.contains(expected), "{texture}: {err}");
+    }
+}
+
+#[test]
 fn check_accepts_every_preset() {
     let mut args = vec!["check".to_string()];
     for entry in std::fs::read_dir(scenes()).unwrap() {

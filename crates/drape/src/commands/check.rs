@@ -10,6 +10,10 @@ pub fn check(scenes: &[PathBuf], verbosity: Verbosity) -> usize {
     for path in scenes {
         let result = drape_scene::SceneFile::load(path).and_then(|file| file.simulation().map(|sim| (file, sim)));
         match result {
+            Ok((file, _)) if let Err(e) = check_texture(&file) => {
+                failed += 1;
+                eprintln!("{}: `view.texture`: {e}", path.display());
+            }
             Ok((file, sim)) => {
                 if verbosity != Verbosity::Quiet {
                     let m = &sim.model;
@@ -35,4 +39,13 @@ pub fn check(scenes: &[PathBuf], verbosity: Verbosity) -> usize {
         }
     }
     failed
+}
+
+/// A texture file named by the scene must be a readable PNG/JPEG within the size limit (only
+/// its header is read).
+fn check_texture(file: &drape_scene::SceneFile) -> Result<(), drape_render::TextureError> {
+    match crate::look::texture_choice(&file.scene.view.texture, &file.base_dir) {
+        crate::look::TextureChoice::File(path) => drape_render::texture::probe_texture(&path).map(|_| ()),
+        crate::look::TextureChoice::Builtin(_) => Ok(()),
+    }
 }
