@@ -46,9 +46,10 @@ pub struct ForceBuffers {
 }
 
 impl ForceBuffers {
-    fn fit(&mut self, model: &Model) {
+    fn fit(&mut self, model: &Model, springs: bool) {
         let key = (model.particle_count(), model.springs.len(), model.topology);
-        if self.grid_key != Some(key) {
+        // Only passes that compute spring forces need the grid layout.
+        if springs && self.grid_key != Some(key) {
             self.grid = grid::GridForces::detect(model);
             self.grid_key = Some(key);
         }
@@ -60,7 +61,7 @@ impl ForceBuffers {
 
 /// Computes the total force on every free particle into `buffers.total`.
 pub fn accumulate(model: &Model, x: &[Vec3], v: &[Vec3], control: &Control, set: ForceSet, buffers: &mut ForceBuffers) {
-    buffers.fit(model);
+    buffers.fit(model, set.springs);
     let grid = match (&mut buffers.grid, set.springs) {
         (Some(grid), true) => {
             grid.compute(model, x, v);

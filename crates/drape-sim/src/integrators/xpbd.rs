@@ -124,8 +124,11 @@ impl Xpbd {
         let n = model.particle_count();
         self.previous.resize(n, Vec3::ZERO);
         self.predicted.resize(n, Vec3::ZERO);
-        self.lambda.resize(model.springs.len(), 0.0);
-        self.lambda.fill(0.0);
+        if self.grid.is_none() {
+            // The grid sweep keeps its own multipliers (cleared in `GridSweep::begin`).
+            self.lambda.resize(model.springs.len(), 0.0);
+            self.lambda.fill(0.0);
+        }
 
         self.predict(model, state, control, h);
         let mut grab_lambda = Vec3::ZERO;
