@@ -6,12 +6,7 @@
 //! contiguous stretches of each row, which the XPBD grid sweep and the grid force pass turn
 //! into straight loops over `f32` slices that the compiler vectorises.
 
-use glam::Vec3;
-
-use rayon::prelude::*;
-
 use crate::model::{Model, Topology};
-use crate::parallel;
 use crate::spring::SpringKind;
 
 /// Most families a grid can have: six offsets, three kinds.
@@ -106,91 +101,6 @@ impl GridFamilies {
         }
         (complete && families.len() <= MAX_FAMILIES).then_some(GridFamilies { columns, rows, families, groups })
     }
-}
-
-/// Three `f32` arrays: x, y and z of one vector per particle.
-#[derive(Clone, Debug, Default)]
-pub struct Soa {
-    /// x components.
-    pub x: Vec<f32>,
-    /// y components.
-    pub y: Vec<f32>,
-    /// z components.
-    pub z: Vec<f32>,
-}
-
-impl Soa {
-    /// Copies `v` in (reusing the allocation; in parallel for large inputs).
-    pub fn load(&mut self, v: &[Vec3]) {
-        for c in [&mut self.x, &mut self.y, &mut self.z] {
-            c.resize(v.len(), 0.0);
-        }
-        let (x, y, z) = (&mut self.x[..], &mut self.y[..], &mut self.z[..]);
-        let copy = |start: usize, (x, y, z): (&mut [f32], &mut [f32], &mut [f32])| {
-            for (k, p) in v[start..start + x.len()].iter().enumerate() {
-                (x[k], y[k], z[k]) = (p.x, p.y, p.z);
-            }
-        };
-        if v.len() < parallel::PARALLEL_MIN_ITEMS {
-            copy(0, (x, y, z));
-        } else {
-            let chunks = x.par_chunks_mut(parallel::CHUNK).zip(y.par_chunks_mut(parallel::CHUNK)).zip(z.par_chunks_mut(parallel::CHUNK));
-            chunks.enumerate().for_each(|(c, ((x, y), z))| copy(c * parallel::CHUNK, (x, y, z)));
-        }
-    }
-
-    /// Copies out into `v` (in parallel for large inputs).
-    pub fn store(&self, v: &mut [Vec3]) {
-        parallel::for_each_mut(v, |i, p| *p = Vec3::new(self.x[i], self.y[i], self.z[i]));
-    }
-
-    /// `n` zero vectors (reusing the allocation).
-    pub fn zero(&mut self, n: usize) {
-        for c in [&mut self.x, &mut self.y, &mut self.z] {
-            c.clear();
-            c.resize(n, 0.0);
-        }
-    }
-
-    /// Vector i.
-    #[inline]
-    pub fn get(&self, i: usize) -> Vec3 {
-        Vec3::new(self.x[i], self.y[i], self.z[i])
-    }
-}
-
-/// Raw pointers to the three arrays of a [`Soa`], for tasks that write disjoint parts of it.
-#[derive(Clone, Copy)]
-pub(crate) struct SharedSoa {
-    x: *mut f32,
-    y: *mut f32,
-    z: *mut f32,
-}
-
-// SAFETY: users guarantee that concurrent tasks touch disjoint index ranges.
-unsafe impl Send for SharedSoa {}
-unsafe impl Sync for SharedSoa {}
-
-impl SharedSoa {
-    pub(crate) fn new(soa: &mut Soa) -> Self {
-        SharedSoa { x: soa.x.as_mut_ptr(), y: soa.y.as_mut_ptr(), z: soa.z.as_mut_ptr() }
-    }
-
-    /// The three component slices of `start..start + len`.
-    ///
-    /// # Safety
-    /// The range must be in bounds and touched by no one else while the slices live.
-    pub(crate) unsafe fn range<'a>(self, start: usize, len: usize) -> [&'a mut [f32]; 3] {
-        // SAFETY: the caller's contract.
-        unsafe { [raw_slice(self.x, start, len), raw_slice(self.y, start, len), raw_slice(self.z, start, len)] }
-    }
-}
-
-/// # Safety
-/// `ptr[start..start + len]` must be in bounds and not aliased for the slice's lifetime.
-pub(crate) unsafe fn raw_slice<'a>(ptr: *mut f32, start: usize, len: usize) -> &'a mut [f32] {
-    // SAFETY: the caller's contract.
-    unsafe { std::slice::from_raw_parts_mut(ptr.add(start), len) }
 }
 
 /// Calls `row(r)` for every r < `rows` with ⌊r / dr⌋ of parity `class` (every row when

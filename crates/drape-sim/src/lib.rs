@@ -41,6 +41,7 @@ pub mod parallel;
 pub mod pick;
 pub mod safety;
 pub mod simulation;
+pub mod soa;
 pub mod solver;
 pub mod spring;
 pub mod state;

@@ -8,6 +8,17 @@ use crate::incidence::Incidence;
 use crate::spring::{Materials, Spring, SpringKind};
 use crate::tethers::Tethers;
 
+/// A model's particle count, spring count and topology ([`Model::layout`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Layout {
+    /// Particles.
+    pub particles: usize,
+    /// Springs.
+    pub springs: usize,
+    /// How the particles were laid out.
+    pub topology: Topology,
+}
+
 /// How the particles were laid out; pin choices are resolved against it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Topology {
@@ -108,6 +119,12 @@ impl Model {
             *w = if self.fixed[i] { 0.0 } else { 1.0 / self.mass[i] };
         }
         self.tethers = Tethers::build(self, rest, now);
+    }
+
+    /// What solvers' layout-dependent data (a grid's spring families, the shortest spring)
+    /// is built for: when it changes, they build it again.
+    pub fn layout(&self) -> Layout {
+        Layout { particles: self.particle_count(), springs: self.springs.len(), topology: self.topology }
     }
 
     /// Long-range attachments of the free particles to the fixed ones.

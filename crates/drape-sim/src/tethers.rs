@@ -17,30 +17,44 @@ use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use glam::Vec3;
-use rayon::prelude::*;
 
 use crate::model::{Model, Topology};
+use crate::soa::Soa;
 use crate::spring::SpringKind;
 
 /// Anchors every particle is tethered to when a cloth has at most this many fixed particles;
 /// with more, each particle is tethered to its nearest one only.
 pub const MAX_ANCHORS_EACH: usize = 4;
 
-/// Tethers sorted by particle, so that particles can be projected in parallel.
+/// Tethers in *slots*: a slot holds at most one tether per particle, stored densely per
+/// particle (an infinite length where a particle has none), so that projecting a slot over a
+/// run of particles is a straight loop over struct-of-arrays positions.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Tethers {
-    /// Free particle of each tether.
-    pub particle: Vec<u32>,
-    /// Fixed particle it hangs from.
-    pub anchor: Vec<u32>,
-    /// Longest allowed distance, m.
-    pub length: Vec<f32>,
-    /// Where parallel tasks start: about every [`TASK`] tethers, never inside one particle's.
-    starts: Vec<usize>,
+    /// The fixed particles that tethers hang from, ascending.
+    pub anchors: Vec<u32>,
+    /// With at most [`MAX_ANCHORS_EACH`] anchors one slot per anchor, otherwise one slot whose
+    /// particles each hang from their nearest anchor.
+    pub slots: Vec<TetherSlot>,
 }
 
-/// Tethers per parallel task.
-const TASK: usize = 4096;
+/// One tether per particle (or none).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TetherSlot {
+    /// Which of [`Tethers::anchors`] the slot's particles hang from.
+    pub anchor: SlotAnchor,
+    /// Longest allowed distance from the anchor per particle, m (infinite where none).
+    pub length: Vec<f32>,
+}
+
+/// The anchor of a slot's particles, as an index into [`Tethers::anchors`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum SlotAnchor {
+    /// The same anchor for every particle.
+    All(u32),
+    /// An anchor per particle.
+    Each(Vec<u32>),
+}
 
 impl Tethers {
     /// Builds the tethers of `model` (with its fixed flags set) whose rest shape is `rest`.
@@ -52,98 +66,102 @@ impl Tethers {
             return Tethers::default();
         }
         let graph = Graph::new(model);
-        let mut tethers: Vec<(u32, u32, f32)> = Vec::new();
-        if anchors.len() <= MAX_ANCHORS_EACH {
-            for &a in &anchors {
+        let n = model.particle_count();
+        let bound = |i: usize, a: u32, geodesic: f32| {
+            let rest_distance = match model.topology {
+                Topology::Grid { .. } => rest[i].distance(rest[a as usize]),
+                _ => geodesic,
+            };
+            let length = rest_distance.max(now[i].distance(now[a as usize]));
+            if model.fixed[i] || !geodesic.is_finite() { f32::INFINITY } else { length }
+        };
+        let slots = if anchors.len() <= MAX_ANCHORS_EACH {
+            let slot = |(k, &a): (usize, &u32)| {
                 let distance = graph.shortest_paths(&[a]).0;
-                tethers.extend(free_particles(model).filter(|&i| distance[i].is_finite()).map(|i| (i as u32, a, distance[i])));
-            }
+                TetherSlot { anchor: SlotAnchor::All(k as u32), length: (0..n).map(|i| bound(i, a, distance[i])).collect() }
+            };
+            anchors.iter().enumerate().map(slot).collect()
         } else {
             let (distance, nearest) = graph.shortest_paths(&anchors);
-            tethers.extend(free_particles(model).filter(|&i| distance[i].is_finite()).map(|i| (i as u32, nearest[i], distance[i])));
-        }
-        if let Topology::Grid { .. } = model.topology {
-            for t in &mut tethers {
-                t.2 = rest[t.0 as usize].distance(rest[t.1 as usize]);
-            }
-        }
-        for t in &mut tethers {
-            t.2 = t.2.max(now[t.0 as usize].distance(now[t.1 as usize]));
-        }
-        tethers.sort_by_key(|t| (t.0, t.1));
-        let mut starts = vec![0];
-        for t in 1..tethers.len() {
-            if t - starts[starts.len() - 1] >= TASK && tethers[t].0 != tethers[t - 1].0 {
-                starts.push(t);
-            }
-        }
-        Tethers {
-            particle: tethers.iter().map(|t| t.0).collect(),
-            anchor: tethers.iter().map(|t| t.1).collect(),
-            length: tethers.iter().map(|t| t.2).collect(),
-            starts,
-        }
+            let length = (0..n).map(|i| if nearest[i] == u32::MAX { f32::INFINITY } else { bound(i, nearest[i], distance[i]) }).collect();
+            let slot_of = |i: usize| anchors.binary_search(&nearest[i]).map_or(0, |k| k as u32);
+            vec![TetherSlot { anchor: SlotAnchor::Each((0..n).map(slot_of).collect()), length }]
+        };
+        Tethers { anchors, slots }
+    }
+
+    /// Every tether as (particle, anchor particle, longest distance), slot by slot.
+    pub fn iter(&self) -> impl Iterator<Item = (u32, u32, f32)> + '_ {
+        self.slots.iter().flat_map(move |slot| {
+            slot.length.iter().enumerate().filter(|(_, l)| l.is_finite()).map(move |(i, &l)| {
+                let k = match &slot.anchor {
+                    SlotAnchor::All(k) => *k,
+                    SlotAnchor::Each(each) => each[i],
+                };
+                (i as u32, self.anchors[k as usize], l)
+            })
+        })
     }
 
     /// Number of tethers.
     pub fn len(&self) -> usize {
-        self.particle.len()
+        self.slots.iter().map(|slot| slot.length.iter().filter(|l| l.is_finite()).count()).sum()
     }
 
     /// True when there are none.
     pub fn is_empty(&self) -> bool {
-        self.particle.is_empty()
+        self.len() == 0
     }
 
-    /// Projects every tether once: a particle further than L from its anchor is moved onto the
-    /// sphere of radius L around it (the anchor is fixed, so only the particle moves).
-    /// Tasks own whole particles and anchors are fixed (never moved here), so the tasks run
-    /// in parallel for large cloths with the same result.
-    pub fn project(&self, x: &mut [Vec3]) {
-        let shared = SharedPositions(x.as_mut_ptr());
-        let n = x.len();
-        let task = |k: usize| {
-            let end = self.starts.get(k + 1).copied().unwrap_or(self.len());
-            for t in self.starts[k]..end {
-                let (i, a) = (self.particle[t] as usize, self.anchor[t] as usize);
-                assert!(i < n && a < n);
-                // SAFETY: in bounds (checked); particle i is this task's alone and anchor a is
-                // fixed, so no task writes it.
-                let (xi, xa) = unsafe { (&mut *shared.at(i), *shared.at(a)) };
-                let d = *xi - xa;
-                let length_squared = d.length_squared();
-                let limit = self.length[t];
-                if length_squared > limit * limit {
-                    *xi = xa + d * (limit / length_squared.sqrt());
+    /// The anchors' positions, in the order of [`Tethers::anchors`], into `out`.
+    pub fn anchor_positions(&self, x: &Soa, out: &mut Vec<Vec3>) {
+        out.clear();
+        out.extend(self.anchors.iter().map(|&a| x.get(a as usize)));
+    }
+
+    /// Projects every tether of particles `start..start + len` once, slot after slot: a
+    /// particle further than L from its anchor is moved onto the sphere of radius L around it
+    /// (anchors are fixed, so only the particle moves). `x` holds those particles' positions;
+    /// `anchors` the anchors' positions ([`Tethers::anchor_positions`]), read, never written,
+    /// so runs of particles may be projected in parallel with the same result.
+    pub fn project_run(&self, x: [&mut [f32]; 3], start: usize, anchors: &[Vec3]) {
+        let [xs, ys, zs] = x;
+        let len = xs.len();
+        for slot in &self.slots {
+            let length = &slot.length[start..start + len];
+            match &slot.anchor {
+                SlotAnchor::All(k) => {
+                    let a = anchors[*k as usize];
+                    project_slot([&mut *xs, &mut *ys, &mut *zs], length, |_| a);
+                }
+                SlotAnchor::Each(each) => {
+                    let each = &each[start..start + len];
+                    project_slot([&mut *xs, &mut *ys, &mut *zs], length, |i| anchors[each[i] as usize]);
                 }
             }
-        };
-        if self.starts.len() < 2 {
-            (0..self.starts.len()).for_each(task);
-        } else {
-            (0..self.starts.len()).into_par_iter().for_each(task);
         }
     }
 }
 
-/// The positions, shared by the tasks of one projection.
-#[derive(Clone, Copy)]
-struct SharedPositions(*mut Vec3);
-// SAFETY: tasks write disjoint particles (see `Tethers::project`).
-unsafe impl Send for SharedPositions {}
-unsafe impl Sync for SharedPositions {}
-
-impl SharedPositions {
-    /// # Safety
-    /// `i` must be in bounds.
-    unsafe fn at(self, i: usize) -> *mut Vec3 {
-        // SAFETY: the caller's contract.
-        unsafe { self.0.add(i) }
+/// |x_i − a_i| ≤ L_i for every i, by moving x_i radially; untouched where already within
+/// (a select, not a multiply by one, so that those positions keep every bit). Branch-free,
+/// so that with one anchor for all the loop vectorises.
+#[inline(always)]
+fn project_slot(x: [&mut [f32]; 3], length: &[f32], anchor: impl Fn(usize) -> Vec3) {
+    let [xs, ys, zs] = x;
+    let m = length.len();
+    let (xs, ys, zs) = (&mut xs[..m], &mut ys[..m], &mut zs[..m]);
+    for i in 0..m {
+        let a = anchor(i);
+        let d = [xs[i] - a.x, ys[i] - a.y, zs[i] - a.z];
+        let length_squared = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let limit = length[i];
+        let over = length_squared > limit * limit;
+        let scale = limit / length_squared.sqrt();
+        xs[i] = if over { a.x + d[0] * scale } else { xs[i] };
+        ys[i] = if over { a.y + d[1] * scale } else { ys[i] };
+        zs[i] = if over { a.z + d[2] * scale } else { zs[i] };
     }
-}
-
-fn free_particles(model: &Model) -> impl Iterator<Item = usize> + '_ {
-    (0..model.particle_count()).filter(|&i| !model.fixed[i])
 }
 
 /// The cloth's in-plane springs (structural and shear) as an adjacency list.
@@ -238,11 +256,12 @@ mod tests {
         let sim = Simulation::new(cloth, &PinSpec::UpperCorners, Vec3::ZERO, IntegratorKind::Xpbd).unwrap();
         let tethers = sim.model.tethers();
         assert_eq!(tethers.len(), 2 * (20 - 2));
+        assert_eq!(tethers.slots.len(), 2, "one slot per pin");
         let x = &sim.state.positions;
-        for t in 0..tethers.len() {
-            let (i, a) = (tethers.particle[t] as usize, tethers.anchor[t] as usize);
+        for (i, a, length) in tethers.iter() {
+            let (i, a) = (i as usize, a as usize);
             assert!(sim.model.fixed[a] && !sim.model.fixed[i]);
-            assert!((tethers.length[t] - x[i].distance(x[a])).abs() < 1e-6);
+            assert!((length - x[i].distance(x[a])).abs() < 1e-6);
         }
     }
 
@@ -253,8 +272,8 @@ mod tests {
         let sim = Simulation::new(rope, &PinSpec::First, Vec3::ZERO, IntegratorKind::Xpbd).unwrap();
         let tethers = sim.model.tethers();
         assert_eq!(tethers.len(), 10);
-        let last = tethers.len() - 1;
-        assert!((tethers.length[last] - 2.0).abs() < 1e-5, "{}", tethers.length[last]);
+        let (_, _, last) = tethers.iter().last().unwrap();
+        assert!((last - 2.0).abs() < 1e-5, "{last}");
     }
 
     #[test]
@@ -263,18 +282,27 @@ mod tests {
         let sim = Simulation::new(cloth, &PinSpec::UpperEdge, Vec3::ZERO, IntegratorKind::Xpbd).unwrap();
         let tethers = sim.model.tethers();
         assert_eq!(tethers.len(), 30);
-        for t in 0..tethers.len() {
+        for (i, a, _) in tethers.iter() {
             // Row-major grid: the nearest upper-edge pin is straight up the column.
-            assert_eq!(tethers.anchor[t] as usize, tethers.particle[t] as usize % 6);
+            assert_eq!(a as usize, i as usize % 6);
         }
     }
 
     #[test]
     fn projection_pulls_only_overstretched_particles_back() {
-        let tethers = Tethers { particle: vec![1, 2], anchor: vec![0, 0], length: vec![1.0, 1.0], starts: vec![0] };
-        let mut x = vec![Vec3::ZERO, Vec3::new(3.0, 0.0, 0.0), Vec3::new(0.0, 0.5, 0.0)];
-        tethers.project(&mut x);
-        assert!((x[1] - Vec3::X).length() < 1e-6);
-        assert_eq!(x[2], Vec3::new(0.0, 0.5, 0.0));
+        let all = TetherSlot { anchor: SlotAnchor::All(0), length: vec![f32::INFINITY, 1.0, 1.0] };
+        let each = TetherSlot { anchor: SlotAnchor::Each(vec![0, 0, 0]), length: vec![f32::INFINITY, 1.0, 1.0] };
+        for slot in [all, each] {
+            let tethers = Tethers { anchors: vec![0], slots: vec![slot] };
+            let mut x = Soa::default();
+            x.load(&[Vec3::ZERO, Vec3::new(3.0, 0.0, 0.0), Vec3::new(0.0, 0.5, 0.0)]);
+            let mut anchors = Vec::new();
+            tethers.anchor_positions(&x, &mut anchors);
+            let Soa { x: xs, y: ys, z: zs } = &mut x;
+            tethers.project_run([&mut xs[1..], &mut ys[1..], &mut zs[1..]], 1, &anchors);
+            assert!((x.get(1) - Vec3::X).length() < 1e-6);
+            assert_eq!(x.get(2), Vec3::new(0.0, 0.5, 0.0));
+            assert_eq!(x.get(0), Vec3::ZERO);
+        }
     }
 }

@@ -11,8 +11,9 @@
 use glam::Vec3;
 
 use super::spring::spring_force_scale;
-use crate::grid_families::{GridFamilies, MAX_FAMILIES, SharedSoa, Soa, for_class_rows};
+use crate::grid_families::{GridFamilies, MAX_FAMILIES, for_class_rows};
 use crate::model::Model;
+use crate::soa::{SharedSoa, Soa};
 
 /// Fewest springs in a class before its rows are summed in parallel.
 const PARALLEL_CLASS: usize = 4096;

@@ -41,17 +41,17 @@ pub struct ForceBuffers {
     pub total: Vec<Vec3>,
     /// The vectorised spring pass, when the model is a regular grid.
     grid: Option<grid::GridForces>,
-    /// What `grid` was detected for: particle count, spring count, topology.
-    grid_key: Option<(usize, usize, crate::model::Topology)>,
+    /// The layout `grid` was detected for ([`Model::layout`]).
+    layout: Option<crate::model::Layout>,
 }
 
 impl ForceBuffers {
     fn fit(&mut self, model: &Model, springs: bool) {
-        let key = (model.particle_count(), model.springs.len(), model.topology);
+        let layout = model.layout();
         // Only passes that compute spring forces need the grid layout.
-        if springs && self.grid_key != Some(key) {
+        if springs && self.layout != Some(layout) {
             self.grid = grid::GridForces::detect(model);
-            self.grid_key = Some(key);
+            self.layout = Some(layout);
         }
         self.spring.resize(model.springs.len(), Vec3::ZERO);
         self.triangle.resize(model.triangles.len(), Vec3::ZERO);

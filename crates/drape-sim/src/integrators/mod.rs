@@ -20,6 +20,7 @@ mod forward_euler;
 mod symplectic_euler;
 mod xpbd;
 mod xpbd_grid;
+mod xpbd_particles;
 
 pub use adaptive_euler::{AdaptiveEuler, explicit_step_bound};
 pub use backward_euler::BackwardEuler;

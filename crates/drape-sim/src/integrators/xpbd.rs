@@ -13,15 +13,17 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::xpbd_grid::GridSweep;
+use super::xpbd_particles::{Acceleration, Finish, Particles};
 use super::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
 use crate::colouring::Colouring;
-use crate::contact;
 use crate::control::{Control, Grab};
 use crate::forces::{self, ForceBuffers, ForceSet};
-use crate::model::{Model, Topology};
+use crate::model::{Layout, Model};
 use crate::parallel;
+use crate::soa::{SharedSoa, Soa};
 use crate::spring::SpringKind;
 use crate::state::State;
+use crate::tethers::Tethers;
 
 /// XPBD with `substeps` substeps per step and `iterations` coloured Gauss-Seidel sweeps per
 /// substep (Macklin, Müller & Chentanez 2016, "XPBD: position-based simulation of compliant
@@ -29,17 +31,15 @@ use crate::state::State;
 #[derive(Debug, Default)]
 pub struct Xpbd {
     buffers: ForceBuffers,
-    /// Positions at the start of the substep.
-    previous: Vec<Vec3>,
-    /// Positions predicted from velocities, before constraints.
-    predicted: Vec<Vec3>,
+    /// The particles as struct-of-arrays during a step.
+    particles: Particles,
     lambda: Vec<f32>,
     /// The springs as this step's constraints, in the model's (colour-sorted) order.
     constraints: Vec<Constraint>,
     /// The vectorised sweep, when the model is a regular grid (see [`GridSweep`]).
     grid: Option<GridSweep>,
-    /// What `grid` was detected for: particle count, spring count, topology.
-    grid_key: Option<(usize, usize, Topology)>,
+    /// The layout `grid` was detected for ([`Model::layout`]).
+    layout: Option<Layout>,
     /// Never take the grid path (for comparing the two sweeps).
     generic_only: bool,
     /// Rest length of the shortest structural spring.
@@ -47,9 +47,9 @@ pub struct Xpbd {
 }
 
 /// Largest motion of a particle per substep, as a fraction of the shortest spring: measured
-/// on the benchmark cloth, 0.5 keeps the whip of its free corner under 12 % stretch at
-/// N = 128, where 0.7 lets it reach 16 %.
-pub const CFL: f32 = 0.5;
+/// on the benchmark cloth, 0.3 keeps the whip of its free corner under 7 % stretch at
+/// N = 256, where 0.5 lets it reach 33 %.
+pub const CFL: f32 = 0.3;
 
 impl Integrator for Xpbd {
     fn kind(&self) -> IntegratorKind {
@@ -62,9 +62,22 @@ impl Integrator for Xpbd {
         let iterations = params.iterations.max(1);
         let h = dt / substeps as f32;
         self.prepare(model, h);
-        for _ in 0..substeps {
-            self.substep(model, state, control, iterations, params.tethers, h);
+        let env = &model.environment;
+        let drag = env.air.density > 0.0 && env.air.drag > 0.0;
+        let gravity = Acceleration::Gravity { g: env.gravity, damping: env.air.damping };
+        let tethers = params.tethers.then(|| model.tethers());
+        self.particles.load(model, state);
+        self.predict(model, state, control, drag, h);
+        for substep in 0..substeps {
+            self.solve(model, control, iterations, tethers, h);
+            let last = substep + 1 == substeps;
+            let next = (!last && !drag).then_some(gravity);
+            self.particles.finish(model, Finish { tethers, h, next });
+            if !last && drag {
+                self.predict(model, state, control, drag, h);
+            }
         }
+        self.particles.store(state);
         StepStats { substeps, iterations: substeps * iterations, residual: 0.0 }
     }
 }
@@ -102,12 +115,12 @@ impl Xpbd {
     /// What depends only on the model's layout: the grid sweep and the shortest spring,
     /// found again when the model is not the one they were found for.
     fn refresh(&mut self, model: &Model) {
-        let key = (model.particle_count(), model.springs.len(), model.topology);
-        if self.grid_key != Some(key) {
+        let layout = model.layout();
+        if self.layout != Some(layout) {
             self.grid = if self.generic_only { None } else { GridSweep::detect(model) };
             let structural = model.springs.iter().filter(|s| s.kind == SpringKind::Structural);
             self.shortest_spring = structural.map(|s| s.rest).fold(f32::INFINITY, f32::min);
-            self.grid_key = Some(key);
+            self.layout = Some(layout);
         }
     }
 
@@ -120,92 +133,46 @@ impl Xpbd {
         parallel::for_each_mut(&mut self.constraints, |s, out| *out = Constraint::new(model, s, h));
     }
 
-    fn substep(&mut self, model: &Model, state: &mut State, control: &Control, iterations: u32, tethers: bool, h: f32) {
-        let n = model.particle_count();
-        self.previous.resize(n, Vec3::ZERO);
-        self.predicted.resize(n, Vec3::ZERO);
-        if self.grid.is_none() {
-            // The grid sweep keeps its own multipliers (cleared in `GridSweep::begin`).
-            self.lambda.resize(model.springs.len(), 0.0);
-            self.lambda.fill(0.0);
+    /// Starts a substep. With aerodynamic drag the external forces depend on the positions
+    /// and velocities, so the state is written out and the forces computed from it first;
+    /// otherwise gravity and air damping are applied directly.
+    fn predict(&mut self, model: &Model, state: &mut State, control: &Control, drag: bool, h: f32) {
+        let env = &model.environment;
+        if drag {
+            self.particles.store(state);
+            forces::accumulate(model, &state.positions, &state.velocities, control, ForceSet::EXTERNAL, &mut self.buffers);
+            self.particles.predict(model, Acceleration::Forces(&self.buffers.total), h);
+        } else {
+            self.particles.predict(model, Acceleration::Gravity { g: env.gravity, damping: env.air.damping }, h);
         }
-
-        self.predict(model, state, control, h);
-        let mut grab_lambda = Vec3::ZERO;
-        if let Some(grid) = &mut self.grid {
-            grid.begin(model, &state.positions, &self.previous);
-        }
-        for iteration in 0..iterations {
-            match &mut self.grid {
-                Some(grid) => {
-                    if iteration > 0 {
-                        grid.reload(&state.positions);
-                    }
-                    grid.sweep(&model.materials, h);
-                    grid.end(&mut state.positions);
-                }
-                None => project_springs(model, &self.constraints, &mut state.positions, &self.previous, &mut self.lambda),
-            }
-            if let Some(grab) = control.grab {
-                project_grab(model, &grab, &mut state.positions, &self.previous, &mut grab_lambda, h);
-            }
-            if tethers {
-                model.tethers().project(&mut state.positions);
-            }
-        }
-        // v = (x − x_prev) / h, written as v_pred + (x − x_pred) / h: the same in exact
-        // arithmetic, but free of the f32 rounding of x_prev + h v at large coordinates,
-        // which otherwise quantises v to ulp(x) / h every substep.
-        let predicted = &self.predicted;
-        let fixed = &model.fixed;
-        let positions = &state.positions;
-        parallel::for_each_mut(&mut state.velocities, |i, v| {
-            if !fixed[i] {
-                *v += (positions[i] - predicted[i]) / h;
-            }
-        });
-        contact::resolve(&model.environment, fixed, &mut state.positions, &mut state.velocities, super::resting_speed(model, h));
     }
 
-    /// v += h f_ext / m; x_prev = x; x += h v; x_pred = x (fixed particles drift with their
-    /// velocity). Without drag the external force is gravity and air damping, applied here
-    /// directly instead of through a force pass.
-    fn predict(&mut self, model: &Model, state: &mut State, control: &Control, h: f32) {
-        let env = &model.environment;
-        let drag = env.air.density > 0.0 && env.air.drag > 0.0;
-        if drag {
-            forces::accumulate(model, &state.positions, &state.velocities, control, ForceSet::EXTERNAL, &mut self.buffers);
+    /// The substep's constraint sweeps, each followed by the grab; tethers between sweeps
+    /// (those after the last sweep are projected by [`Particles::finish`]).
+    fn solve(&mut self, model: &Model, control: &Control, iterations: u32, tethers: Option<&Tethers>, h: f32) {
+        match &mut self.grid {
+            Some(grid) => grid.clear_multipliers(),
+            None => {
+                self.lambda.resize(model.springs.len(), 0.0);
+                self.lambda.fill(0.0);
+            }
         }
-        let force = &self.buffers.total;
-        let (fixed, inv_mass, g, damping) = (&model.fixed, &model.inv_mass, env.gravity, env.air.damping);
-        let one = |i: usize, x: &mut Vec3, v: &mut Vec3, prev: &mut Vec3, pred: &mut Vec3| {
-            if !fixed[i] {
-                *v += if drag { force[i] * (inv_mass[i] * h) } else { (g - damping * *v) * h };
+        let mut grab_lambda = Vec3::ZERO;
+        for iteration in 0..iterations {
+            let p = &mut self.particles;
+            match &mut self.grid {
+                Some(grid) => grid.sweep(&mut p.x, &p.previous, &p.inv_mass, &model.materials, h),
+                None => project_springs(model, &self.constraints, &mut p.x, &p.previous, &mut self.lambda),
             }
-            *prev = *x;
-            *x += *v * h;
-            *pred = *x;
-        };
-        let (x, v) = (&mut state.positions[..], &mut state.velocities[..]);
-        let (prev, pred) = (&mut self.previous[..], &mut self.predicted[..]);
-        if x.len() < parallel::PARALLEL_MIN_ITEMS {
-            for (i, (((x, v), prev), pred)) in x.iter_mut().zip(v).zip(prev).zip(pred).enumerate() {
-                one(i, x, v, prev, pred);
+            if let Some(grab) = control.grab {
+                project_grab(&grab, p, &mut grab_lambda, h);
             }
-        } else {
-            let all = x.par_iter_mut().zip(v).zip(prev).zip(pred).with_min_len(parallel::CHUNK);
-            all.enumerate().for_each(|(i, (((x, v), prev), pred))| one(i, x, v, prev, pred));
+            if let Some(tethers) = tethers.filter(|_| iteration + 1 < iterations) {
+                p.project_tethers(model, tethers);
+            }
         }
     }
 }
-
-/// Raw pointer to the positions, shared by the tasks of one colour.
-#[derive(Clone, Copy)]
-struct SharedPositions(*mut Vec3);
-// SAFETY: only used within one colour, whose springs touch pairwise disjoint particles
-// (Colouring guarantees it for every colour but the overflow colour, which runs serially).
-unsafe impl Send for SharedPositions {}
-unsafe impl Sync for SharedPositions {}
 
 /// Springs per parallel task in a sweep (a projection costs tens of nanoseconds).
 const SWEEP_CHUNK: usize = 1024;
@@ -213,9 +180,11 @@ const SWEEP_CHUNK: usize = 1024;
 const PARALLEL_COLOUR: usize = 4096;
 
 /// One coloured Gauss-Seidel sweep over every spring.
-fn project_springs(model: &Model, constraints: &[Constraint], x: &mut [Vec3], previous: &[Vec3], lambda: &mut [f32]) {
+fn project_springs(model: &Model, constraints: &[Constraint], x: &mut Soa, previous: &Soa, lambda: &mut [f32]) {
     let colouring: &Colouring = model.colouring();
-    let shared = SharedPositions(x.as_mut_ptr());
+    // Shared by the tasks of one colour, whose springs touch pairwise disjoint particles
+    // (Colouring guarantees it for every colour but the overflow colour, which runs serially).
+    let shared = SharedSoa::new(x);
     let lambda_ptr = SharedLambda(lambda.as_mut_ptr());
     for c in 0..colouring.colour_count() {
         // Model::new stores springs sorted by colour: this colour is a contiguous run.
@@ -283,30 +252,34 @@ impl Constraint {
     /// # Safety
     /// No other thread may touch this constraint's particles or its λ (index `s`) meanwhile.
     #[inline(always)]
-    unsafe fn project(&self, x: SharedPositions, previous: &[Vec3], lambda: SharedLambda, s: usize) {
+    unsafe fn project(&self, x: SharedSoa, previous: &Soa, lambda: SharedLambda, s: usize) {
         let (a, b) = (self.a as usize, self.b as usize);
         // SAFETY: a and b are in range (model invariant) and exclusively ours (caller's contract).
-        let (xa, xb, l) = unsafe { (&mut *x.0.add(a), &mut *x.0.add(b), &mut *lambda.0.add(s)) };
-        let d = *xb - *xa;
-        let motion = (*xb - previous[b]) - (*xa - previous[a]);
+        let (xa, xb, l) = unsafe { (x.get(a), x.get(b), &mut *lambda.0.add(s)) };
+        let d = xb - xa;
+        let motion = (xb - previous.get(b)) - (xa - previous.get(a));
         let (delta, scale) = constraint_delta(d.to_array(), motion.to_array(), self.rest, self.k, self.c, self.wa + self.wb, *l);
         *l += delta;
         let step = d * scale;
-        *xa -= step * self.wa;
-        *xb += step * self.wb;
+        // SAFETY: as above.
+        unsafe {
+            x.set(a, xa - step * self.wa);
+            x.set(b, xb + step * self.wb);
+        }
     }
 }
 
 /// Pulls the grabbed particle towards its target: a zero-length spring of stiffness k and
 /// damping c, as a vector XPBD constraint C = x − target.
-fn project_grab(model: &Model, grab: &Grab, x: &mut [Vec3], previous: &[Vec3], lambda: &mut Vec3, h: f32) {
+fn project_grab(grab: &Grab, p: &mut Particles, lambda: &mut Vec3, h: f32) {
     let i = grab.particle as usize;
-    let w = model.inv_mass[i];
+    let w = p.inv_mass[i];
     if w == 0.0 {
         return;
     }
     let (k, c) = (grab.stiffness * h * h, grab.damping * h);
-    let delta = -(k * (x[i] - grab.target) + *lambda + c * (x[i] - previous[i])) / ((k + c) * w + 1.0);
+    let x = p.x.get(i);
+    let delta = -(k * (x - grab.target) + *lambda + c * (x - p.previous.get(i))) / ((k + c) * w + 1.0);
     *lambda += delta;
-    x[i] += delta * w;
+    p.x.set(i, x + delta * w);
 }

@@ -12,25 +12,21 @@
 //! (class by class instead of colour by colour), and it is fixed, so results do not depend
 //! on the thread count.
 
-use glam::Vec3;
-
 use super::xpbd::constraint_delta;
-use crate::grid_families::{GridFamilies, MAX_FAMILIES, SharedSoa, Soa, for_class_rows, raw_slice};
+use crate::grid_families::{GridFamilies, MAX_FAMILIES, for_class_rows};
 use crate::model::Model;
+use crate::soa::{SharedSoa, Soa, raw_slice};
 use crate::spring::Materials;
 
 /// Fewest springs in a class before its rows are projected in parallel.
 const PARALLEL_CLASS: usize = 4096;
 
-/// The grid's springs by family, positions as struct-of-arrays, and XPBD multipliers.
+/// The grid's springs by family and their XPBD multipliers.
 #[derive(Debug, Default)]
 pub(super) struct GridSweep {
     grid: GridFamilies,
     /// XPBD multiplier of each family's spring starting at particle a (indexed by a).
     lambda: Vec<Vec<f32>>,
-    x: Soa,
-    previous: Soa,
-    inv_mass: Vec<f32>,
 }
 
 impl GridSweep {
@@ -38,35 +34,21 @@ impl GridSweep {
     pub(super) fn detect(model: &Model) -> Option<GridSweep> {
         let grid = GridFamilies::detect(model)?;
         let lambda = vec![vec![0.0; model.particle_count()]; grid.families.len()];
-        Some(GridSweep { grid, lambda, ..GridSweep::default() })
+        Some(GridSweep { grid, lambda })
     }
 
-    /// Starts a substep: copies positions and the substep's start positions in, clears λ.
-    pub(super) fn begin(&mut self, model: &Model, x: &[Vec3], previous: &[Vec3]) {
-        self.x.load(x);
-        self.previous.load(previous);
-        self.inv_mass.clear();
-        self.inv_mass.extend_from_slice(&model.inv_mass);
+    /// Starts a substep's sweeps: every multiplier back to zero.
+    pub(super) fn clear_multipliers(&mut self) {
         for lambda in &mut self.lambda {
             lambda.fill(0.0);
         }
     }
 
-    /// Writes the projected positions back.
-    pub(super) fn end(&self, x: &mut [Vec3]) {
-        self.x.store(x);
-    }
-
-    /// Reloads positions changed outside the sweep (by the grab or the tethers).
-    pub(super) fn reload(&mut self, x: &[Vec3]) {
-        self.x.load(x);
-    }
-
     /// One Gauss-Seidel sweep over every spring, group by group of families
     /// ([`GridFamilies::groups`]): along rows each row on its own (both column classes),
     /// otherwise in two row classes, every class one parallel pass over its rows.
-    pub(super) fn sweep(&mut self, materials: &Materials, h: f32) {
-        let GridSweep { grid, lambda, x, previous, inv_mass } = self;
+    pub(super) fn sweep(&mut self, x: &mut Soa, previous: &Soa, inv_mass: &[f32], materials: &Materials, h: f32) {
+        let GridSweep { grid, lambda } = self;
         let (columns, rows) = (grid.columns, grid.rows);
         let x = SharedSoa::new(x);
         let ctx = Context { previous, inv_mass, columns };
