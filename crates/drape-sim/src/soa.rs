@@ -117,3 +117,12 @@ pub(crate) unsafe fn raw_slice<'a>(ptr: *mut f32, start: usize, len: usize) -> &
     // SAFETY: the caller's contract.
     unsafe { std::slice::from_raw_parts_mut(ptr.add(start), len) }
 }
+
+/// `if c { a } else { b }` as a bit blend, with no branch: loops over slices that use it
+/// vectorise. (LLVM turns a plain `if` whose other arm is costly — a division, a square root —
+/// into a branch per element, which no loop vectoriser can handle.) Both arms are evaluated.
+#[inline(always)]
+pub fn select(c: bool, a: f32, b: f32) -> f32 {
+    let mask = (c as u32).wrapping_neg();
+    f32::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
+}

@@ -19,7 +19,7 @@ use std::collections::BinaryHeap;
 use glam::Vec3;
 
 use crate::model::{Model, Topology};
-use crate::soa::Soa;
+use crate::soa::{Soa, select};
 use crate::spring::SpringKind;
 
 /// Anchors every particle is tethered to when a cloth has at most this many fixed particles;
@@ -144,7 +144,7 @@ impl Tethers {
 }
 
 /// |x_i − a_i| ≤ L_i for every i, by moving x_i radially; untouched where already within
-/// (a select, not a multiply by one, so that those positions keep every bit). Branch-free,
+/// (a blend, not a multiply by one, so that those positions keep every bit). Branch-free,
 /// so that with one anchor for all the loop vectorises.
 #[inline(always)]
 fn project_slot(x: [&mut [f32]; 3], length: &[f32], anchor: impl Fn(usize) -> Vec3) {
@@ -158,9 +158,9 @@ fn project_slot(x: [&mut [f32]; 3], length: &[f32], anchor: impl Fn(usize) -> Ve
         let limit = length[i];
         let over = length_squared > limit * limit;
         let scale = limit / length_squared.sqrt();
-        xs[i] = if over { a.x + d[0] * scale } else { xs[i] };
-        ys[i] = if over { a.y + d[1] * scale } else { ys[i] };
-        zs[i] = if over { a.z + d[2] * scale } else { zs[i] };
+        xs[i] = select(over, a.x + d[0] * scale, xs[i]);
+        ys[i] = select(over, a.y + d[1] * scale, ys[i]);
+        zs[i] = select(over, a.z + d[2] * scale, zs[i]);
     }
 }
 

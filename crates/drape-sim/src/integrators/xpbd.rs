@@ -150,18 +150,15 @@ impl Xpbd {
     /// The substep's constraint sweeps, each followed by the grab; tethers between sweeps
     /// (those after the last sweep are projected by [`Particles::finish`]).
     fn solve(&mut self, model: &Model, control: &Control, iterations: u32, tethers: Option<&Tethers>, h: f32) {
-        match &mut self.grid {
-            Some(grid) => grid.clear_multipliers(),
-            None => {
-                self.lambda.resize(model.springs.len(), 0.0);
-                self.lambda.fill(0.0);
-            }
+        if self.grid.is_none() {
+            self.lambda.resize(model.springs.len(), 0.0);
+            self.lambda.fill(0.0);
         }
         let mut grab_lambda = Vec3::ZERO;
         for iteration in 0..iterations {
             let p = &mut self.particles;
             match &mut self.grid {
-                Some(grid) => grid.sweep(&mut p.x, &p.previous, &p.inv_mass, &model.materials, h),
+                Some(grid) => grid.sweep(&mut p.x, &p.previous, &p.inv_mass, &model.materials, h, iteration == 0),
                 None => project_springs(model, &self.constraints, &mut p.x, &p.previous, &mut self.lambda),
             }
             if let Some(grab) = control.grab {
@@ -213,15 +210,21 @@ unsafe impl Sync for SharedLambda {}
 /// defined: for d = x_b − x_a, the motion m = (x_b − x_b,prev) − (x_a − x_a,prev) and
 /// w = w_a + w_b,
 /// Δλ = −(ks h² C + λ + kd h (d/l)·m) / ((ks h² + kd h) w + 1), Δx_a = −w_a (d/l) Δλ,
-/// Δx_b = +w_b (d/l) Δλ. Returns (Δλ, Δλ / l); `k` = ks h², `c` = kd h. Plain scalar code
-/// (no branches) so that loops over it vectorise; a zero-length spring does not move.
+/// Δx_b = +w_b (d/l) Δλ. Returns (Δλ, Δλ / l); `k` = ks h², `c` = kd h.
+///
+/// Δλ / l is computed with one division, numerator and denominator multiplied by l:
+/// Δλ / l = −((k C + λ) l + c d·m) / (((k + c) w + 1) l²) — the division is what bounds the
+/// throughput of a vectorised sweep. Plain scalar code (no branches) so that loops over it
+/// vectorise; a zero-length spring has no direction and is left as it is.
 #[inline(always)]
 pub(super) fn constraint_delta(d: [f32; 3], motion: [f32; 3], rest: f32, k: f32, c: f32, w: f32, lambda: f32) -> (f32, f32) {
-    let length = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    let inv_length = if length > 0.0 { 1.0 / length } else { 0.0 };
-    let relative_motion = (d[0] * motion[0] + d[1] * motion[1] + d[2] * motion[2]) * inv_length;
-    let delta = -(k * (length - rest) + lambda + c * relative_motion) / ((k + c) * w + 1.0);
-    (delta, delta * inv_length)
+    let length_squared = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    let length = length_squared.sqrt();
+    let along_motion = d[0] * motion[0] + d[1] * motion[1] + d[2] * motion[2];
+    let numerator = (k * (length - rest) + lambda) * length + c * along_motion;
+    let scale = -numerator / (((k + c) * w + 1.0) * length_squared);
+    let scale = if length_squared > 0.0 { scale } else { 0.0 };
+    (scale * length, scale)
 }
 
 /// A spring as this step's constraint, with what stays fixed during a step gathered in one

@@ -37,17 +37,22 @@ impl GridSweep {
         Some(GridSweep { grid, lambda })
     }
 
-    /// Starts a substep's sweeps: every multiplier back to zero.
-    pub(super) fn clear_multipliers(&mut self) {
-        for lambda in &mut self.lambda {
-            lambda.fill(0.0);
-        }
-    }
-
     /// One Gauss-Seidel sweep over every spring, group by group of families
     /// ([`GridFamilies::groups`]): along rows each row on its own (both column classes),
     /// otherwise in two row classes, every class one parallel pass over its rows.
-    pub(super) fn sweep(&mut self, x: &mut Soa, previous: &Soa, inv_mass: &[f32], materials: &Materials, h: f32) {
+    ///
+    /// The multipliers start every substep at zero: the substep's `first` sweep reads none
+    /// (and clears none beforehand), it only writes them.
+    pub(super) fn sweep(&mut self, x: &mut Soa, previous: &Soa, inv_mass: &[f32], materials: &Materials, h: f32, first: bool) {
+        if first {
+            self.sweep_as::<true>(x, previous, inv_mass, materials, h);
+        } else {
+            self.sweep_as::<false>(x, previous, inv_mass, materials, h);
+        }
+    }
+
+    /// [`GridSweep::sweep`], compiled once for the first sweep (`FIRST`) and once for later ones.
+    fn sweep_as<const FIRST: bool>(&mut self, x: &mut Soa, previous: &Soa, inv_mass: &[f32], materials: &Materials, h: f32) {
         let GridSweep { grid, lambda } = self;
         let (columns, rows) = (grid.columns, grid.rows);
         let x = SharedSoa::new(x);
@@ -75,11 +80,11 @@ impl GridSweep {
                         unsafe {
                             if dr == 0 {
                                 for column_class in 0..2 {
-                                    ctx.row_pairs(x, rest, lambda, r, family.dc as usize, column_class, k, c);
+                                    ctx.row_pairs::<FIRST>(x, rest, lambda, r, family.dc as usize, column_class, k, c);
                                 }
                             } else {
                                 let (a0, len) = family.row_span(r, columns);
-                                ctx.row_to_row(x, rest, lambda, a0, a0 + family.offset(columns), len, k, c);
+                                ctx.row_to_row::<FIRST>(x, rest, lambda, a0, a0 + family.offset(columns), len, k, c);
                             }
                         }
                     }
@@ -118,7 +123,17 @@ impl Context<'_> {
     /// # Safety
     /// No other thread may touch either run of the positions, or the λ of the first.
     #[allow(clippy::too_many_arguments)]
-    unsafe fn row_to_row(&self, x: SharedSoa, rest: &[f32], lambda: *mut f32, a0: usize, b0: usize, m: usize, k: f32, c: f32) {
+    unsafe fn row_to_row<const FIRST: bool>(
+        &self,
+        x: SharedSoa,
+        rest: &[f32],
+        lambda: *mut f32,
+        a0: usize,
+        b0: usize,
+        m: usize,
+        k: f32,
+        c: f32,
+    ) {
         let p = self.previous;
         // SAFETY: a0..a0 + m lies in row r and b0..b0 + m in row r + dr, both in bounds and
         // disjoint; the caller guarantees no one else touches them.
@@ -134,7 +149,7 @@ impl Context<'_> {
                 lambda: raw_slice(lambda, a0, m),
             }
         };
-        project_lanes(lanes, k, c);
+        project_lanes::<FIRST>(lanes, k, c);
     }
 
     /// Springs (r, c) – (r, c + dc) of one row whose ⌊c / dc⌋ has parity `class`: blocks of
@@ -143,7 +158,17 @@ impl Context<'_> {
     /// # Safety
     /// No other thread may touch row r of the positions or its λ.
     #[allow(clippy::too_many_arguments)]
-    unsafe fn row_pairs(&self, x: SharedSoa, rest: &[f32], lambda: *mut f32, r: usize, dc: usize, class: usize, k: f32, c: f32) {
+    unsafe fn row_pairs<const FIRST: bool>(
+        &self,
+        x: SharedSoa,
+        rest: &[f32],
+        lambda: *mut f32,
+        r: usize,
+        dc: usize,
+        class: usize,
+        k: f32,
+        c: f32,
+    ) {
         let cols = self.columns;
         let row = r * cols;
         // SAFETY: row r is in bounds and the caller's alone.
@@ -154,8 +179,8 @@ impl Context<'_> {
         let (w, rest) = (&self.inv_mass[span.clone()], &rest[span]);
         let row = Row { x: [xs, ys, zs], previous: [px, py, pz], w, rest, lambda: ls };
         match dc {
-            1 => row.project_pairs::<1>(class, k, c),
-            _ => row.project_pairs::<2>(class, k, c),
+            1 => row.project_pairs::<1, FIRST>(class, k, c),
+            _ => row.project_pairs::<2, FIRST>(class, k, c),
         }
     }
 }
@@ -172,7 +197,7 @@ struct Row<'a> {
 impl Row<'_> {
     /// Springs (c, c + DC) with ⌊c / DC⌋ of parity `class`: blocks of 2 DC particles whose
     /// first DC are joined to their last DC, a fixed interleaving the compiler vectorises.
-    fn project_pairs<const DC: usize>(self, class: usize, k: f32, c: f32) {
+    fn project_pairs<const DC: usize, const FIRST: bool>(self, class: usize, k: f32, c: f32) {
         let cols = self.rest.len();
         let Row { x: [xs, ys, zs], previous: [px, py, pz], w, rest, lambda } = self;
         let (xs, ys, zs, lambda) = (&mut xs[..cols], &mut ys[..cols], &mut zs[..cols], &mut lambda[..cols]);
@@ -191,8 +216,9 @@ impl Row<'_> {
                 zj - *pz.get_unchecked(j) - (zi - *pz.get_unchecked(i)),
             ];
             let l = lambda.get_unchecked_mut(i);
-            let (delta, scale) = constraint_delta(d, motion, *rest.get_unchecked(i), k, c, wi + wj, *l);
-            *l += delta;
+            let start = if FIRST { 0.0 } else { *l };
+            let (delta, scale) = constraint_delta(d, motion, *rest.get_unchecked(i), k, c, wi + wj, start);
+            *l = start + delta;
             *xs.get_unchecked_mut(i) = xi - d[0] * scale * wi;
             *ys.get_unchecked_mut(i) = yi - d[1] * scale * wi;
             *zs.get_unchecked_mut(i) = zi - d[2] * scale * wi;
@@ -216,7 +242,7 @@ impl Row<'_> {
 }
 
 /// Projects independent springs a[i] – b[i]: a straight loop the compiler vectorises.
-fn project_lanes(l: Lanes, k: f32, c: f32) {
+fn project_lanes<const FIRST: bool>(l: Lanes, k: f32, c: f32) {
     let m = l.rest.len();
     let Lanes { a: [ax, ay, az], b: [bx, by, bz], previous_a: [pax, pay, paz], previous_b: [pbx, pby, pbz], wa, wb, rest, lambda } = l;
     let (ax, ay, az, bx, by, bz) = (&mut ax[..m], &mut ay[..m], &mut az[..m], &mut bx[..m], &mut by[..m], &mut bz[..m]);
@@ -225,8 +251,9 @@ fn project_lanes(l: Lanes, k: f32, c: f32) {
     for i in 0..m {
         let d = [bx[i] - ax[i], by[i] - ay[i], bz[i] - az[i]];
         let motion = [bx[i] - pbx[i] - (ax[i] - pax[i]), by[i] - pby[i] - (ay[i] - pay[i]), bz[i] - pbz[i] - (az[i] - paz[i])];
-        let (delta, scale) = constraint_delta(d, motion, rest[i], k, c, wa[i] + wb[i], lambda[i]);
-        lambda[i] += delta;
+        let start = if FIRST { 0.0 } else { lambda[i] };
+        let (delta, scale) = constraint_delta(d, motion, rest[i], k, c, wa[i] + wb[i], start);
+        lambda[i] = start + delta;
         ax[i] -= d[0] * scale * wa[i];
         ay[i] -= d[1] * scale * wa[i];
         az[i] -= d[2] * scale * wa[i];

@@ -14,7 +14,7 @@ use rayon::prelude::*;
 use crate::contact;
 use crate::model::Model;
 use crate::parallel;
-use crate::soa::{SharedSoa, Soa};
+use crate::soa::{SharedSoa, Soa, select};
 use crate::state::State;
 use crate::tethers::Tethers;
 
@@ -169,7 +169,7 @@ impl Run<'_> {
         for axis in 0..3 {
             let (x, v, _, pred) = self.axis(axis);
             for i in 0..x.len() {
-                v[i] = if fixed[i] { v[i] } else { v[i] + (x[i] - pred[i]) / h };
+                v[i] = select(fixed[i], v[i], v[i] + (x[i] - pred[i]) / h);
             }
         }
     }
@@ -212,7 +212,7 @@ fn advance([x, v, previous, predicted]: [&mut [f32]; 4], fixed: &[bool], h: f32,
     let m = fixed.len();
     let (x, v, previous, predicted) = (&mut x[..m], &mut v[..m], &mut previous[..m], &mut predicted[..m]);
     for i in 0..m {
-        v[i] = if fixed[i] { v[i] } else { v[i] + dv(i, v[i]) };
+        v[i] = select(fixed[i], v[i], v[i] + dv(i, v[i]));
         (previous[i], x[i]) = (x[i], x[i] + v[i] * h);
         predicted[i] = x[i];
     }

@@ -115,9 +115,10 @@ pub fn setup(n: u64, kind: IntegratorKind, substeps: Option<u32>) -> Result<(Sim
     let dt = 1.0 / 60.0;
     sim.params.substeps = substeps.unwrap_or_else(|| match kind {
         IntegratorKind::BackwardEuler | IntegratorKind::AdaptiveEuler => 1,
-        // With tethers, 5 N / 32 substeps keep the peak stretch under 15 % (measured at
-        // N = 32, 64, 128 and 256).
-        IntegratorKind::Xpbd => (n as u32 * 5).div_ceil(32).max(4),
+        // With tethers and the CFL rule, N / 8 substeps keep the final stretch under 5 % and
+        // the peak under 8 % (measured at N = 32, 64, 128 and 256; 3 N / 32 lets the final
+        // stretch at the pins reach 10 %).
+        IntegratorKind::Xpbd => (n as u32).div_ceil(8).max(4),
         IntegratorKind::ForwardEuler | IntegratorKind::SymplecticEuler => {
             let bound = explicit_step_bound(&sim.model, &sim.control);
             // The same 0.8 of the Gershgorin bound that adaptive Euler uses (0.9 is unstable at N = 64).
