@@ -17,6 +17,71 @@ pub fn in_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     if rayon::current_thread_index().is_some() { f() } else { rayon::join(f, || ()).0 }
 }
 
+/// Runs `count` phases of `parts` parts each, in order: every part of a phase finishes
+/// before any part of the next one starts, and the parts of a phase run concurrently on the
+/// pool's threads — one parallel region for the lot instead of a fork-join per phase (on two
+/// cores a fork-join costs tens of microseconds of thread wake-ups, more than a short phase).
+///
+/// Parts are handed out as numbered tickets (phase × parts + part) in order; a thread waits
+/// only for the parts of earlier phases, all of which already belong to threads that are
+/// running, so the calling thread alone completes every phase if no helper ever starts, and
+/// nothing deadlocks whatever else the pool is doing. Parts of one phase must touch disjoint
+/// data; which thread runs a part never changes its result.
+pub fn phases(count: usize, parts: usize, run: impl Fn(usize, usize) + Sync) {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    let total = count * parts;
+    let helpers = rayon::current_num_threads().min(parts).saturating_sub(1);
+    if helpers == 0 {
+        (0..total).for_each(|t| run(t / parts, t % parts));
+        return;
+    }
+    let (ticket, done, abandoned) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicBool::new(false));
+    // A part that panics abandons the run, so that the others stop waiting for it.
+    struct Abandon<'a>(&'a AtomicBool);
+    impl Drop for Abandon<'_> {
+        fn drop(&mut self) {
+            if std::thread::panicking() {
+                self.0.store(true, Ordering::Release);
+            }
+        }
+    }
+    let participate = || {
+        let _guard = Abandon(&abandoned);
+        loop {
+            let t = ticket.fetch_add(1, Ordering::Relaxed);
+            if t >= total {
+                return;
+            }
+            let ready = t - t % parts;
+            let mut spins = 0u32;
+            while done.load(Ordering::Acquire) < ready {
+                if abandoned.load(Ordering::Acquire) {
+                    return;
+                }
+                if spins < 4096 {
+                    std::hint::spin_loop();
+                    spins += 1;
+                } else {
+                    std::thread::yield_now();
+                }
+            }
+            run(t / parts, t % parts);
+            done.fetch_add(1, Ordering::Release);
+        }
+    };
+    rayon::scope(|s| {
+        for _ in 0..helpers {
+            s.spawn(|_| participate());
+        }
+        participate();
+    });
+}
+
+/// The `part`-th of `parts` nearly equal consecutive pieces of `0..n`.
+pub fn piece(n: usize, part: usize, parts: usize) -> std::ops::Range<usize> {
+    n * part / parts..n * (part + 1) / parts
+}
+
 /// Calls `f(i, &mut out[i])` for every item, in parallel when `out` is large.
 pub fn for_each_mut<T: Send>(out: &mut [T], f: impl Fn(usize, &mut T) + Sync + Send) {
     if out.len() < PARALLEL_MIN_ITEMS {
@@ -60,6 +125,30 @@ pub fn sum(n: usize, partials: &mut Vec<f64>, f: impl Fn(usize) -> f64 + Sync + 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn phases_run_in_order_with_every_part_once() {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        let (count, parts) = (200, 4);
+        let seen: Vec<AtomicUsize> = (0..count * parts).map(|_| AtomicUsize::new(0)).collect();
+        let completed = AtomicUsize::new(0);
+        phases(count, parts, |phase, part| {
+            // Every part of the earlier phases is done, none of the later ones started.
+            let before = completed.load(Ordering::SeqCst);
+            assert!(before >= phase * parts && before < (phase + 1) * parts, "phase {phase}: {before} parts done");
+            seen[phase * parts + part].fetch_add(1, Ordering::SeqCst);
+            completed.fetch_add(1, Ordering::SeqCst);
+        });
+        assert!(seen.iter().all(|s| s.load(Ordering::SeqCst) == 1));
+        let pieces: Vec<usize> = (0..3).flat_map(|p| piece(10, p, 3)).collect();
+        assert_eq!(pieces, (0..10).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn a_panicking_part_stops_the_phases_instead_of_hanging() {
+        let result = std::panic::catch_unwind(|| phases(50, 2, |phase, _| assert!(phase != 10, "part of phase 10 fails")));
+        assert!(result.is_err());
+    }
 
     #[test]
     fn chunked_sum_matches_sequential_order_independent_of_threads() {

@@ -101,6 +101,15 @@ impl SharedSoa {
         unsafe { (*self.x.add(i), *self.y.add(i), *self.z.add(i)) = (v.x, v.y, v.z) }
     }
 
+    /// The three component slices of `start..start + len`, to read.
+    ///
+    /// # Safety
+    /// The range must be in bounds and written by no one while the slices live.
+    pub(crate) unsafe fn read<'a>(self, start: usize, len: usize) -> [&'a [f32]; 3] {
+        // SAFETY: the caller's contract.
+        unsafe { [self.x, self.y, self.z].map(|p| std::slice::from_raw_parts(p.add(start) as *const f32, len)) }
+    }
+
     /// The three component slices of `start..start + len`.
     ///
     /// # Safety

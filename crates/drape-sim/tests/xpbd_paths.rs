@@ -81,3 +81,28 @@ fn a_cloth_given_as_a_mesh_takes_the_generic_sweep_and_stays_deterministic() {
     let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(simulate);
     assert!(one.iter().zip(&two).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)));
 }
+
+#[test]
+fn several_sweeps_with_tethers_and_a_grab_agree_across_sweeps_and_thread_counts() {
+    // Three sweeps per substep (tethers between them), a grab pulling a free corner, a cloth
+    // large enough to run its phases in parallel.
+    let mut sim = hanging(64, 4);
+    sim.params.iterations = 3;
+    sim.control.grab = Some(drape_sim::Grab { particle: 64 * 64 - 1, target: Vec3::new(0.8, 0.5, 0.3), stiffness: 20.0, damping: 0.02 });
+    let pool = |threads: usize| rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let one = pool(1).install(|| run_with(&sim, &mut Xpbd::default(), 30));
+    let two = pool(2).install(|| run_with(&sim, &mut Xpbd::default(), 30));
+    let bits = |s: &drape_sim::State| s.positions.iter().flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+    assert_eq!(bits(&one), bits(&two), "the grid path's result does not depend on the thread count");
+    let generic = pool(2).install(|| run_with(&sim, &mut Xpbd::generic(), 30));
+    let (da, db) = (
+        drape_sim::diagnostics::diagnose(&sim.model, &one.positions, &one.velocities),
+        drape_sim::diagnostics::diagnose(&sim.model, &generic.positions, &generic.velocities),
+    );
+    assert!(da.center_of_mass.distance(db.center_of_mass) < 0.01, "{} vs {}", da.center_of_mass, db.center_of_mass);
+    let corner = |s: &drape_sim::State| s.positions[64 * 64 - 1];
+    assert!(corner(&one).distance(corner(&generic)) < 0.02, "{} vs {}", corner(&one), corner(&generic));
+    // The grab pulled the corner towards its target (it started at (0.5, 1, 0.5)).
+    assert!(corner(&one).distance(Vec3::new(0.8, 0.5, 0.3)) < Vec3::new(0.5, 1.0, 0.5).distance(Vec3::new(0.8, 0.5, 0.3)));
+    assert!(one.positions.iter().all(|p| p.is_finite()));
+}

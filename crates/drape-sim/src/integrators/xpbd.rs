@@ -9,18 +9,19 @@
 //! parallelises without atomics by graph colouring, with no factorisation to redo when
 //! stiffness, pins or the time step change (projective dynamics would need one).
 
-use glam::Vec3;
-use rayon::prelude::*;
+use std::sync::Mutex;
 
-use super::xpbd_grid::GridSweep;
-use super::xpbd_particles::{Acceleration, Finish, Particles};
+use glam::Vec3;
+
+use super::xpbd_grid::{GridSweep, SharedGrid, SweepInputs};
+use super::xpbd_particles::{Acceleration, Finish, Particles, SharedParticles};
 use super::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
 use crate::colouring::Colouring;
 use crate::control::{Control, Grab};
 use crate::forces::{self, ForceBuffers, ForceSet};
 use crate::model::{Layout, Model};
 use crate::parallel;
-use crate::soa::{SharedSoa, Soa};
+use crate::soa::SharedSoa;
 use crate::spring::SpringKind;
 use crate::state::State;
 use crate::tethers::Tethers;
@@ -33,6 +34,8 @@ pub struct Xpbd {
     buffers: ForceBuffers,
     /// The particles as struct-of-arrays during a step.
     particles: Particles,
+    /// The phases of the step being taken ([`parallel::phases`]).
+    phases: Vec<Phase>,
     lambda: Vec<f32>,
     /// The springs as this step's constraints, in the model's (colour-sorted) order.
     constraints: Vec<Constraint>,
@@ -64,22 +67,50 @@ impl Integrator for Xpbd {
         self.prepare(model, h);
         let env = &model.environment;
         let drag = env.air.density > 0.0 && env.air.drag > 0.0;
-        let gravity = Acceleration::Gravity { g: env.gravity, damping: env.air.damping };
-        let tethers = params.tethers.then(|| model.tethers());
+        let plan = Plan { iterations, tethers: params.tethers.then(|| model.tethers()), grab: control.grab, h };
         self.particles.load(model, state);
-        self.predict(model, state, control, drag, h);
-        for substep in 0..substeps {
-            self.solve(model, control, iterations, tethers, h);
-            let last = substep + 1 == substeps;
-            let next = (!last && !drag).then_some(gravity);
-            self.particles.finish(model, Finish { tethers, h, next });
-            if !last && drag {
-                self.predict(model, state, control, drag, h);
+        if drag {
+            // The external forces depend on the positions and velocities: the state is written
+            // out and the forces computed from it before every substep.
+            for _ in 0..substeps {
+                self.particles.store(state);
+                forces::accumulate(model, &state.positions, &state.velocities, control, ForceSet::EXTERNAL, &mut self.buffers);
+                let forces = std::mem::take(&mut self.buffers.total);
+                self.run(model, &plan, 1, Acceleration::Forces(&forces));
+                self.buffers.total = forces;
             }
+        } else {
+            self.run(model, &plan, substeps, Acceleration::Gravity { g: env.gravity, damping: env.air.damping });
         }
         self.particles.store(state);
         StepStats { substeps, iterations: substeps * iterations, residual: 0.0 }
     }
+}
+
+/// What every substep of a step does.
+struct Plan<'a> {
+    iterations: u32,
+    tethers: Option<&'a Tethers>,
+    grab: Option<Grab>,
+    /// Substep length, s.
+    h: f32,
+}
+
+/// One phase of a step ([`parallel::phases`]); parts of a phase touch disjoint particles.
+#[derive(Clone, Copy, Debug)]
+enum Phase {
+    /// Start a substep (the first of a run of substeps; later ones start in `Finish`).
+    Predict,
+    /// One pass of a sweep; `first`: the substep's first sweep (multipliers start at zero).
+    Sweep { pass: usize, first: bool },
+    /// The grab after a sweep, on one particle (part 0).
+    Grab { first: bool },
+    /// Record where the tethers' anchors are (part 0).
+    Anchors,
+    /// Tethers between sweeps.
+    Tethers,
+    /// End a substep; `next`: and start the next one in the same pass.
+    Finish { next: bool },
 }
 
 impl Xpbd {
@@ -133,68 +164,112 @@ impl Xpbd {
         parallel::for_each_mut(&mut self.constraints, |s, out| *out = Constraint::new(model, s, h));
     }
 
-    /// Starts a substep. With aerodynamic drag the external forces depend on the positions
-    /// and velocities, so the state is written out and the forces computed from it first;
-    /// otherwise gravity and air damping are applied directly.
-    fn predict(&mut self, model: &Model, state: &mut State, control: &Control, drag: bool, h: f32) {
-        let env = &model.environment;
-        if drag {
-            self.particles.store(state);
-            forces::accumulate(model, &state.positions, &state.velocities, control, ForceSet::EXTERNAL, &mut self.buffers);
-            self.particles.predict(model, Acceleration::Forces(&self.buffers.total), h);
-        } else {
-            self.particles.predict(model, Acceleration::Gravity { g: env.gravity, damping: env.air.damping }, h);
+    /// The phases of `substeps` substeps (the first starts with `Predict`, later ones inside
+    /// the previous `Finish`): per substep `iterations` sweeps, each followed by the grab,
+    /// tethers between sweeps, then the end of the substep.
+    fn plan(&mut self, model: &Model, plan: &Plan, substeps: u32) {
+        let passes = match &self.grid {
+            Some(grid) => grid.pass_count(),
+            None => model.colouring().colour_count(),
+        };
+        let phases = &mut self.phases;
+        phases.clear();
+        phases.push(Phase::Predict);
+        for substep in 0..substeps {
+            for iteration in 0..plan.iterations {
+                let first = iteration == 0;
+                if plan.tethers.is_some() && !first {
+                    phases.push(Phase::Tethers); // after the previous sweep and grab
+                }
+                phases.extend((0..passes).map(|pass| Phase::Sweep { pass, first }));
+                if plan.grab.is_some() {
+                    phases.push(Phase::Grab { first });
+                }
+                if plan.tethers.is_some() && first {
+                    phases.push(Phase::Anchors);
+                }
+            }
+            // The tethers after the last sweep are projected in `Finish`.
+            phases.push(Phase::Finish { next: substep + 1 < substeps });
         }
     }
 
-    /// The substep's constraint sweeps, each followed by the grab; tethers between sweeps
-    /// (those after the last sweep are projected by [`Particles::finish`]).
-    fn solve(&mut self, model: &Model, control: &Control, iterations: u32, tethers: Option<&Tethers>, h: f32) {
-        if self.grid.is_none() {
-            self.lambda.resize(model.springs.len(), 0.0);
-            self.lambda.fill(0.0);
-        }
-        let mut grab_lambda = Vec3::ZERO;
-        for iteration in 0..iterations {
-            let p = &mut self.particles;
-            match &mut self.grid {
-                Some(grid) => grid.sweep(&mut p.x, &p.previous, &p.inv_mass, &model.materials, h, iteration == 0),
-                None => project_springs(model, &self.constraints, &mut p.x, &p.previous, &mut self.lambda),
+    /// Runs `substeps` substeps as one parallel region of phases.
+    fn run(&mut self, model: &Model, plan: &Plan, substeps: u32, acceleration: Acceleration) {
+        self.plan(model, plan, substeps);
+        let parts = if model.springs.len() < parallel::PARALLEL_MIN_ITEMS { 1 } else { 2 * rayon::current_num_threads() };
+        let gravity = Acceleration::Gravity { g: model.environment.gravity, damping: model.environment.air.damping };
+        let Xpbd { particles, phases, lambda, constraints, grid, .. } = self;
+        lambda.resize(model.springs.len(), 0.0);
+        let p = particles.shared();
+        let sweep = match grid {
+            Some(grid) => Sweep::Grid(grid.shared()),
+            None => Sweep::Generic { constraints, lambda: SharedLambda(lambda.as_mut_ptr()) },
+        };
+        let inputs =
+            SweepInputs { x: p.x, previous: p.previous, inv_mass: p.inv_mass(), materials: &model.materials, h: plan.h, first: true };
+        let grab_lambda = Mutex::new(Vec3::ZERO);
+        let h = plan.h;
+        let phases = &phases[..];
+        parallel::phases(phases.len(), parts, |phase, part| {
+            // SAFETY: phases run in order and parts of one phase touch disjoint particles: a
+            // sweep pass's springs are independent, the grab and the anchors are part 0's, and
+            // particle passes split the particles into pieces.
+            unsafe {
+                match phases[phase] {
+                    Phase::Predict => p.predict(model, acceleration, h, part, parts),
+                    Phase::Sweep { pass, first } => sweep.project(model, pass, part, parts, SweepInputs { first, ..inputs }),
+                    Phase::Grab { first } if part == 0 => {
+                        let mut lambda = grab_lambda.lock().unwrap_or_else(|e| e.into_inner());
+                        if first {
+                            *lambda = Vec3::ZERO;
+                        }
+                        project_grab(&plan.grab.expect("a grab phase has a grab"), p, &mut lambda, h);
+                    }
+                    Phase::Anchors if part == 0 => p.take_anchors(plan.tethers.expect("tethers are on")),
+                    Phase::Tethers => p.project_tethers(plan.tethers.expect("tethers are on"), part, parts),
+                    Phase::Finish { next } => {
+                        p.finish(model, Finish { tethers: plan.tethers, h, next: next.then_some(gravity) }, part, parts);
+                    }
+                    Phase::Grab { .. } | Phase::Anchors => {}
+                }
             }
-            if let Some(grab) = control.grab {
-                project_grab(&grab, p, &mut grab_lambda, h);
-            }
-            if let Some(tethers) = tethers.filter(|_| iteration + 1 < iterations) {
-                p.project_tethers(model, tethers);
-            }
-        }
+        });
     }
 }
 
-/// Springs per parallel task in a sweep (a projection costs tens of nanoseconds).
-const SWEEP_CHUNK: usize = 1024;
-/// Smallest colour swept in parallel.
-const PARALLEL_COLOUR: usize = 4096;
+/// The sweep of a step: the grid's vectorised passes or the generic coloured one.
+enum Sweep<'a> {
+    Grid(SharedGrid<'a>),
+    Generic { constraints: &'a [Constraint], lambda: SharedLambda },
+}
 
-/// One coloured Gauss-Seidel sweep over every spring.
-fn project_springs(model: &Model, constraints: &[Constraint], x: &mut Soa, previous: &Soa, lambda: &mut [f32]) {
-    let colouring: &Colouring = model.colouring();
-    // Shared by the tasks of one colour, whose springs touch pairwise disjoint particles
-    // (Colouring guarantees it for every colour but the overflow colour, which runs serially).
-    let shared = SharedSoa::new(x);
-    let lambda_ptr = SharedLambda(lambda.as_mut_ptr());
-    for c in 0..colouring.colour_count() {
-        // Model::new stores springs sorted by colour: this colour is a contiguous run.
-        let range = colouring.ranges[c] as usize..colouring.ranges[c + 1] as usize;
-        let run = |s: usize| {
-            // SAFETY: springs of one colour touch disjoint particles and have distinct indices.
-            unsafe { constraints[s].project(shared, previous, lambda_ptr, s) }
-        };
-        // Measured on 2 cores: below ~4096 springs a colour is faster on one thread.
-        if range.len() < PARALLEL_COLOUR || Colouring::is_overflow(c) {
-            range.for_each(run);
-        } else {
-            range.into_par_iter().with_min_len(SWEEP_CHUNK).for_each(run);
+impl Sweep<'_> {
+    /// This part's piece of one pass of a sweep (a grid pass, or one colour).
+    ///
+    /// # Safety
+    /// As [`SharedGrid::project`].
+    unsafe fn project(&self, model: &Model, pass: usize, part: usize, parts: usize, inputs: SweepInputs) {
+        match self {
+            // SAFETY: the caller's contract.
+            Sweep::Grid(grid) => unsafe { grid.project(pass, part, parts, inputs) },
+            Sweep::Generic { constraints, lambda } => {
+                let colouring: &Colouring = model.colouring();
+                // Model::new stores springs sorted by colour: this colour is a contiguous run,
+                // whose springs touch pairwise disjoint particles (except the overflow colour,
+                // which part 0 projects alone).
+                let (start, end) = (colouring.ranges[pass] as usize, colouring.ranges[pass + 1] as usize);
+                let piece = if Colouring::is_overflow(pass) {
+                    if part == 0 { 0..end - start } else { 0..0 }
+                } else {
+                    parallel::piece(end - start, part, parts)
+                };
+                // SAFETY: springs of one colour touch disjoint particles and have distinct indices.
+                let previous = unsafe { inputs.previous.read(0, inputs.inv_mass.len()) };
+                for s in piece.start + start..piece.end + start {
+                    unsafe { constraints[s].project(inputs.x, previous, *lambda, s, inputs.first) }
+                }
+            }
         }
     }
 }
@@ -255,14 +330,16 @@ impl Constraint {
     /// # Safety
     /// No other thread may touch this constraint's particles or its λ (index `s`) meanwhile.
     #[inline(always)]
-    unsafe fn project(&self, x: SharedSoa, previous: &Soa, lambda: SharedLambda, s: usize) {
+    unsafe fn project(&self, x: SharedSoa, previous: [&[f32]; 3], lambda: SharedLambda, s: usize, first: bool) {
         let (a, b) = (self.a as usize, self.b as usize);
         // SAFETY: a and b are in range (model invariant) and exclusively ours (caller's contract).
         let (xa, xb, l) = unsafe { (x.get(a), x.get(b), &mut *lambda.0.add(s)) };
         let d = xb - xa;
-        let motion = (xb - previous.get(b)) - (xa - previous.get(a));
-        let (delta, scale) = constraint_delta(d.to_array(), motion.to_array(), self.rest, self.k, self.c, self.wa + self.wb, *l);
-        *l += delta;
+        let [px, py, pz] = previous;
+        let motion = (xb - Vec3::new(px[b], py[b], pz[b])) - (xa - Vec3::new(px[a], py[a], pz[a]));
+        let start = if first { 0.0 } else { *l };
+        let (delta, scale) = constraint_delta(d.to_array(), motion.to_array(), self.rest, self.k, self.c, self.wa + self.wb, start);
+        *l = start + delta;
         let step = d * scale;
         // SAFETY: as above.
         unsafe {
@@ -274,15 +351,19 @@ impl Constraint {
 
 /// Pulls the grabbed particle towards its target: a zero-length spring of stiffness k and
 /// damping c, as a vector XPBD constraint C = x − target.
-fn project_grab(grab: &Grab, p: &mut Particles, lambda: &mut Vec3, h: f32) {
+///
+/// # Safety
+/// No one else may touch the grabbed particle meanwhile.
+unsafe fn project_grab(grab: &Grab, p: SharedParticles, lambda: &mut Vec3, h: f32) {
     let i = grab.particle as usize;
-    let w = p.inv_mass[i];
+    let Some(&w) = p.inv_mass().get(i) else { return };
     if w == 0.0 {
         return;
     }
     let (k, c) = (grab.stiffness * h * h, grab.damping * h);
-    let x = p.x.get(i);
-    let delta = -(k * (x - grab.target) + *lambda + c * (x - p.previous.get(i))) / ((k + c) * w + 1.0);
+    // SAFETY: i is in bounds (checked above) and ours (the caller's contract).
+    let (x, previous) = unsafe { (p.x.get(i), p.previous.get(i)) };
+    let delta = -(k * (x - grab.target) + *lambda + c * (x - previous)) / ((k + c) * w + 1.0);
     *lambda += delta;
-    p.x.set(i, x + delta * w);
+    unsafe { p.x.set(i, x + delta * w) };
 }

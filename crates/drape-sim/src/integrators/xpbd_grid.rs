@@ -13,18 +13,17 @@
 //! on the thread count.
 
 use super::xpbd::constraint_delta;
-use crate::grid_families::{GridFamilies, MAX_FAMILIES, for_class_rows};
+use crate::grid_families::{GridFamilies, MAX_FAMILIES};
 use crate::model::Model;
-use crate::soa::{SharedSoa, Soa, raw_slice};
+use crate::soa::{SharedSoa, raw_slice};
 use crate::spring::Materials;
 
-/// Fewest springs in a class before its rows are projected in parallel.
-const PARALLEL_CLASS: usize = 4096;
-
-/// The grid's springs by family and their XPBD multipliers.
+/// The grid's springs by family, the sweep's passes, and the XPBD multipliers.
 #[derive(Debug, Default)]
 pub(super) struct GridSweep {
     grid: GridFamilies,
+    /// One pass per class of each group of families: the group and the class's rows.
+    passes: Vec<(usize, Vec<u32>)>,
     /// XPBD multiplier of each family's spring starting at particle a (indexed by a).
     lambda: Vec<Vec<f32>>,
 }
@@ -34,62 +33,104 @@ impl GridSweep {
     pub(super) fn detect(model: &Model) -> Option<GridSweep> {
         let grid = GridFamilies::detect(model)?;
         let lambda = vec![vec![0.0; model.particle_count()]; grid.families.len()];
-        Some(GridSweep { grid, lambda })
-    }
-
-    /// One Gauss-Seidel sweep over every spring, group by group of families
-    /// ([`GridFamilies::groups`]): along rows each row on its own (both column classes),
-    /// otherwise in two row classes, every class one parallel pass over its rows.
-    ///
-    /// The multipliers start every substep at zero: the substep's `first` sweep reads none
-    /// (and clears none beforehand), it only writes them.
-    pub(super) fn sweep(&mut self, x: &mut Soa, previous: &Soa, inv_mass: &[f32], materials: &Materials, h: f32, first: bool) {
-        if first {
-            self.sweep_as::<true>(x, previous, inv_mass, materials, h);
-        } else {
-            self.sweep_as::<false>(x, previous, inv_mass, materials, h);
+        let mut passes = Vec::new();
+        for (g, (dr, _)) in grid.groups.iter().enumerate() {
+            let dr = *dr;
+            let row_count = grid.rows - dr.min(grid.rows);
+            for class in 0..if dr == 0 { 1 } else { 2 } {
+                let rows = (0..row_count).filter(|r| dr == 0 || (r / dr) % 2 == class).map(|r| r as u32).collect();
+                passes.push((g, rows));
+            }
         }
+        Some(GridSweep { grid, passes, lambda })
     }
 
-    /// [`GridSweep::sweep`], compiled once for the first sweep (`FIRST`) and once for later ones.
-    fn sweep_as<const FIRST: bool>(&mut self, x: &mut Soa, previous: &Soa, inv_mass: &[f32], materials: &Materials, h: f32) {
-        let GridSweep { grid, lambda } = self;
-        let (columns, rows) = (grid.columns, grid.rows);
-        let x = SharedSoa::new(x);
-        let ctx = Context { previous, inv_mass, columns };
-        // Each family's λ as an address (shared by the tasks, which write disjoint parts).
+    /// Passes of one sweep ([`SharedGrid::project`]).
+    pub(super) fn pass_count(&self) -> usize {
+        self.passes.len()
+    }
+
+    /// A view for the parts of a step's phases, which write disjoint rows of the multipliers.
+    pub(super) fn shared(&mut self) -> SharedGrid<'_> {
         let mut lambdas = [0usize; MAX_FAMILIES];
-        for (address, lambda) in lambdas.iter_mut().zip(lambda.iter_mut()) {
+        for (address, lambda) in lambdas.iter_mut().zip(self.lambda.iter_mut()) {
             *address = lambda.as_mut_ptr() as usize;
         }
-        for (dr, members) in &grid.groups {
-            let dr = *dr;
-            let row_count = rows - dr.min(rows);
-            let classes = if dr == 0 { 1 } else { 2 };
-            for class in 0..classes {
-                let springs = members.len() * row_count * columns / classes;
-                let run = |r: usize| {
-                    for &f in members {
-                        let family = &grid.families[f];
-                        let m = materials.get(family.kind);
-                        let (k, c) = (m.stiffness * h * h, m.damping * h);
-                        let (lambda, rest) = (lambdas[f] as *mut f32, &family.rest[..]);
-                        // SAFETY: within a class, the rows' springs touch pairwise disjoint
-                        // particles (see the module documentation), and each spring's λ and
-                        // rest are indexed by its own first particle.
-                        unsafe {
-                            if dr == 0 {
-                                for column_class in 0..2 {
-                                    ctx.row_pairs::<FIRST>(x, rest, lambda, r, family.dc as usize, column_class, k, c);
-                                }
-                            } else {
-                                let (a0, len) = family.row_span(r, columns);
-                                ctx.row_to_row::<FIRST>(x, rest, lambda, a0, a0 + family.offset(columns), len, k, c);
-                            }
+        SharedGrid { grid: &self.grid, passes: &self.passes, lambdas }
+    }
+}
+
+/// [`GridSweep`] shared by the parts of a step's phases.
+pub(super) struct SharedGrid<'a> {
+    grid: &'a GridFamilies,
+    passes: &'a [(usize, Vec<u32>)],
+    /// Each family's λ as an address.
+    lambdas: [usize; MAX_FAMILIES],
+}
+
+/// What a pass projects with: positions, the substep's start, inverse masses, materials.
+#[derive(Clone, Copy)]
+pub(super) struct SweepInputs<'a> {
+    pub x: SharedSoa,
+    pub previous: SharedSoa,
+    pub inv_mass: &'a [f32],
+    pub materials: &'a Materials,
+    /// Substep length, s.
+    pub h: f32,
+    /// The substep's first sweep: the multipliers are zero, so they are written, not read
+    /// (nor cleared beforehand).
+    pub first: bool,
+}
+
+impl SharedGrid<'_> {
+    /// This part's piece of one pass of a Gauss-Seidel sweep. A sweep is the passes in order,
+    /// group by group of families ([`GridFamilies::groups`]): along rows each row on its own
+    /// (both column classes), otherwise one pass per row class.
+    ///
+    /// # Safety
+    /// Concurrent calls must be distinct parts of one pass, and nothing else may touch the
+    /// positions, or write the substep's start positions, meanwhile.
+    pub(super) unsafe fn project(&self, pass: usize, part: usize, parts: usize, inputs: SweepInputs) {
+        // SAFETY: the caller's contract.
+        unsafe {
+            if inputs.first {
+                self.project_as::<true>(pass, part, parts, inputs);
+            } else {
+                self.project_as::<false>(pass, part, parts, inputs);
+            }
+        }
+    }
+
+    /// [`SharedGrid::project`], compiled once for first sweeps (`FIRST`) and once for later ones.
+    unsafe fn project_as<const FIRST: bool>(&self, pass: usize, part: usize, parts: usize, inputs: SweepInputs) {
+        let grid = self.grid;
+        let (group, rows) = &self.passes[pass];
+        let (dr, members) = &grid.groups[*group];
+        let (columns, n) = (grid.columns, inputs.inv_mass.len());
+        // SAFETY: no one writes the start positions during a sweep (the caller's contract).
+        let previous = unsafe { inputs.previous.read(0, n) };
+        let ctx = Context { previous, inv_mass: inputs.inv_mass, columns };
+        let h = inputs.h;
+        for &r in &rows[crate::parallel::piece(rows.len(), part, parts)] {
+            let r = r as usize;
+            for &f in members {
+                let family = &grid.families[f];
+                let m = inputs.materials.get(family.kind);
+                let (k, c) = (m.stiffness * h * h, m.damping * h);
+                let (lambda, rest) = (self.lambdas[f] as *mut f32, &family.rest[..]);
+                // SAFETY: within a class, the rows' springs touch pairwise disjoint particles
+                // (see the module documentation), each row is in one part, and each spring's λ
+                // and rest are indexed by its own first particle.
+                unsafe {
+                    if *dr == 0 {
+                        for column_class in 0..2 {
+                            ctx.row_pairs::<FIRST>(inputs.x, rest, lambda, r, family.dc as usize, column_class, k, c);
                         }
+                    } else {
+                        let (a0, len) = family.row_span(r, columns);
+                        ctx.row_to_row::<FIRST>(inputs.x, rest, lambda, a0, a0 + family.offset(columns), len, k, c);
                     }
-                };
-                for_class_rows(row_count, dr, class, springs, PARALLEL_CLASS, run);
+                }
             }
         }
     }
@@ -98,7 +139,7 @@ impl GridSweep {
 /// What every row projection reads.
 #[derive(Clone, Copy)]
 struct Context<'a> {
-    previous: &'a Soa,
+    previous: [&'a [f32]; 3],
     inv_mass: &'a [f32],
     columns: usize,
 }
@@ -141,8 +182,8 @@ impl Context<'_> {
             Lanes {
                 a: x.range(a0, m),
                 b: x.range(b0, m),
-                previous_a: [&p.x[a0..a0 + m], &p.y[a0..a0 + m], &p.z[a0..a0 + m]],
-                previous_b: [&p.x[b0..b0 + m], &p.y[b0..b0 + m], &p.z[b0..b0 + m]],
+                previous_a: [&p[0][a0..a0 + m], &p[1][a0..a0 + m], &p[2][a0..a0 + m]],
+                previous_b: [&p[0][b0..b0 + m], &p[1][b0..b0 + m], &p[2][b0..b0 + m]],
                 wa: &self.inv_mass[a0..a0 + m],
                 wb: &self.inv_mass[b0..b0 + m],
                 rest: &rest[a0..a0 + m],
@@ -175,7 +216,7 @@ impl Context<'_> {
         let ([xs, ys, zs], ls) = unsafe { (x.range(row, cols), raw_slice(lambda, row, cols)) };
         let p = self.previous;
         let span = row..row + cols;
-        let (px, py, pz) = (&p.x[span.clone()], &p.y[span.clone()], &p.z[span.clone()]);
+        let (px, py, pz) = (&p[0][span.clone()], &p[1][span.clone()], &p[2][span.clone()]);
         let (w, rest) = (&self.inv_mass[span.clone()], &rest[span]);
         let row = Row { x: [xs, ys, zs], previous: [px, py, pz], w, rest, lambda: ls };
         match dc {

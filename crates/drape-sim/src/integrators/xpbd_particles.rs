@@ -2,14 +2,13 @@
 //! substep.
 //!
 //! A step copies positions and velocities in once and out once; in between, every substep is
-//! one prediction pass, the constraint sweeps, and one pass that ends the substep (tethers,
-//! velocity update, contacts) fused with the next substep's prediction. Every pass is a loop
-//! over runs of [`RUN`] particles: straight loops over contiguous `f32` slices that the
-//! compiler vectorises, runs in parallel for large cloths (each run is its own particles'
-//! alone, so results do not depend on the thread count).
+//! the constraint sweeps and one pass that ends the substep (tethers, velocity update,
+//! contacts) fused with the next substep's prediction. Every pass is a loop over runs of
+//! [`RUN`] particles: straight loops over contiguous `f32` slices that the compiler
+//! vectorises. Passes run as parts of [`crate::parallel::phases`]: a part is a piece of the
+//! runs, its particles' alone, so results do not depend on the thread count.
 
 use glam::Vec3;
-use rayon::prelude::*;
 
 use crate::contact;
 use crate::model::Model;
@@ -34,7 +33,7 @@ pub(super) struct Particles {
     pub predicted: Soa,
     /// Inverse masses (zero for fixed particles).
     pub inv_mass: Vec<f32>,
-    /// The tethers' anchors, where they are while a pass runs.
+    /// The tethers' anchors, where they are at the end of a substep's sweeps.
     anchors: Vec<Vec3>,
 }
 
@@ -68,6 +67,7 @@ impl Particles {
         self.predicted.zero(n);
         self.inv_mass.clear();
         self.inv_mass.extend_from_slice(&model.inv_mass);
+        self.anchors.resize(model.tethers().anchors.len(), Vec3::ZERO);
     }
 
     /// Copies positions and velocities out.
@@ -76,58 +76,123 @@ impl Particles {
         self.v.store(&mut state.velocities);
     }
 
-    /// Starts a substep: v += h a (free particles); x_prev = x; x += h v; x_pred = x.
-    pub(super) fn predict(&mut self, model: &Model, acceleration: Acceleration, h: f32) {
-        self.passes(model, |mut run| run.predict(&model.fixed, acceleration, h));
-    }
-
-    /// Projects the tethers once (between sweeps, when a substep has several).
-    pub(super) fn project_tethers(&mut self, model: &Model, tethers: &Tethers) {
-        tethers.anchor_positions(&self.x, &mut self.anchors);
-        let anchors = std::mem::take(&mut self.anchors);
-        self.passes(model, |run| tethers.project_run(run.x, run.start, &anchors));
-        self.anchors = anchors;
-    }
-
-    /// Ends a substep ([`Finish`]): tethers; v += (x − x_pred) / h (the velocity (x − x_prev)
-    /// / h without the f32 rounding of x_prev + h v at large coordinates, which would quantise
-    /// v to ulp(x) / h every substep); contacts; then, optionally, the next prediction.
-    pub(super) fn finish(&mut self, model: &Model, finish: Finish) {
-        if let Some(tethers) = finish.tethers {
-            tethers.anchor_positions(&self.x, &mut self.anchors);
+    /// The arrays as raw views, for the parts of [`parallel::phases`].
+    pub(super) fn shared(&mut self) -> SharedParticles {
+        SharedParticles {
+            x: SharedSoa::new(&mut self.x),
+            v: SharedSoa::new(&mut self.v),
+            previous: SharedSoa::new(&mut self.previous),
+            predicted: SharedSoa::new(&mut self.predicted),
+            inv_mass: self.inv_mass.as_ptr(),
+            n: self.inv_mass.len(),
+            anchors: self.anchors.as_mut_ptr(),
+            anchor_count: self.anchors.len(),
         }
-        let anchors = std::mem::take(&mut self.anchors);
+    }
+}
+
+/// Raw views of [`Particles`] shared by the parts of a step's phases.
+#[derive(Clone, Copy)]
+pub(super) struct SharedParticles {
+    pub x: SharedSoa,
+    v: SharedSoa,
+    pub previous: SharedSoa,
+    predicted: SharedSoa,
+    inv_mass: *const f32,
+    n: usize,
+    anchors: *mut Vec3,
+    anchor_count: usize,
+}
+
+// SAFETY: the parts of one phase touch disjoint particles (each method's contract).
+unsafe impl Send for SharedParticles {}
+unsafe impl Sync for SharedParticles {}
+
+impl SharedParticles {
+    /// Inverse masses.
+    pub(super) fn inv_mass(&self) -> &[f32] {
+        // SAFETY: the array lives, unchanged, for as long as the views (a step).
+        unsafe { std::slice::from_raw_parts(self.inv_mass, self.n) }
+    }
+
+    /// Starts a substep for this part's particles: v += h a (free particles); x_prev = x;
+    /// x += h v; x_pred = x.
+    ///
+    /// # Safety
+    /// Concurrent calls of any pass must be distinct parts of one phase.
+    pub(super) unsafe fn predict(&self, model: &Model, acceleration: Acceleration, h: f32, part: usize, parts: usize) {
+        // SAFETY: the caller's contract.
+        unsafe { self.runs(part, parts, |mut run| run.predict(&model.fixed, acceleration, h)) };
+    }
+
+    /// Projects the tethers of this part's particles once (between sweeps, when a substep has
+    /// several); anchors are read, never written.
+    ///
+    /// # Safety
+    /// As [`SharedParticles::predict`], and the anchors' positions were taken
+    /// ([`SharedParticles::take_anchors`]) since they last moved.
+    pub(super) unsafe fn project_tethers(&self, tethers: &Tethers, part: usize, parts: usize) {
+        // SAFETY: the caller's contract.
+        let anchors = unsafe { self.anchors() };
+        unsafe { self.runs(part, parts, |run| tethers.project_run(run.x, run.start, anchors)) };
+    }
+
+    /// Records where the tethers' anchors are (they move only in predictions).
+    ///
+    /// # Safety
+    /// No other pass may run meanwhile.
+    pub(super) unsafe fn take_anchors(&self, tethers: &Tethers) {
+        for (k, &a) in tethers.anchors.iter().enumerate().take(self.anchor_count) {
+            // SAFETY: k < anchor_count and a is in bounds (model invariant); no one else runs.
+            unsafe { *self.anchors.add(k) = self.x.get(a as usize) };
+        }
+    }
+
+    /// Ends a substep for this part's particles ([`Finish`]): tethers; v += (x − x_pred) / h
+    /// (the velocity (x − x_prev) / h without the f32 rounding of x_prev + h v at large
+    /// coordinates, which would quantise v to ulp(x) / h every substep); contacts; then,
+    /// optionally, the next prediction.
+    ///
+    /// # Safety
+    /// As [`SharedParticles::project_tethers`].
+    pub(super) unsafe fn finish(&self, model: &Model, finish: Finish, part: usize, parts: usize) {
         let resting_speed = super::resting_speed(model, finish.h);
-        self.passes(model, |mut run| {
+        // SAFETY: the caller's contract.
+        let anchors = unsafe { self.anchors() };
+        let pass = |mut run: Run| {
             if let Some(tethers) = finish.tethers {
                 let [xs, ys, zs] = &mut run.x;
-                tethers.project_run([xs, ys, zs], run.start, &anchors);
+                tethers.project_run([xs, ys, zs], run.start, anchors);
             }
             run.update_velocity(&model.fixed, finish.h);
             run.collide(model, resting_speed);
             if let Some(acceleration) = finish.next {
                 run.predict(&model.fixed, acceleration, finish.h);
             }
-        });
-        self.anchors = anchors;
+        };
+        // SAFETY: the caller's contract.
+        unsafe { self.runs(part, parts, pass) };
     }
 
-    /// Calls `f` on every run of particles, in parallel for large cloths.
-    fn passes(&mut self, model: &Model, f: impl Fn(Run) + Sync + Send) {
-        let n = model.particle_count();
-        let shared = [&mut self.x, &mut self.v, &mut self.previous, &mut self.predicted].map(SharedSoa::new);
-        let inv_mass = &self.inv_mass[..];
-        let run = |k: usize| {
+    /// # Safety
+    /// No one may write the anchors while the slice lives.
+    unsafe fn anchors<'a>(&self) -> &'a [Vec3] {
+        // SAFETY: the caller's contract; the array lives for the step.
+        unsafe { std::slice::from_raw_parts(self.anchors, self.anchor_count) }
+    }
+
+    /// Calls `f` on every run of this part's piece of the particles.
+    ///
+    /// # Safety
+    /// Concurrent calls must be distinct parts of one phase.
+    unsafe fn runs(&self, part: usize, parts: usize, f: impl Fn(Run)) {
+        let n = self.n;
+        let inv_mass = self.inv_mass();
+        for k in parallel::piece(n.div_ceil(RUN), part, parts) {
             let (start, len) = (k * RUN, RUN.min(n - k * RUN));
-            // SAFETY: runs are disjoint ranges of particles in bounds, each used by one task.
-            let [x, v, previous, predicted] = shared.map(|s| unsafe { s.range(start, len) });
+            // SAFETY: runs are disjoint ranges of particles in bounds, each in one part.
+            let [x, v, previous, predicted] = [self.x, self.v, self.previous, self.predicted].map(|s| unsafe { s.range(start, len) });
             f(Run { start, x, v, previous, predicted, inv_mass: &inv_mass[start..start + len] });
-        };
-        let runs = n.div_ceil(RUN);
-        if n < parallel::PARALLEL_MIN_ITEMS {
-            (0..runs).for_each(run);
-        } else {
-            (0..runs).into_par_iter().for_each(run);
         }
     }
 }
