@@ -26,6 +26,24 @@ pub fn resolve(env: &Environment, fixed: &[bool], x: &mut [Vec3], v: &mut [Vec3]
     });
 }
 
+/// [`resolve`] for a run of particles stored as struct-of-arrays (`fixed`, `x` and `v` of one
+/// length): only particles that may touch a collider are looked at.
+pub fn resolve_run(env: &Environment, fixed: &[bool], x: [&mut [f32]; 3], v: [&mut [f32]; 3], resting_speed: f32) {
+    let (ground, sphere) = (env.ground.enabled, env.sphere.enabled);
+    if !ground && !sphere {
+        return;
+    }
+    let ([xs, ys, zs], [vx, vy, vz]) = (x, v);
+    for i in 0..fixed.len() {
+        if fixed[i] || !(sphere || ys[i] < env.ground.height) {
+            continue;
+        }
+        let (mut x, mut v) = (Vec3::new(xs[i], ys[i], zs[i]), Vec3::new(vx[i], vy[i], vz[i]));
+        resolve_particle(env, &mut x, &mut v, resting_speed);
+        (xs[i], ys[i], zs[i], vx[i], vy[i], vz[i]) = (x.x, x.y, x.z, v.x, v.y, v.z);
+    }
+}
+
 /// Contact response for one particle: sphere, then ground; a particle the ground pushed back
 /// into the sphere (in the crevice where a low sphere meets the ground) leaves it horizontally,
 /// which keeps it above the ground.

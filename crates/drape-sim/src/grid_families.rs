@@ -26,6 +26,12 @@ pub struct GridFamilies {
     /// fork-joins per sweep) while the families keep their order (which a Gauss-Seidel
     /// sweep's result depends on).
     pub groups: Vec<(usize, Vec<usize>)>,
+    /// The passes of a sweep over every spring: one per class of each group, as the group and
+    /// the class's rows. A class's rows hold springs that touch pairwise disjoint particles:
+    /// rows with ⌊r / dr⌋ even, or odd, for dr > 0; every row for dr = 0 (along a row the
+    /// springs split into two column classes, ⌊c / dc⌋ even or odd, taken one after the other
+    /// within the row).
+    pub passes: Vec<(usize, Vec<u32>)>,
 }
 
 /// Springs (r, c) – (r + dr, c + dc) for every r, c where both ends exist.
@@ -99,19 +105,14 @@ impl GridFamilies {
                 _ => groups.push((family.dr, vec![f])),
             }
         }
-        (complete && families.len() <= MAX_FAMILIES).then_some(GridFamilies { columns, rows, families, groups })
-    }
-}
-
-/// Calls `row(r)` for every r < `rows` with ⌊r / dr⌋ of parity `class` (every row when
-/// dr = 0), in parallel when the class holds at least `parallel_min` springs.
-pub(crate) fn for_class_rows(rows: usize, dr: usize, class: usize, springs: usize, parallel_min: usize, row: impl Fn(usize) + Sync + Send) {
-    use rayon::prelude::*;
-    let in_class = move |r: &usize| dr == 0 || (r / dr) % 2 == class;
-    if springs < parallel_min {
-        (0..rows).filter(in_class).for_each(row);
-    } else {
-        (0..rows).into_par_iter().with_min_len(8).filter(in_class).for_each(row);
+        let mut passes = Vec::new();
+        for (g, &(dr, _)) in groups.iter().enumerate() {
+            let row_count = rows - dr.min(rows);
+            for class in 0..if dr == 0 { 1 } else { 2 } {
+                passes.push((g, (0..row_count).filter(|r| dr == 0 || (r / dr) % 2 == class).map(|r| r as u32).collect()));
+            }
+        }
+        (complete && families.len() <= MAX_FAMILIES).then_some(GridFamilies { columns, rows, families, groups, passes })
     }
 }
 

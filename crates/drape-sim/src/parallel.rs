@@ -69,12 +69,24 @@ pub fn phases(count: usize, parts: usize, run: impl Fn(usize, usize) + Sync) {
             done.fetch_add(1, Ordering::Release);
         }
     };
-    rayon::scope(|s| {
-        for _ in 0..helpers {
-            s.spawn(|_| participate());
-        }
+    team(helpers, &participate);
+}
+
+/// Runs `participate` on the calling thread and on `helpers` more, through nested joins (no
+/// heap allocation, unlike spawned tasks).
+fn team(helpers: usize, participate: &(impl Fn() + Sync)) {
+    if helpers == 0 {
         participate();
-    });
+    } else {
+        rayon::join(participate, || team(helpers - 1, participate));
+    }
+}
+
+/// Parts per phase of [`phases`] for work over `items` elements: one below
+/// [`PARALLEL_MIN_ITEMS`], else two per thread (so that a thread the system pauses holds up
+/// less of a phase).
+pub fn parts_for(items: usize) -> usize {
+    if items < PARALLEL_MIN_ITEMS { 1 } else { 2 * rayon::current_num_threads() }
 }
 
 /// The `part`-th of `parts` nearly equal consecutive pieces of `0..n`.

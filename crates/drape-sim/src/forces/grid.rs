@@ -4,19 +4,18 @@
 //! family ([`GridFamilies`]): for each row, the forces of the family's springs a → a + offset
 //! in one straight, vectorised loop over contiguous `f32` slices, added at once to the row of
 //! first particles and subtracted from the row of second ones. Rows whose springs reach the
-//! same particles are never summed at the same time (the classes of
-//! [`crate::grid_families::for_class_rows`]), so there are no atomics, and the order of the
-//! sums is fixed, so the result does not depend on the thread count.
+//! same particles are never summed at the same time (the passes of
+//! [`GridFamilies::passes`]), so there are no atomics, and the order of the sums is fixed, so
+//! the result does not depend on the thread count.
 
 use glam::Vec3;
 
 use super::spring::spring_force_scale;
-use crate::grid_families::{GridFamilies, MAX_FAMILIES, for_class_rows};
+use crate::grid_families::{GridFamilies, MAX_FAMILIES};
 use crate::model::Model;
+use crate::parallel;
 use crate::soa::{SharedSoa, Soa};
-
-/// Fewest springs in a class before its rows are summed in parallel.
-const PARALLEL_CLASS: usize = 4096;
+use crate::spring::Materials;
 
 /// The grid's families, positions and velocities as struct-of-arrays, and the forces.
 #[derive(Clone, Debug, Default)]
@@ -36,8 +35,8 @@ impl GridForces {
         let grid = GridFamilies::detect(model)?;
         let mut zero = Soa::default();
         zero.zero(model.particle_count());
-        let on_first = vec![zero; grid.families.len()];
-        Some(GridForces { grid, on_first, ..GridForces::default() })
+        let on_first = vec![zero.clone(); grid.families.len()];
+        Some(GridForces { grid, on_first, sum: zero, ..GridForces::default() })
     }
 
     /// Computes the total spring force on every particle at positions `x`, velocities `v`.
@@ -45,55 +44,96 @@ impl GridForces {
         self.x.load(x);
         self.v.load(v);
         self.sum.zero(x.len());
-        let (columns, rows) = (self.grid.columns, self.grid.rows);
-        let sum = SharedSoa::new(&mut self.sum);
-        let (xs, vs) = (&self.x, &self.v);
-        // Each family's own output, shared by the tasks (which write disjoint rows of it).
-        let outputs: [Option<SharedSoa>; MAX_FAMILIES] = std::array::from_fn(|f| self.on_first.get_mut(f).map(SharedSoa::new));
-        for (dr, members) in &self.grid.groups {
-            let dr = *dr;
-            let row_count = rows - dr.min(rows);
-            let classes = if dr == 0 { 1 } else { 2 };
-            let row = |r: usize| {
-                for &f in members {
-                    let family = &self.grid.families[f];
-                    let m = model.materials.get(family.kind);
-                    let (a0, len) = family.row_span(r, columns);
-                    let offset = family.offset(columns);
-                    let springs = RowSprings::new(xs, vs, &family.rest[a0..a0 + len], a0, a0 + offset, m.stiffness, m.damping);
-                    // SAFETY: row r's span of the family's own output is this task's alone; the
-                    // class rule keeps the rows of first and second particles of concurrent
-                    // tasks apart (dr = 0: one row per task; dr > 0: rows r and r + dr, and
-                    // r + dr is in the other class).
-                    unsafe {
-                        if dr > 0 {
-                            // The two runs lie in different rows: one pass forces and sums them.
-                            springs.add_into(sum.range(a0, len), sum.range(a0 + offset, len));
-                        } else {
-                            // The runs overlap (b = a + dc): forces first, then two sums.
-                            let mut f = outputs[f].expect("one output per family").range(a0, len);
-                            springs.write(&mut f);
-                            for (s, f) in sum.range(a0, len).into_iter().zip(&f) {
-                                s.iter_mut().zip(f.iter()).for_each(|(s, f)| *s += f);
-                            }
-                            for (s, f) in sum.range(a0 + offset, len).into_iter().zip(&f) {
-                                s.iter_mut().zip(f.iter()).for_each(|(s, f)| *s -= f);
-                            }
-                        }
-                    }
-                }
-            };
-            for class in 0..classes {
-                let springs = members.len() * row_count * columns / classes;
-                for_class_rows(row_count, dr, class, springs, PARALLEL_CLASS, row);
-            }
-        }
+        let (mut xs, mut vs) = (std::mem::take(&mut self.x), std::mem::take(&mut self.v));
+        let (sx, sv) = (SharedSoa::new(&mut xs), SharedSoa::new(&mut vs));
+        let mut sum = std::mem::take(&mut self.sum);
+        let shared = self.shared(&mut sum);
+        let parts = parallel::parts_for(model.springs.len());
+        // SAFETY: passes run in order, their parts on disjoint rows; x and v are only read.
+        parallel::phases(shared.pass_count(), parts, |pass, part| unsafe { shared.add(pass, part, parts, sx, sv, &model.materials) });
+        (self.x, self.v, self.sum) = (xs, vs, sum);
+    }
+
+    /// Passes that sum every spring's force once ([`SharedForces::add`]).
+    pub fn pass_count(&self) -> usize {
+        self.grid.passes.len()
     }
 
     /// Total spring force on particle i (after [`GridForces::compute`]).
     #[inline]
     pub fn on(&self, i: usize) -> Vec3 {
         self.sum.get(i)
+    }
+
+    /// The passes that add every spring's force into `sum` (one vector per particle).
+    pub(crate) fn shared(&mut self, sum: &mut Soa) -> SharedForces<'_> {
+        let outputs = std::array::from_fn(|f| self.on_first.get_mut(f).map(SharedSoa::new));
+        SharedForces { grid: &self.grid, sum: SharedSoa::new(sum), outputs, n: sum.x.len() }
+    }
+}
+
+/// [`GridForces`] shared by the parts of a step's phases.
+pub(crate) struct SharedForces<'a> {
+    grid: &'a GridFamilies,
+    /// What the forces are added into.
+    sum: SharedSoa,
+    /// Each family's own per-spring output.
+    outputs: [Option<SharedSoa>; MAX_FAMILIES],
+    n: usize,
+}
+
+// SAFETY: parts of one pass write disjoint rows (see `SharedForces::add`).
+unsafe impl Send for SharedForces<'_> {}
+unsafe impl Sync for SharedForces<'_> {}
+
+impl SharedForces<'_> {
+    /// Passes that sum every spring's force once.
+    pub(crate) fn pass_count(&self) -> usize {
+        self.grid.passes.len()
+    }
+
+    /// Adds the forces of this part's piece of one pass's rows to the sums.
+    ///
+    /// # Safety
+    /// Concurrent calls must be distinct parts of one pass; no one may write `x` or `v`, or
+    /// touch the sums otherwise, meanwhile.
+    pub(crate) unsafe fn add(&self, pass: usize, part: usize, parts: usize, x: SharedSoa, v: SharedSoa, materials: &Materials) {
+        let grid = self.grid;
+        let columns = grid.columns;
+        let (group, rows) = &grid.passes[pass];
+        let (dr, members) = &grid.groups[*group];
+        let sum = self.sum;
+        // SAFETY: the caller's contract (x and v are read only).
+        let (xs, vs) = unsafe { (x.read(0, self.n), v.read(0, self.n)) };
+        for &r in &rows[parallel::piece(rows.len(), part, parts)] {
+            for &f in members {
+                let family = &grid.families[f];
+                let m = materials.get(family.kind);
+                let (a0, len) = family.row_span(r as usize, columns);
+                let offset = family.offset(columns);
+                let springs = RowSprings::new(xs, vs, &family.rest[a0..a0 + len], a0, a0 + offset, m.stiffness, m.damping);
+                // SAFETY: row r's span of the family's own output is this part's alone; the
+                // pass's classes keep the rows of first and second particles of concurrent
+                // parts apart (dr = 0: one row per part; dr > 0: rows r and r + dr, and
+                // r + dr is in the other class).
+                unsafe {
+                    if *dr > 0 {
+                        // The two runs lie in different rows: one pass forces and sums them.
+                        springs.add_into(sum.range(a0, len), sum.range(a0 + offset, len));
+                    } else {
+                        // The runs overlap (b = a + dc): forces first, then two sums.
+                        let mut f = self.outputs[f].expect("one output per family").range(a0, len);
+                        springs.write(&mut f);
+                        for (s, f) in sum.range(a0, len).into_iter().zip(&f) {
+                            s.iter_mut().zip(f.iter()).for_each(|(s, f)| *s += f);
+                        }
+                        for (s, f) in sum.range(a0 + offset, len).into_iter().zip(&f) {
+                            s.iter_mut().zip(f.iter()).for_each(|(s, f)| *s -= f);
+                        }
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -110,9 +150,9 @@ struct RowSprings<'a> {
 
 impl<'a> RowSprings<'a> {
     #[allow(clippy::too_many_arguments)]
-    fn new(x: &'a Soa, v: &'a Soa, rest: &'a [f32], a0: usize, b0: usize, ks: f32, kd: f32) -> Self {
+    fn new(x: [&'a [f32]; 3], v: [&'a [f32]; 3], rest: &'a [f32], a0: usize, b0: usize, ks: f32, kd: f32) -> Self {
         let len = rest.len();
-        let run = |s: &'a Soa, start: usize| [&s.x[start..start + len], &s.y[start..start + len], &s.z[start..start + len]];
+        let run = |s: [&'a [f32]; 3], start: usize| s.map(|c| &c[start..start + len]);
         RowSprings { a: run(x, a0), b: run(x, b0), va: run(v, a0), vb: run(v, b0), rest, ks, kd }
     }
 

@@ -73,7 +73,7 @@ pub fn accumulate(model: &Model, x: &[Vec3], v: &[Vec3], control: &Control, set:
         }
         (_, false) => None,
     };
-    let drag_on = model.environment.air.density > 0.0 && model.environment.air.drag > 0.0;
+    let drag_on = drag_on(model);
     if drag_on {
         drag_forces(model, x, v, control.wind_velocity, &mut buffers.triangle);
     }
@@ -94,7 +94,7 @@ pub fn accumulate(model: &Model, x: &[Vec3], v: &[Vec3], control: &Control, set:
             };
         }
         if drag_on {
-            sum += model.triangle_incidence().of(i).iter().map(|e| triangles[e.element as usize]).sum::<Vec3>();
+            sum += gather_triangles(model, triangles, i);
         }
         if let Some(g) = grab.filter(|g| g.particle as usize == i) {
             sum += grab_force(&g, x[i], v[i]);
@@ -117,27 +117,44 @@ pub fn gather_springs(model: &Model, spring_force_on_a: &[Vec3], i: usize) -> Ve
         .sum()
 }
 
+/// Σ over the triangles at particle `i` of their per-particle share of drag.
+#[inline]
+pub fn gather_triangles(model: &Model, share: &[Vec3], i: usize) -> Vec3 {
+    model.triangle_incidence().of(i).iter().map(|e| share[e.element as usize]).sum()
+}
+
 /// Force of every spring on its first particle.
 pub fn spring_forces(model: &Model, x: &[Vec3], v: &[Vec3], out: &mut [Vec3]) {
-    let springs = &model.springs;
-    let materials = model.materials;
-    parallel::for_each_mut(out, |s, f| {
-        let sp = springs[s];
-        let (a, b) = (sp.a as usize, sp.b as usize);
-        let m = materials.get(sp.kind);
-        let d = x[b] - x[a];
-        *f = d * spring_force_scale(d.to_array(), (v[b] - v[a]).to_array(), sp.rest, m.stiffness, m.damping);
-    });
+    parallel::for_each_mut(out, |s, f| *f = spring_force(model, s, |i| x[i], |i| v[i]));
+}
+
+/// Force of spring `s` on its first particle, with positions and velocities read through
+/// `x` and `v` (arrays of vectors, or struct-of-arrays).
+#[inline]
+pub fn spring_force(model: &Model, s: usize, x: impl Fn(usize) -> Vec3, v: impl Fn(usize) -> Vec3) -> Vec3 {
+    let sp = model.springs[s];
+    let (a, b) = (sp.a as usize, sp.b as usize);
+    let m = model.materials.get(sp.kind);
+    let d = x(b) - x(a);
+    d * spring_force_scale(d.to_array(), (v(b) - v(a)).to_array(), sp.rest, m.stiffness, m.damping)
 }
 
 /// A third of each triangle's aerodynamic drag.
 fn drag_forces(model: &Model, x: &[Vec3], v: &[Vec3], wind: Vec3, out: &mut [Vec3]) {
-    let air = model.environment.air;
-    let triangles = &model.triangles;
-    parallel::for_each_mut(out, |t, f| {
-        let [a, b, c] = triangles[t].map(|i| i as usize);
-        *f = drag::triangle_drag([x[a], x[b], x[c]], [v[a], v[b], v[c]], wind, air) / 3.0;
-    });
+    parallel::for_each_mut(out, |t, f| *f = drag_share(model, t, wind, |i| x[i], |i| v[i]));
+}
+
+/// A third of triangle `t`'s aerodynamic drag (each of its particles' share), with positions
+/// and velocities read through `x` and `v`.
+#[inline]
+pub fn drag_share(model: &Model, t: usize, wind: Vec3, x: impl Fn(usize) -> Vec3, v: impl Fn(usize) -> Vec3) -> Vec3 {
+    let [a, b, c] = model.triangles[t].map(|i| i as usize);
+    drag::triangle_drag([x(a), x(b), x(c)], [v(a), v(b), v(c)], wind, model.environment.air) / 3.0
+}
+
+/// True when the air's aerodynamic drag is on.
+pub fn drag_on(model: &Model) -> bool {
+    model.environment.air.density > 0.0 && model.environment.air.drag > 0.0
 }
 
 /// Grab spring-damper: f = k (target - x) - c v.

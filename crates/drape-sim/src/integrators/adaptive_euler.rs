@@ -1,9 +1,8 @@
 //! Forward Euler with the substep count chosen from a stability bound.
 
-use super::explicit::{self, Scheme};
+use super::explicit::{Explicit, Scheme};
 use super::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
 use crate::control::Control;
-use crate::forces::ForceBuffers;
 use crate::model::Model;
 use crate::state::State;
 
@@ -14,7 +13,7 @@ const SAFETY: f32 = 0.8;
 /// oscillator stable (times a safety factor 0.8), capped at `max_substeps` per step.
 #[derive(Debug, Default)]
 pub struct AdaptiveEuler {
-    buffers: ForceBuffers,
+    explicit: Explicit,
 }
 
 impl Integrator for AdaptiveEuler {
@@ -26,7 +25,7 @@ impl Integrator for AdaptiveEuler {
         let bound = SAFETY * explicit_step_bound(model, control);
         let wanted = (dt / bound).ceil();
         let substeps = if wanted.is_finite() { (wanted as u32).clamp(1, params.max_substeps.max(1)) } else { params.max_substeps.max(1) };
-        explicit::run(model, state, control, &mut self.buffers, Scheme::Forward, dt, substeps);
+        self.explicit.run(model, state, control, Scheme::Forward, dt, substeps);
         StepStats { substeps, ..StepStats::default() }
     }
 }

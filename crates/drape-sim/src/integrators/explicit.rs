@@ -1,12 +1,21 @@
-//! The loop the explicit integrators share: forces, integrate, collide.
+//! The loop the explicit integrators share: forces, integrate, collide (the brief's loop).
+//!
+//! Positions and velocities are copied into struct-of-arrays once per step and out once; a
+//! substep is the spring-force passes (a grid's vectorised families, or one pass over the
+//! springs), the drag pass when the air drags, and one per-particle pass that sums the
+//! forces, integrates and collides — all one parallel region of ordered phases
+//! ([`parallel::phases`]), whose parts touch disjoint particles or springs, so results do not
+//! depend on the thread count.
 
 use glam::Vec3;
 
 use crate::contact;
 use crate::control::Control;
-use crate::forces::{self, ForceBuffers, ForceSet};
-use crate::model::Model;
+use crate::forces::grid::{GridForces, SharedForces};
+use crate::forces::{self, gather_springs, gather_triangles};
+use crate::model::{Layout, Model};
 use crate::parallel;
+use crate::soa::{SharedSoa, Soa, select};
 use crate::state::State;
 
 /// How velocities and positions are updated from accelerations.
@@ -18,36 +27,204 @@ pub(crate) enum Scheme {
     Symplectic,
 }
 
-/// One explicit substep of length `h`: the brief's loop in three lines.
-pub(crate) fn substep(model: &Model, state: &mut State, control: &Control, buffers: &mut ForceBuffers, scheme: Scheme, h: f32) {
-    forces::accumulate(model, &state.positions, &state.velocities, control, ForceSet::ALL, buffers);
-    integrate(model, state, &buffers.total, scheme, h);
-    contact::resolve(&model.environment, &model.fixed, &mut state.positions, &mut state.velocities, super::resting_speed(model, h));
+/// Particles per run of the per-particle pass.
+const RUN: usize = 1024;
+
+/// The explicit integrators' working state.
+#[derive(Debug, Default)]
+pub(crate) struct Explicit {
+    x: Soa,
+    v: Soa,
+    /// Spring, drag and grab force per particle: summed during a substep, zero between.
+    sum: Soa,
+    /// The vectorised spring passes, when the model is a regular grid.
+    grid: Option<GridForces>,
+    /// The layout `grid` was detected for.
+    layout: Option<Layout>,
+    /// Force of each spring on its first particle (no grid).
+    spring: Vec<Vec3>,
+    /// A third of each triangle's drag (with drag on).
+    triangle: Vec<Vec3>,
 }
 
-/// Integrates motion; fixed particles keep their velocity and only drift with it.
-fn integrate(model: &Model, state: &mut State, force: &[Vec3], scheme: Scheme, h: f32) {
-    let inv_mass = &model.inv_mass;
-    parallel::for_each_mut2(&mut state.positions, &mut state.velocities, |i, x, v| {
-        let dv = force[i] * (inv_mass[i] * h);
-        match scheme {
-            Scheme::Forward => {
-                *x += *v * h;
-                *v += dv;
+/// One phase of a substep.
+#[derive(Clone, Copy, Debug)]
+enum Phase {
+    /// One spring-force pass.
+    Springs(usize),
+    /// Every triangle's drag.
+    Drag,
+    /// Sum, integrate, collide.
+    Integrate,
+}
+
+impl Explicit {
+    /// Runs `substeps` equal substeps of `dt / substeps`.
+    pub(crate) fn run(&mut self, model: &Model, state: &mut State, control: &Control, scheme: Scheme, dt: f32, substeps: u32) {
+        let substeps = substeps.max(1);
+        let h = dt / substeps as f32;
+        self.fit(model, state);
+        let drag = forces::drag_on(model);
+        let spring_passes = self.grid.as_ref().map_or(1, |g| g.pass_count());
+        let per_substep = spring_passes + usize::from(drag) + 1;
+        let phase_of = |k: usize| match k {
+            k if k < spring_passes => Phase::Springs(k),
+            k if drag && k == spring_passes => Phase::Drag,
+            _ => Phase::Integrate,
+        };
+        let parts = parallel::parts_for(model.springs.len());
+        let Explicit { x, v, sum, grid, spring, triangle, .. } = self;
+        let n = model.particle_count();
+        let (sx, sv) = (SharedSoa::new(x), SharedSoa::new(v));
+        let (spring_out, triangle_out) = (Shared(spring.as_mut_ptr()), Shared(triangle.as_mut_ptr()));
+        let (spring, triangle) = (&*spring, &*triangle);
+        let grid: Option<SharedForces> = grid.as_mut().map(|g| g.shared(sum));
+        let total = SharedSoa::new(sum);
+        let substep = Substep { model, control, scheme, h, total, x: sx, v: sv, n };
+        parallel::phases(substeps as usize * per_substep, parts, |phase, part| {
+            // SAFETY: phases run in order; parts of a force phase write disjoint rows of the
+            // sums (grid), or disjoint springs or triangles, and read x and v, which only the
+            // integrate phase writes, in disjoint runs of particles.
+            unsafe {
+                match phase_of(phase % per_substep) {
+                    Phase::Springs(pass) => match &grid {
+                        Some(grid) => grid.add(pass, part, parts, sx, sv, &model.materials),
+                        None => substep.springs(spring_out, part, parts),
+                    },
+                    Phase::Drag => substep.drag(triangle_out, part, parts),
+                    Phase::Integrate => substep.integrate(grid.is_none(), spring, drag.then_some(triangle), part, parts),
+                }
             }
-            Scheme::Symplectic => {
-                *v += dv;
-                *x += *v * h;
-            }
+        });
+        x.store(&mut state.positions);
+        v.store(&mut state.velocities);
+    }
+
+    /// Loads the state and sizes the buffers (the grid passes found again for a new layout).
+    fn fit(&mut self, model: &Model, state: &State) {
+        let layout = model.layout();
+        if self.layout != Some(layout) {
+            self.grid = GridForces::detect(model);
+            self.layout = Some(layout);
         }
-    });
+        self.x.load(&state.positions);
+        self.v.load(&state.velocities);
+        self.sum.zero(model.particle_count());
+        let springs = if self.grid.is_some() { 0 } else { model.springs.len() };
+        self.spring.resize(springs, Vec3::ZERO);
+        self.triangle.resize(if forces::drag_on(model) { model.triangles.len() } else { 0 }, Vec3::ZERO);
+    }
 }
 
-/// Runs `substeps` equal substeps of `dt / substeps`.
-pub(crate) fn run(model: &Model, state: &mut State, control: &Control, buffers: &mut ForceBuffers, scheme: Scheme, dt: f32, substeps: u32) {
-    let substeps = substeps.max(1);
-    let h = dt / substeps as f32;
-    for _ in 0..substeps {
-        substep(model, state, control, buffers, scheme, h);
+/// A raw pointer to a per-element force buffer, written by the parts of one phase.
+#[derive(Clone, Copy)]
+struct Shared(*mut Vec3);
+// SAFETY: parts write disjoint elements.
+unsafe impl Send for Shared {}
+unsafe impl Sync for Shared {}
+
+/// What every phase of a substep works on.
+#[derive(Clone, Copy)]
+struct Substep<'a> {
+    model: &'a Model,
+    control: &'a Control,
+    scheme: Scheme,
+    h: f32,
+    /// Force sums per particle.
+    total: SharedSoa,
+    x: SharedSoa,
+    v: SharedSoa,
+    n: usize,
+}
+
+// SAFETY: the raw views are used by parts on disjoint data (see the methods' contracts).
+unsafe impl Send for Substep<'_> {}
+unsafe impl Sync for Substep<'_> {}
+
+impl Substep<'_> {
+    /// Force of this part's springs on their first particles.
+    ///
+    /// # Safety
+    /// Concurrent calls must be distinct parts of one phase; no one writes x or v meanwhile.
+    unsafe fn springs(&self, out: Shared, part: usize, parts: usize) {
+        // SAFETY: the caller's contract.
+        let (x, v) = unsafe { (self.x.read(0, self.n), self.v.read(0, self.n)) };
+        for s in parallel::piece(self.model.springs.len(), part, parts) {
+            let f = forces::spring_force(self.model, s, |i| Vec3::new(x[0][i], x[1][i], x[2][i]), |i| Vec3::new(v[0][i], v[1][i], v[2][i]));
+            // SAFETY: s is this part's alone and in bounds.
+            unsafe { *out.0.add(s) = f };
+        }
+    }
+
+    /// A third of the drag of this part's triangles.
+    ///
+    /// # Safety
+    /// As [`Substep::springs`].
+    unsafe fn drag(&self, out: Shared, part: usize, parts: usize) {
+        // SAFETY: the caller's contract.
+        let (x, v) = unsafe { (self.x.read(0, self.n), self.v.read(0, self.n)) };
+        let wind = self.control.wind_velocity;
+        for t in parallel::piece(self.model.triangles.len(), part, parts) {
+            let f =
+                forces::drag_share(self.model, t, wind, |i| Vec3::new(x[0][i], x[1][i], x[2][i]), |i| Vec3::new(v[0][i], v[1][i], v[2][i]));
+            // SAFETY: t is this part's alone and in bounds.
+            unsafe { *out.0.add(t) = f };
+        }
+    }
+
+    /// For this part's particles: the total force f = m g − c m v + the sums (springs from
+    /// the grid passes, or gathered from `springs`; drag gathered from `triangles`; the grab),
+    /// zero for fixed particles; then the scheme's update with a = f / m; then contacts. The
+    /// sums are left at zero for the next substep.
+    ///
+    /// # Safety
+    /// Concurrent calls must be distinct parts of one phase, with no other phase running.
+    unsafe fn integrate(&self, gather: bool, springs: &[Vec3], triangles: Option<&[Vec3]>, part: usize, parts: usize) {
+        let (model, h) = (self.model, self.h);
+        let env = &model.environment;
+        let grab = self.control.grab;
+        for k in parallel::piece(self.n.div_ceil(RUN), part, parts) {
+            let (start, len) = (k * RUN, RUN.min(self.n - k * RUN));
+            // SAFETY: runs are disjoint ranges of particles in bounds, each in one part.
+            let [mut x, mut v, total] = [self.x, self.v, self.total].map(|s| unsafe { s.range(start, len) });
+            let end = start + len;
+            if gather || triangles.is_some() || grab.is_some_and(|g| (start..end).contains(&(g.particle as usize))) {
+                for i in start..end {
+                    let mut extra = Vec3::ZERO;
+                    if gather {
+                        extra += gather_springs(model, springs, i);
+                    }
+                    if let Some(triangles) = triangles {
+                        extra += gather_triangles(model, triangles, i);
+                    }
+                    if let Some(g) = grab.filter(|g| g.particle as usize == i) {
+                        let at = |s: &[&mut [f32]; 3]| Vec3::new(s[0][i - start], s[1][i - start], s[2][i - start]);
+                        extra += forces::grab_force(&g, at(&x), at(&v));
+                    }
+                    for (axis, e) in extra.to_array().into_iter().enumerate() {
+                        total[axis][i - start] += e;
+                    }
+                }
+            }
+            let (fixed, mass, inv_mass) = (&model.fixed[start..end], &model.mass[start..end], &model.inv_mass[start..end]);
+            for axis in 0..3 {
+                let (g, damping) = (env.gravity[axis], env.air.damping);
+                let (x, v, f) = (&mut x[axis][..len], &mut v[axis][..len], &mut total[axis][..len]);
+                for i in 0..len {
+                    let force = g * mass[i] - damping * mass[i] * v[i] + f[i];
+                    let dv = select(fixed[i], 0.0, force * (inv_mass[i] * h));
+                    match self.scheme {
+                        Scheme::Forward => (x[i], v[i]) = (x[i] + v[i] * h, v[i] + dv),
+                        Scheme::Symplectic => {
+                            v[i] += dv;
+                            x[i] += v[i] * h;
+                        }
+                    }
+                    f[i] = 0.0;
+                }
+            }
+            let ([xs, ys, zs], [vx, vy, vz]) = (&mut x, &mut v);
+            contact::resolve_run(env, fixed, [xs, ys, zs], [vx, vy, vz], super::resting_speed(model, h));
+        }
     }
 }

@@ -1,9 +1,8 @@
 //! Forward (explicit) Euler with a fixed number of substeps ("oversampling").
 
-use super::explicit::{self, Scheme};
+use super::explicit::{Explicit, Scheme};
 use super::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
 use crate::control::Control;
-use crate::forces::ForceBuffers;
 use crate::model::Model;
 use crate::state::State;
 
@@ -13,7 +12,7 @@ use crate::state::State;
 /// stay below roughly kd / ks per spring (see [`super::explicit_step_bound`]).
 #[derive(Debug, Default)]
 pub struct ForwardEuler {
-    buffers: ForceBuffers,
+    explicit: Explicit,
 }
 
 impl Integrator for ForwardEuler {
@@ -22,7 +21,7 @@ impl Integrator for ForwardEuler {
     }
 
     fn step(&mut self, model: &Model, state: &mut State, control: &Control, params: &IntegrationParameters, dt: f32) -> StepStats {
-        explicit::run(model, state, control, &mut self.buffers, Scheme::Forward, dt, params.substeps);
+        self.explicit.run(model, state, control, Scheme::Forward, dt, params.substeps);
         StepStats { substeps: params.substeps.max(1), ..StepStats::default() }
     }
 }

@@ -1,9 +1,8 @@
 //! Semi-implicit (symplectic) Euler.
 
-use super::explicit::{self, Scheme};
+use super::explicit::{Explicit, Scheme};
 use super::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
 use crate::control::Control;
-use crate::forces::ForceBuffers;
 use crate::model::Model;
 use crate::state::State;
 
@@ -13,7 +12,7 @@ use crate::state::State;
 /// h < 2 / ω_max.
 #[derive(Debug, Default)]
 pub struct SymplecticEuler {
-    buffers: ForceBuffers,
+    explicit: Explicit,
 }
 
 impl Integrator for SymplecticEuler {
@@ -22,7 +21,7 @@ impl Integrator for SymplecticEuler {
     }
 
     fn step(&mut self, model: &Model, state: &mut State, control: &Control, params: &IntegrationParameters, dt: f32) -> StepStats {
-        explicit::run(model, state, control, &mut self.buffers, Scheme::Symplectic, dt, params.substeps);
+        self.explicit.run(model, state, control, Scheme::Symplectic, dt, params.substeps);
         StepStats { substeps: params.substeps.max(1), ..StepStats::default() }
     }
 }

@@ -66,7 +66,7 @@ impl Integrator for Xpbd {
         let h = dt / substeps as f32;
         self.prepare(model, h);
         let env = &model.environment;
-        let drag = env.air.density > 0.0 && env.air.drag > 0.0;
+        let drag = forces::drag_on(model);
         let plan = Plan { iterations, tethers: params.tethers.then(|| model.tethers()), grab: control.grab, h };
         self.particles.load(model, state);
         if drag {
@@ -197,7 +197,7 @@ impl Xpbd {
     /// Runs `substeps` substeps as one parallel region of phases.
     fn run(&mut self, model: &Model, plan: &Plan, substeps: u32, acceleration: Acceleration) {
         self.plan(model, plan, substeps);
-        let parts = if model.springs.len() < parallel::PARALLEL_MIN_ITEMS { 1 } else { 2 * rayon::current_num_threads() };
+        let parts = parallel::parts_for(model.springs.len());
         let gravity = Acceleration::Gravity { g: model.environment.gravity, damping: model.environment.air.damping };
         let Xpbd { particles, phases, lambda, constraints, grid, .. } = self;
         lambda.resize(model.springs.len(), 0.0);

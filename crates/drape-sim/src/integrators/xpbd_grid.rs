@@ -18,12 +18,10 @@ use crate::model::Model;
 use crate::soa::{SharedSoa, raw_slice};
 use crate::spring::Materials;
 
-/// The grid's springs by family, the sweep's passes, and the XPBD multipliers.
+/// The grid's springs by family and their XPBD multipliers.
 #[derive(Debug, Default)]
 pub(super) struct GridSweep {
     grid: GridFamilies,
-    /// One pass per class of each group of families: the group and the class's rows.
-    passes: Vec<(usize, Vec<u32>)>,
     /// XPBD multiplier of each family's spring starting at particle a (indexed by a).
     lambda: Vec<Vec<f32>>,
 }
@@ -33,21 +31,12 @@ impl GridSweep {
     pub(super) fn detect(model: &Model) -> Option<GridSweep> {
         let grid = GridFamilies::detect(model)?;
         let lambda = vec![vec![0.0; model.particle_count()]; grid.families.len()];
-        let mut passes = Vec::new();
-        for (g, (dr, _)) in grid.groups.iter().enumerate() {
-            let dr = *dr;
-            let row_count = grid.rows - dr.min(grid.rows);
-            for class in 0..if dr == 0 { 1 } else { 2 } {
-                let rows = (0..row_count).filter(|r| dr == 0 || (r / dr) % 2 == class).map(|r| r as u32).collect();
-                passes.push((g, rows));
-            }
-        }
-        Some(GridSweep { grid, passes, lambda })
+        Some(GridSweep { grid, lambda })
     }
 
     /// Passes of one sweep ([`SharedGrid::project`]).
     pub(super) fn pass_count(&self) -> usize {
-        self.passes.len()
+        self.grid.passes.len()
     }
 
     /// A view for the parts of a step's phases, which write disjoint rows of the multipliers.
@@ -56,14 +45,13 @@ impl GridSweep {
         for (address, lambda) in lambdas.iter_mut().zip(self.lambda.iter_mut()) {
             *address = lambda.as_mut_ptr() as usize;
         }
-        SharedGrid { grid: &self.grid, passes: &self.passes, lambdas }
+        SharedGrid { grid: &self.grid, lambdas }
     }
 }
 
 /// [`GridSweep`] shared by the parts of a step's phases.
 pub(super) struct SharedGrid<'a> {
     grid: &'a GridFamilies,
-    passes: &'a [(usize, Vec<u32>)],
     /// Each family's λ as an address.
     lambdas: [usize; MAX_FAMILIES],
 }
@@ -104,7 +92,7 @@ impl SharedGrid<'_> {
     /// [`SharedGrid::project`], compiled once for first sweeps (`FIRST`) and once for later ones.
     unsafe fn project_as<const FIRST: bool>(&self, pass: usize, part: usize, parts: usize, inputs: SweepInputs) {
         let grid = self.grid;
-        let (group, rows) = &self.passes[pass];
+        let (group, rows) = &grid.passes[pass];
         let (dr, members) = &grid.groups[*group];
         let (columns, n) = (grid.columns, inputs.inv_mass.len());
         // SAFETY: no one writes the start positions during a sweep (the caller's contract).

@@ -241,22 +241,9 @@ impl Run<'_> {
 
     /// Contacts of the free particles with the ground and the sphere ([`contact`]).
     fn collide(&mut self, model: &Model, resting_speed: f32) {
-        let env = &model.environment;
-        let (ground, sphere) = (env.ground.enabled, env.sphere.enabled);
-        if !ground && !sphere {
-            return;
-        }
         let fixed = &model.fixed[self.start..self.start + self.inv_mass.len()];
-        let [xs, ys, zs] = &mut self.x;
-        let [vx, vy, vz] = &mut self.v;
-        for i in 0..fixed.len() {
-            if fixed[i] || !(sphere || ys[i] < env.ground.height) {
-                continue;
-            }
-            let (mut x, mut v) = (Vec3::new(xs[i], ys[i], zs[i]), Vec3::new(vx[i], vy[i], vz[i]));
-            contact::resolve_particle(env, &mut x, &mut v, resting_speed);
-            (xs[i], ys[i], zs[i], vx[i], vy[i], vz[i]) = (x.x, x.y, x.z, v.x, v.y, v.z);
-        }
+        let ([xs, ys, zs], [vx, vy, vz]) = (&mut self.x, &mut self.v);
+        contact::resolve_run(&model.environment, fixed, [xs, ys, zs], [vx, vy, vz], resting_speed);
     }
 
     /// One component of x, v, x_prev and x_pred.
