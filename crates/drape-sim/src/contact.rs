@@ -34,6 +34,10 @@ pub fn resolve_run(env: &Environment, fixed: &[bool], x: [&mut [f32]; 3], v: [&m
         return;
     }
     let ([xs, ys, zs], [vx, vy, vz]) = (x, v);
+    // Most runs of a cloth touch nothing: the lowest particle says so (a loop that vectorises).
+    if !sphere && ys.iter().fold(f32::INFINITY, |low, &y| low.min(y)) >= env.ground.height {
+        return;
+    }
     for i in 0..fixed.len() {
         if fixed[i] || !(sphere || ys[i] < env.ground.height) {
             continue;

@@ -3,9 +3,9 @@
 //! Each integrator runs at its fastest setting that is stable on this scene: backward Euler
 //! at the 60 Hz frame step; XPBD at 60 Hz with tethers to the pins and substeps growing with
 //! the resolution (its Gauss-Seidel sweeps need more of them to keep a large cloth from
-//! stretching); forward and
-//! symplectic Euler with as many substeps as the forward-Euler stability bound asks for;
-//! adaptive Euler choosing its own.
+//! stretching at its pins), raised on fast frames by its CFL rule; forward and symplectic
+//! Euler with as many substeps as the forward-Euler stability bound asks for; adaptive Euler
+//! choosing its own.
 
 use std::time::Instant;
 
