@@ -136,6 +136,21 @@ mod tests {
     }
 
     #[test]
+    fn passes_cover_every_row_of_each_group_once_with_disjoint_rows_per_class() {
+        let grid = GridSpec { columns: 6, rows: 9, ..GridSpec::default() }.build().unwrap();
+        let families = GridFamilies::detect(&grid.model).unwrap();
+        for (g, (dr, _)) in families.groups.iter().enumerate() {
+            let mut rows: Vec<u32> = families.passes.iter().filter(|(pg, _)| *pg == g).flat_map(|(_, r)| r.clone()).collect();
+            rows.sort();
+            assert_eq!(rows, (0..(9 - dr) as u32).collect::<Vec<_>>(), "group {g}");
+            for (_, class) in families.passes.iter().filter(|(pg, _)| *pg == g && *dr > 0) {
+                // Rows r and r + dr of one class never meet: no particle is shared.
+                assert!(class.iter().all(|r| !class.contains(&(r + *dr as u32))), "dr {dr}: {class:?}");
+            }
+        }
+    }
+
+    #[test]
     fn row_spans_cover_exactly_the_family() {
         let grid = GridSpec { columns: 6, rows: 4, ..GridSpec::default() }.build().unwrap();
         let families = GridFamilies::detect(&grid.model).unwrap();

@@ -83,10 +83,12 @@ fn team(helpers: usize, participate: &(impl Fn() + Sync)) {
 }
 
 /// Parts per phase of [`phases`] for work over `items` elements: one below
-/// [`PARALLEL_MIN_ITEMS`], else two per thread (so that a thread the system pauses holds up
-/// less of a phase).
+/// [`PARALLEL_MIN_ITEMS`], else eight per thread. At the end of every phase a thread waits
+/// for the others' last parts, so smaller parts waste less: measured in `perf` on the
+/// 128 × 128 benchmark cloth with two threads, the time spent waiting is 15 % of the step with
+/// two parts per thread, 10 % with four and 6–8 % with eight or sixteen.
 pub fn parts_for(items: usize) -> usize {
-    if items < PARALLEL_MIN_ITEMS { 1 } else { 2 * rayon::current_num_threads() }
+    if items < PARALLEL_MIN_ITEMS { 1 } else { 8 * rayon::current_num_threads() }
 }
 
 /// The `part`-th of `parts` nearly equal consecutive pieces of `0..n`.

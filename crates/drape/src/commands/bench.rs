@@ -1,11 +1,11 @@
 //! `drape bench`: throughput of every integrator on the standard benchmark scene.
 //!
 //! Each integrator runs at its fastest setting that is stable on this scene: backward Euler
-//! at the 60 Hz frame step; XPBD at 60 Hz with tethers to the pins and substeps growing with
-//! the resolution (its Gauss-Seidel sweeps need more of them to keep a large cloth from
-//! stretching at its pins), raised on fast frames by its CFL rule; forward and symplectic
-//! Euler with as many substeps as the forward-Euler stability bound asks for; adaptive Euler
-//! choosing its own.
+//! at the 60 Hz frame step, with CG allowed 25 N iterations so that it converges; XPBD at
+//! 60 Hz with tethers to the pins and substeps growing with the resolution (its Gauss-Seidel
+//! sweeps need more of them to keep a large cloth from stretching at its pins), raised on
+//! fast frames by its CFL rule; forward and symplectic Euler with as many substeps as the
+//! forward-Euler stability bound asks for; adaptive Euler choosing its own.
 
 use std::time::Instant;
 
@@ -126,6 +126,12 @@ pub fn setup(n: u64, kind: IntegratorKind, substeps: Option<u32>) -> Result<(Sim
         }
     });
     sim.params.max_substeps = 100_000;
+    if kind == IntegratorKind::BackwardEuler {
+        // CG needs more iterations as N grows (the system's condition number grows like N²):
+        // the default 200 leave it unconverged from N = 128 on, which tears the cloth. With
+        // 25 N it reaches the tolerance at every size (it stops there, so small N pay nothing).
+        sim.params.cg_max_iterations = sim.params.cg_max_iterations.max(25 * n as u32);
+    }
     Ok((sim, dt))
 }
 
