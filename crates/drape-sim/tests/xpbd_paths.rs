@@ -86,7 +86,7 @@ fn a_cloth_given_as_a_mesh_takes_the_generic_sweep_and_stays_deterministic() {
 fn several_sweeps_with_tethers_and_a_grab_agree_across_sweeps_and_thread_counts() {
     // Three sweeps per substep (tethers between them), a grab pulling a free corner, a cloth
     // large enough to run its phases in parallel.
-    let mut sim = hanging(64, 4);
+    let mut sim = hanging(64, 8);
     sim.params.iterations = 3;
     sim.control.grab = Some(drape_sim::Grab { particle: 64 * 64 - 1, target: Vec3::new(0.8, 0.5, 0.3), stiffness: 20.0, damping: 0.02 });
     let pool = |threads: usize| rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
