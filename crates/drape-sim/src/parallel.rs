@@ -91,6 +91,16 @@ pub fn parts_for(items: usize) -> usize {
     if items < PARALLEL_MIN_ITEMS { 1 } else { 8 * rayon::current_num_threads() }
 }
 
+/// Particles per run of a per-particle pass: a run's slices stay in the L1 cache while the
+/// pass's straight loops go over them.
+pub const RUN: usize = 1024;
+
+/// The runs of [`RUN`] consecutive items (the last one shorter) in the `part`-th of `parts`
+/// pieces of `0..n`.
+pub fn runs(n: usize, part: usize, parts: usize) -> impl Iterator<Item = std::ops::Range<usize>> {
+    piece(n.div_ceil(RUN), part, parts).map(move |k| k * RUN..((k + 1) * RUN).min(n))
+}
+
 /// The `part`-th of `parts` nearly equal consecutive pieces of `0..n`.
 pub fn piece(n: usize, part: usize, parts: usize) -> std::ops::Range<usize> {
     n * part / parts..n * (part + 1) / parts

@@ -43,6 +43,14 @@ impl Soa {
         parallel::for_each_mut(v, |i, p| *p = Vec3::new(self.x[i], self.y[i], self.z[i]));
     }
 
+    /// `n` vectors, keeping the values of the first ones (reusing the allocation): for arrays
+    /// that are written before they are read.
+    pub fn resize(&mut self, n: usize) {
+        for c in [&mut self.x, &mut self.y, &mut self.z] {
+            c.resize(n, 0.0);
+        }
+    }
+
     /// `n` zero vectors (reusing the allocation).
     pub fn zero(&mut self, n: usize) {
         for c in [&mut self.x, &mut self.y, &mut self.z] {

@@ -27,9 +27,6 @@ pub(crate) enum Scheme {
     Symplectic,
 }
 
-/// Particles per run of the per-particle pass.
-const RUN: usize = 1024;
-
 /// The explicit integrators' working state.
 #[derive(Debug, Default)]
 pub(crate) struct Explicit {
@@ -183,8 +180,8 @@ impl Substep<'_> {
         let (model, h) = (self.model, self.h);
         let env = &model.environment;
         let grab = self.control.grab;
-        for k in parallel::piece(self.n.div_ceil(RUN), part, parts) {
-            let (start, len) = (k * RUN, RUN.min(self.n - k * RUN));
+        for run in parallel::runs(self.n, part, parts) {
+            let (start, len) = (run.start, run.len());
             // SAFETY: runs are disjoint ranges of particles in bounds, each in one part.
             let [mut x, mut v, total] = [self.x, self.v, self.total].map(|s| unsafe { s.range(start, len) });
             let end = start + len;

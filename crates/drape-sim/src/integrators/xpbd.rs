@@ -201,13 +201,13 @@ impl Xpbd {
         let gravity = Acceleration::Gravity { g: model.environment.gravity, damping: model.environment.air.damping };
         let Xpbd { particles, phases, lambda, constraints, grid, .. } = self;
         lambda.resize(model.springs.len(), 0.0);
-        let p = particles.shared();
+        let p = particles.shared(model);
         let sweep = match grid {
             Some(grid) => Sweep::Grid(grid.shared()),
             None => Sweep::Generic { constraints, lambda: SharedLambda(lambda.as_mut_ptr()) },
         };
         let inputs =
-            SweepInputs { x: p.x, previous: p.previous, inv_mass: p.inv_mass(), materials: &model.materials, h: plan.h, first: true };
+            SweepInputs { x: p.x, previous: p.previous, inv_mass: p.inv_mass, materials: &model.materials, h: plan.h, first: true };
         let grab_lambda = Mutex::new(Vec3::ZERO);
         let h = plan.h;
         let phases = &phases[..];
@@ -356,7 +356,7 @@ impl Constraint {
 /// No one else may touch the grabbed particle meanwhile.
 unsafe fn project_grab(grab: &Grab, p: SharedParticles, lambda: &mut Vec3, h: f32) {
     let i = grab.particle as usize;
-    let Some(&w) = p.inv_mass().get(i) else { return };
+    let Some(&w) = p.inv_mass.get(i) else { return };
     if w == 0.0 {
         return;
     }

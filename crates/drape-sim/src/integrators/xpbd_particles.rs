@@ -4,7 +4,7 @@
 //! A step copies positions and velocities in once and out once; in between, every substep is
 //! the constraint sweeps and one pass that ends the substep (tethers, velocity update,
 //! contacts) fused with the next substep's prediction. Every pass is a loop over runs of
-//! [`RUN`] particles: straight loops over contiguous `f32` slices that the compiler
+//! [`parallel::RUN`] particles: straight loops over contiguous `f32` slices that the compiler
 //! vectorises. Passes run as parts of [`crate::parallel::phases`]: a part is a piece of the
 //! runs, its particles' alone, so results do not depend on the thread count.
 
@@ -17,10 +17,7 @@ use crate::soa::{SharedSoa, Soa, select};
 use crate::state::State;
 use crate::tethers::Tethers;
 
-/// Particles per run of a pass.
-const RUN: usize = 1024;
-
-/// Positions, velocities, the substep's start and predicted positions, and inverse masses.
+/// Positions, velocities, and the substep's start and predicted positions.
 #[derive(Debug, Default)]
 pub(super) struct Particles {
     /// Positions, projected by the sweeps.
@@ -31,8 +28,6 @@ pub(super) struct Particles {
     pub previous: Soa,
     /// Positions predicted from the velocities, before the constraints.
     pub predicted: Soa,
-    /// Inverse masses (zero for fixed particles).
-    pub inv_mass: Vec<f32>,
     /// The tethers' anchors, where they are at the end of a substep's sweeps.
     anchors: Vec<Vec3>,
 }
@@ -62,11 +57,10 @@ impl Particles {
     pub(super) fn load(&mut self, model: &Model, state: &State) {
         self.x.load(&state.positions);
         self.v.load(&state.velocities);
+        // Written by every substep's prediction before anything reads them.
         let n = model.particle_count();
-        self.previous.zero(n);
-        self.predicted.zero(n);
-        self.inv_mass.clear();
-        self.inv_mass.extend_from_slice(&model.inv_mass);
+        self.previous.resize(n);
+        self.predicted.resize(n);
         self.anchors.resize(model.tethers().anchors.len(), Vec3::ZERO);
     }
 
@@ -76,15 +70,15 @@ impl Particles {
         self.v.store(&mut state.velocities);
     }
 
-    /// The arrays as raw views, for the parts of [`parallel::phases`].
-    pub(super) fn shared(&mut self) -> SharedParticles {
+    /// The arrays as raw views, for the parts of [`parallel::phases`], with `model`'s
+    /// inverse masses.
+    pub(super) fn shared<'a>(&mut self, model: &'a Model) -> SharedParticles<'a> {
         SharedParticles {
             x: SharedSoa::new(&mut self.x),
             v: SharedSoa::new(&mut self.v),
             previous: SharedSoa::new(&mut self.previous),
             predicted: SharedSoa::new(&mut self.predicted),
-            inv_mass: self.inv_mass.as_ptr(),
-            n: self.inv_mass.len(),
+            inv_mass: &model.inv_mass,
             anchors: self.anchors.as_mut_ptr(),
             anchor_count: self.anchors.len(),
         }
@@ -93,28 +87,22 @@ impl Particles {
 
 /// Raw views of [`Particles`] shared by the parts of a step's phases.
 #[derive(Clone, Copy)]
-pub(super) struct SharedParticles {
+pub(super) struct SharedParticles<'a> {
     pub x: SharedSoa,
     v: SharedSoa,
     pub previous: SharedSoa,
     predicted: SharedSoa,
-    inv_mass: *const f32,
-    n: usize,
+    /// Inverse masses (zero for fixed particles), one per particle.
+    pub inv_mass: &'a [f32],
     anchors: *mut Vec3,
     anchor_count: usize,
 }
 
 // SAFETY: the parts of one phase touch disjoint particles (each method's contract).
-unsafe impl Send for SharedParticles {}
-unsafe impl Sync for SharedParticles {}
+unsafe impl Send for SharedParticles<'_> {}
+unsafe impl Sync for SharedParticles<'_> {}
 
-impl SharedParticles {
-    /// Inverse masses.
-    pub(super) fn inv_mass(&self) -> &[f32] {
-        // SAFETY: the array lives, unchanged, for as long as the views (a step).
-        unsafe { std::slice::from_raw_parts(self.inv_mass, self.n) }
-    }
-
+impl SharedParticles<'_> {
     /// Starts a substep for this part's particles: v += h a (free particles); x_prev = x;
     /// x += h v; x_pred = x.
     ///
@@ -186,13 +174,11 @@ impl SharedParticles {
     /// # Safety
     /// Concurrent calls must be distinct parts of one phase.
     unsafe fn runs(&self, part: usize, parts: usize, f: impl Fn(Run)) {
-        let n = self.n;
-        let inv_mass = self.inv_mass();
-        for k in parallel::piece(n.div_ceil(RUN), part, parts) {
-            let (start, len) = (k * RUN, RUN.min(n - k * RUN));
+        for run in parallel::runs(self.inv_mass.len(), part, parts) {
+            let (start, len) = (run.start, run.len());
             // SAFETY: runs are disjoint ranges of particles in bounds, each in one part.
             let [x, v, previous, predicted] = [self.x, self.v, self.previous, self.predicted].map(|s| unsafe { s.range(start, len) });
-            f(Run { start, x, v, previous, predicted, inv_mass: &inv_mass[start..start + len] });
+            f(Run { start, x, v, previous, predicted, inv_mass: &self.inv_mass[run] });
         }
     }
 }
