@@ -116,6 +116,18 @@ impl GridFamilies {
     }
 }
 
+impl GridFamilies {
+    /// The particles that `part` of `parts` of a pass touches ([`crate::parallel::phases_local`]):
+    /// from the first row of its piece of the pass's rows to dr rows past the last.
+    pub fn pass_footprint(&self, pass: usize, part: usize, parts: usize) -> std::ops::Range<usize> {
+        let (group, rows) = &self.passes[pass];
+        let rows = &rows[crate::parallel::piece(rows.len(), part, parts)];
+        let (Some(&first), Some(&last)) = (rows.first(), rows.last()) else { return 0..0 };
+        let end_row = (last as usize + self.groups[*group].0 + 1).min(self.rows);
+        first as usize * self.columns..end_row * self.columns
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -146,6 +158,24 @@ mod tests {
             for (_, class) in families.passes.iter().filter(|(pg, _)| *pg == g && *dr > 0) {
                 // Rows r and r + dr of one class never meet: no particle is shared.
                 assert!(class.iter().all(|r| !class.contains(&(r + *dr as u32))), "dr {dr}: {class:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn pass_footprints_hold_every_particle_their_rows_touch() {
+        let grid = GridSpec { columns: 5, rows: 11, ..GridSpec::default() }.build().unwrap();
+        let families = GridFamilies::detect(&grid.model).unwrap();
+        let parts = 4;
+        for (pass, (group, rows)) in families.passes.iter().enumerate() {
+            let dr = families.groups[*group].0;
+            for part in 0..parts {
+                let footprint = families.pass_footprint(pass, part, parts);
+                assert!(footprint.end <= 55, "pass {pass} part {part}: {footprint:?}");
+                for &r in &rows[crate::parallel::piece(rows.len(), part, parts)] {
+                    let touched = r as usize * 5..(r as usize + dr + 1) * 5;
+                    assert!(footprint.start <= touched.start && touched.end <= footprint.end, "pass {pass} part {part} row {r}");
+                }
             }
         }
     }

@@ -2,6 +2,9 @@
 //! costs more than the work) and keep every reduction in a fixed order, so results are
 //! bit-identical whatever the number of threads.
 
+use std::ops::Range;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
 use rayon::prelude::*;
 
 /// Below this many items a loop runs on the calling thread.
@@ -17,59 +20,146 @@ pub fn in_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     if rayon::current_thread_index().is_some() { f() } else { rayon::join(f, || ()).0 }
 }
 
+/// Most parts per phase that [`phases_local`] tracks one by one ([`parts_for`] stays below).
+pub const MAX_PARTS: usize = 1024;
+
 /// Runs `count` phases of `parts` parts each, in order: every part of a phase finishes
 /// before any part of the next one starts, and the parts of a phase run concurrently on the
 /// pool's threads — one parallel region for the lot instead of a fork-join per phase (on two
 /// cores a fork-join costs tens of microseconds of thread wake-ups, more than a short phase).
+/// Parts of one phase must touch disjoint data; which thread runs a part never changes its
+/// result. See [`phases_local`] for parts that need only their neighbours.
+pub fn phases(count: usize, parts: usize, run: impl Fn(usize, usize) + Sync) {
+    phases_local(count, parts, |_, _| 0..usize::MAX, run);
+}
+
+/// [`phases`] for parts that declare what they touch: `footprint(phase, part)` is a range of
+/// indices (particles, say) covering everything the part reads or writes that another phase
+/// writes or reads (an empty range for a part with nothing to do, `0..usize::MAX` for one that
+/// may touch anything). A part starts once every phase before the previous one is complete
+/// and the parts of the previous phase whose footprints overlap its own are done: a thread
+/// that finished its share of a phase goes on with the next phase's parts that do not depend
+/// on the parts still running, instead of waiting at a barrier for the slowest one (a
+/// wavefront; with rows of a grid as footprints the waits at phase ends all but vanish).
 ///
 /// Parts are handed out as numbered tickets (phase × parts + part) in order; a thread waits
-/// only for the parts of earlier phases, all of which already belong to threads that are
+/// only for parts with smaller tickets, all of which already belong to threads that are
 /// running, so the calling thread alone completes every phase if no helper ever starts, and
-/// nothing deadlocks whatever else the pool is doing. Parts of one phase must touch disjoint
-/// data; which thread runs a part never changes its result.
-pub fn phases(count: usize, parts: usize, run: impl Fn(usize, usize) + Sync) {
-    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+/// nothing deadlocks whatever else the pool is doing. A part that panics abandons the run.
+/// With more than [`MAX_PARTS`] parts the phases run on the calling thread alone.
+pub fn phases_local(
+    count: usize,
+    parts: usize,
+    footprint: impl Fn(usize, usize) -> Range<usize> + Sync,
+    run: impl Fn(usize, usize) + Sync,
+) {
     let total = count * parts;
     let helpers = rayon::current_num_threads().min(parts).saturating_sub(1);
-    if helpers == 0 {
+    if helpers == 0 || parts > MAX_PARTS {
         (0..total).for_each(|t| run(t / parts, t % parts));
         return;
     }
-    let (ticket, done, abandoned) = (AtomicUsize::new(0), AtomicUsize::new(0), AtomicBool::new(false));
-    // A part that panics abandons the run, so that the others stop waiting for it.
-    struct Abandon<'a>(&'a AtomicBool);
-    impl Drop for Abandon<'_> {
-        fn drop(&mut self) {
-            if std::thread::panicking() {
-                self.0.store(true, Ordering::Release);
-            }
-        }
-    }
+    let schedule = Schedule::new(count, parts);
     let participate = || {
-        let _guard = Abandon(&abandoned);
+        let _guard = Abandon(&schedule.abandoned);
         loop {
-            let t = ticket.fetch_add(1, Ordering::Relaxed);
+            let t = schedule.ticket.fetch_add(1, Ordering::Relaxed);
             if t >= total {
                 return;
             }
-            let ready = t - t % parts;
-            let mut spins = 0u32;
-            while done.load(Ordering::Acquire) < ready {
-                if abandoned.load(Ordering::Acquire) {
-                    return;
-                }
-                if spins < 4096 {
-                    std::hint::spin_loop();
-                    spins += 1;
-                } else {
-                    std::thread::yield_now();
-                }
+            let (phase, part) = (t / parts, t % parts);
+            if !schedule.wait_for_inputs(phase, &footprint(phase, part), &footprint) {
+                return;
             }
-            run(t / parts, t % parts);
-            done.fetch_add(1, Ordering::Release);
+            run(phase, part);
+            schedule.done(phase, part);
         }
     };
     team(helpers, &participate);
+}
+
+/// The bookkeeping of [`phases_local`].
+struct Schedule {
+    count: usize,
+    parts: usize,
+    /// The next ticket to hand out.
+    ticket: AtomicUsize,
+    /// Phases 0..complete are done, every part of them.
+    complete: AtomicUsize,
+    /// `stamps[p % 2][part]` ≥ p + 1 once that part of phase p is done (a part of phase p + 2
+    /// only starts once phase p is complete, so two rows suffice and stamps only grow).
+    stamps: [[AtomicUsize; MAX_PARTS]; 2],
+    /// Set by a part that panicked.
+    abandoned: AtomicBool,
+}
+
+/// Marks the run abandoned when a part panics, so that the others stop waiting for it.
+struct Abandon<'a>(&'a AtomicBool);
+
+impl Drop for Abandon<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.store(true, Ordering::Release);
+        }
+    }
+}
+
+impl Schedule {
+    fn new(count: usize, parts: usize) -> Self {
+        let row = || std::array::from_fn(|_| AtomicUsize::new(0));
+        Schedule {
+            count,
+            parts,
+            ticket: AtomicUsize::new(0),
+            complete: AtomicUsize::new(0),
+            stamps: [row(), row()],
+            abandoned: AtomicBool::new(false),
+        }
+    }
+
+    /// Waits until every phase before `phase − 1` is complete and the parts of `phase − 1`
+    /// whose footprints overlap `mine` are done; false if the run was abandoned meanwhile.
+    fn wait_for_inputs(&self, phase: usize, mine: &Range<usize>, footprint: &impl Fn(usize, usize) -> Range<usize>) -> bool {
+        let Some(previous) = phase.checked_sub(1) else { return true };
+        if !self.wait_until(|| self.complete.load(Ordering::Acquire) >= previous) {
+            return false;
+        }
+        let overlaps = |other: Range<usize>| other.start < mine.end && mine.start < other.end;
+        (0..self.parts)
+            .filter(|&part| overlaps(footprint(previous, part)))
+            .all(|part| self.wait_until(|| self.stamps[previous % 2][part].load(Ordering::Acquire) > previous))
+    }
+
+    /// Spins, then yields, until `ready`; false if the run is abandoned first.
+    fn wait_until(&self, ready: impl Fn() -> bool) -> bool {
+        let mut spins = 0u32;
+        while !ready() {
+            if self.abandoned.load(Ordering::Acquire) {
+                return false;
+            }
+            if spins < 4096 {
+                std::hint::spin_loop();
+                spins += 1;
+            } else {
+                std::thread::yield_now();
+            }
+        }
+        true
+    }
+
+    /// Records that `part` of `phase` is done and moves `complete` past every phase now
+    /// complete. Sequentially consistent: two threads finishing the last parts of two
+    /// consecutive phases each see the other's stamp or its advance, so none is missed.
+    fn done(&self, phase: usize, part: usize) {
+        self.stamps[phase % 2][part].store(phase + 1, Ordering::SeqCst);
+        loop {
+            let w = self.complete.load(Ordering::SeqCst);
+            if w >= self.count || !self.stamps[w % 2][..self.parts].iter().all(|s| s.load(Ordering::SeqCst) > w) {
+                return;
+            }
+            let _ = self.complete.compare_exchange(w, w + 1, Ordering::SeqCst, Ordering::SeqCst);
+        }
+    }
 }
 
 /// Runs `participate` on the calling thread and on `helpers` more, through nested joins (no
@@ -88,7 +178,7 @@ fn team(helpers: usize, participate: &(impl Fn() + Sync)) {
 /// 128 × 128 benchmark cloth with two threads, the time spent waiting is 15 % of the step with
 /// two parts per thread, 10 % with four and 6–8 % with eight or sixteen.
 pub fn parts_for(items: usize) -> usize {
-    if items < PARALLEL_MIN_ITEMS { 1 } else { 8 * rayon::current_num_threads() }
+    if items < PARALLEL_MIN_ITEMS { 1 } else { (8 * rayon::current_num_threads()).min(MAX_PARTS) }
 }
 
 /// Particles per run of a per-particle pass: a run's slices stay in the L1 cache while the
@@ -99,6 +189,12 @@ pub const RUN: usize = 1024;
 /// pieces of `0..n`.
 pub fn runs(n: usize, part: usize, parts: usize) -> impl Iterator<Item = std::ops::Range<usize>> {
     piece(n.div_ceil(RUN), part, parts).map(move |k| k * RUN..((k + 1) * RUN).min(n))
+}
+
+/// The items of [`runs`]`(n, part, parts)`, as one range.
+pub fn runs_span(n: usize, part: usize, parts: usize) -> std::ops::Range<usize> {
+    let runs = piece(n.div_ceil(RUN), part, parts);
+    (runs.start * RUN).min(n)..(runs.end * RUN).min(n)
 }
 
 /// The `part`-th of `parts` nearly equal consecutive pieces of `0..n`.
@@ -166,6 +262,45 @@ mod tests {
         assert!(seen.iter().all(|s| s.load(Ordering::SeqCst) == 1));
         let pieces: Vec<usize> = (0..3).flat_map(|p| piece(10, p, 3)).collect();
         assert_eq!(pieces, (0..10).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn local_phases_order_every_pair_of_overlapping_parts() {
+        let (count, parts) = (60, 8);
+        // Pseudo-random footprints in 0..100: some empty, some everything.
+        let footprint = |phase: usize, part: usize| {
+            let h = (phase * 7919 + part * 104_729).wrapping_mul(2_654_435_761) % 1_000_003;
+            match h % 13 {
+                0 => 0..usize::MAX,
+                1 => 0..0,
+                _ => h % 100..h % 100 + h % 30,
+            }
+        };
+        let clock = AtomicUsize::new(0);
+        let span: Vec<[AtomicUsize; 2]> = (0..count * parts).map(|_| [AtomicUsize::new(0), AtomicUsize::new(0)]).collect();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap();
+        pool.install(|| {
+            phases_local(count, parts, footprint, |phase, part| {
+                let [start, end] = &span[phase * parts + part];
+                start.store(clock.fetch_add(1, Ordering::SeqCst) + 1, Ordering::SeqCst);
+                (0..(phase * part) % 200).for_each(|_| std::hint::spin_loop());
+                end.store(clock.fetch_add(1, Ordering::SeqCst) + 1, Ordering::SeqCst);
+            })
+        });
+        let at = |t: usize, k: usize| span[t][k].load(Ordering::SeqCst);
+        for t in 0..count * parts {
+            assert!(at(t, 0) > 0 && at(t, 1) > at(t, 0), "ticket {t} ran once");
+            let (phase, part) = (t / parts, t % parts);
+            let mine = footprint(phase, part);
+            for earlier in 0..phase * parts {
+                let other = footprint(earlier / parts, earlier % parts);
+                let overlap = other.start < mine.end && mine.start < other.end;
+                // Overlapping parts are ordered; so is everything two or more phases back.
+                if overlap || earlier / parts + 1 < phase {
+                    assert!(at(earlier, 1) < at(t, 0), "ticket {earlier} ({other:?}) must end before {t} ({mine:?}) starts");
+                }
+            }
+        }
     }
 
     #[test]

@@ -49,8 +49,12 @@ impl GridForces {
         let mut sum = std::mem::take(&mut self.sum);
         let shared = self.shared(&mut sum);
         let parts = parallel::parts_for(model.springs.len());
-        // SAFETY: passes run in order, their parts on disjoint rows; x and v are only read.
-        parallel::phases(shared.pass_count(), parts, |pass, part| unsafe { shared.add(pass, part, parts, sx, sv, &model.materials) });
+        // SAFETY: parts of a pass run on disjoint rows after the earlier parts on theirs; x
+        // and v are only read.
+        let footprint = |pass, part| shared.grid.pass_footprint(pass, part, parts);
+        parallel::phases_local(shared.pass_count(), parts, footprint, |pass, part| unsafe {
+            shared.add(pass, part, parts, sx, sv, &model.materials)
+        });
         (self.x, self.v, self.sum) = (xs, vs, sum);
     }
 
@@ -63,6 +67,11 @@ impl GridForces {
     #[inline]
     pub fn on(&self, i: usize) -> Vec3 {
         self.sum.get(i)
+    }
+
+    /// The particles a part of a pass touches ([`GridFamilies::pass_footprint`]).
+    pub(crate) fn pass_footprint(&self, pass: usize, part: usize, parts: usize) -> std::ops::Range<usize> {
+        self.grid.pass_footprint(pass, part, parts)
     }
 
     /// The passes that add every spring's force into `sum` (one vector per particle).

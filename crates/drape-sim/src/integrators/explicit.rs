@@ -7,6 +7,8 @@
 //! ([`parallel::phases`]), whose parts touch disjoint particles or springs, so results do not
 //! depend on the thread count.
 
+use std::ops::Range;
+
 use glam::Vec3;
 
 use crate::contact;
@@ -42,6 +44,8 @@ pub(crate) struct Explicit {
     spring: Vec<Vec3>,
     /// A third of each triangle's drag (with drag on).
     triangle: Vec<Vec3>,
+    /// What each part of each phase of a substep touches (phase × parts + part).
+    footprints: Vec<Range<usize>>,
 }
 
 /// One phase of a substep.
@@ -70,18 +74,29 @@ impl Explicit {
             _ => Phase::Integrate,
         };
         let parts = parallel::parts_for(model.springs.len());
-        let Explicit { x, v, sum, grid, spring, triangle, .. } = self;
         let n = model.particle_count();
+        // What a part touches: rows of a grid pass, runs of particles, or (the springs or
+        // triangles of a mesh, gathered per particle afterwards) anything.
+        let footprint = |grid: &Option<GridForces>, phase: usize, part: usize| match phase_of(phase) {
+            Phase::Springs(pass) => grid.as_ref().map_or(0..usize::MAX, |g| g.pass_footprint(pass, part, parts)),
+            Phase::Drag => 0..usize::MAX,
+            Phase::Integrate => parallel::runs_span(n, part, parts),
+        };
+        self.footprints.clear();
+        self.footprints.extend((0..per_substep * parts).map(|t| footprint(&self.grid, t / parts, t % parts)));
+        let Explicit { x, v, sum, grid, spring, triangle, footprints, .. } = self;
         let (sx, sv) = (SharedSoa::new(x), SharedSoa::new(v));
         let (spring_out, triangle_out) = (Shared(spring.as_mut_ptr()), Shared(triangle.as_mut_ptr()));
         let (spring, triangle) = (&*spring, &*triangle);
         let grid: Option<SharedForces> = grid.as_mut().map(|g| g.shared(sum));
         let total = SharedSoa::new(sum);
         let substep = Substep { model, control, scheme, h, total, x: sx, v: sv, n };
-        parallel::phases(substeps as usize * per_substep, parts, |phase, part| {
-            // SAFETY: phases run in order; parts of a force phase write disjoint rows of the
-            // sums (grid), or disjoint springs or triangles, and read x and v, which only the
-            // integrate phase writes, in disjoint runs of particles.
+        let footprint = |phase: usize, part: usize| footprints[phase % per_substep * parts + part].clone();
+        parallel::phases_local(substeps as usize * per_substep, parts, footprint, |phase, part| {
+            // SAFETY: a part runs after the earlier parts that touch its particles (its
+            // footprint); parts of a force phase write disjoint rows of the sums (grid), or
+            // disjoint springs or triangles, and read x and v, which only the integrate
+            // phase writes, in disjoint runs of particles.
             unsafe {
                 match phase_of(phase % per_substep) {
                     Phase::Springs(pass) => match &grid {

@@ -9,6 +9,7 @@
 //! parallelises without atomics by graph colouring, with no factorisation to redo when
 //! stiffness, pins or the time step change (projective dynamics would need one).
 
+use std::ops::Range;
 use std::sync::Mutex;
 
 use glam::Vec3;
@@ -34,8 +35,10 @@ pub struct Xpbd {
     buffers: ForceBuffers,
     /// The particles as struct-of-arrays during a step.
     particles: Particles,
-    /// The phases of the step being taken ([`parallel::phases`]).
+    /// The phases of the step being taken ([`parallel::phases_local`]).
     phases: Vec<Phase>,
+    /// What each part of each phase touches (phase × parts + part).
+    footprints: Vec<Range<usize>>,
     lambda: Vec<f32>,
     /// The springs as this step's constraints, in the model's (colour-sorted) order.
     constraints: Vec<Constraint>,
@@ -105,12 +108,11 @@ enum Phase {
     Sweep { pass: usize, first: bool },
     /// The grab after a sweep, on one particle (part 0).
     Grab { first: bool },
-    /// Record where the tethers' anchors are (part 0).
-    Anchors,
-    /// Tethers between sweeps.
-    Tethers,
-    /// End a substep; `next`: and start the next one in the same pass.
-    Finish { next: bool },
+    /// Tethers between sweeps, with anchor buffer `parity`.
+    Tethers { parity: usize },
+    /// End a substep (its tethers with anchor buffer `parity`); `next`: and start the next one
+    /// in the same pass.
+    Finish { next: bool, parity: usize },
 }
 
 impl Xpbd {
@@ -176,21 +178,43 @@ impl Xpbd {
         phases.clear();
         phases.push(Phase::Predict);
         for substep in 0..substeps {
+            let parity = substep as usize % 2;
             for iteration in 0..plan.iterations {
                 let first = iteration == 0;
                 if plan.tethers.is_some() && !first {
-                    phases.push(Phase::Tethers); // after the previous sweep and grab
+                    phases.push(Phase::Tethers { parity }); // after the previous sweep and grab
                 }
                 phases.extend((0..passes).map(|pass| Phase::Sweep { pass, first }));
                 if plan.grab.is_some() {
                     phases.push(Phase::Grab { first });
                 }
-                if plan.tethers.is_some() && first {
-                    phases.push(Phase::Anchors);
-                }
             }
             // The tethers after the last sweep are projected in `Finish`.
-            phases.push(Phase::Finish { next: substep + 1 < substeps });
+            phases.push(Phase::Finish { next: substep + 1 < substeps, parity });
+        }
+    }
+
+    /// The particles that a part of a phase touches ([`parallel::phases_local`]): its runs of
+    /// particles, its rows of a grid pass, the grabbed particle, or, for a generic sweep's
+    /// colour, anything. Tethers read every anchor, so a phase with tethers right after the
+    /// phase that recorded them (no sweep in between) waits for all of it.
+    fn footprint(&self, model: &Model, plan: &Plan, phase: usize, part: usize, parts: usize) -> Range<usize> {
+        let n = model.particle_count();
+        let everything = 0..usize::MAX;
+        match self.phases[phase] {
+            Phase::Predict => parallel::runs_span(n, part, parts),
+            Phase::Tethers { .. } | Phase::Finish { .. } => {
+                let after_anchors = phase > 0 && matches!(self.phases[phase - 1], Phase::Predict | Phase::Finish { .. });
+                if after_anchors && plan.tethers.is_some() { everything } else { parallel::runs_span(n, part, parts) }
+            }
+            Phase::Sweep { pass, .. } => match &self.grid {
+                Some(grid) => grid.pass_footprint(pass, part, parts),
+                None => everything,
+            },
+            Phase::Grab { .. } => match plan.grab {
+                Some(grab) if part == 0 => grab.particle as usize..grab.particle as usize + 1,
+                _ => 0..0,
+            },
         }
     }
 
@@ -198,8 +222,11 @@ impl Xpbd {
     fn run(&mut self, model: &Model, plan: &Plan, substeps: u32, acceleration: Acceleration) {
         self.plan(model, plan, substeps);
         let parts = parallel::parts_for(model.springs.len());
+        let mut footprints = std::mem::take(&mut self.footprints);
+        footprints.clear();
+        footprints.extend((0..self.phases.len() * parts).map(|t| self.footprint(model, plan, t / parts, t % parts, parts)));
         let gravity = Acceleration::Gravity { g: model.environment.gravity, damping: model.environment.air.damping };
-        let Xpbd { particles, phases, lambda, constraints, grid, .. } = self;
+        let Xpbd { particles, phases, lambda, constraints, grid, footprints: kept, .. } = self;
         lambda.resize(model.springs.len(), 0.0);
         let p = particles.shared(model);
         let sweep = match grid {
@@ -211,13 +238,16 @@ impl Xpbd {
         let grab_lambda = Mutex::new(Vec3::ZERO);
         let h = plan.h;
         let phases = &phases[..];
-        parallel::phases(phases.len(), parts, |phase, part| {
-            // SAFETY: phases run in order and parts of one phase touch disjoint particles: a
-            // sweep pass's springs are independent, the grab and the anchors are part 0's, and
-            // particle passes split the particles into pieces.
+        let footprint = |phase: usize, part: usize| footprints[phase * parts + part].clone();
+        parallel::phases_local(phases.len(), parts, footprint, |phase, part| {
+            // SAFETY: a part runs after the earlier parts that touch its particles (its
+            // footprint), and parts of one phase touch disjoint particles: a sweep pass's
+            // springs are independent, the grab is part 0's, and particle passes split the
+            // particles into pieces. Anchor buffers are written two phases or more before
+            // they are read, or the reader waits for the whole phase that wrote them.
             unsafe {
                 match phases[phase] {
-                    Phase::Predict => p.predict(model, acceleration, h, part, parts),
+                    Phase::Predict => p.predict(model, plan.tethers, acceleration, h, part, parts),
                     Phase::Sweep { pass, first } => sweep.project(model, pass, part, parts, SweepInputs { first, ..inputs }),
                     Phase::Grab { first } if part == 0 => {
                         let mut lambda = grab_lambda.lock().unwrap_or_else(|e| e.into_inner());
@@ -226,15 +256,15 @@ impl Xpbd {
                         }
                         project_grab(&plan.grab.expect("a grab phase has a grab"), p, &mut lambda, h);
                     }
-                    Phase::Anchors if part == 0 => p.take_anchors(plan.tethers.expect("tethers are on")),
-                    Phase::Tethers => p.project_tethers(plan.tethers.expect("tethers are on"), part, parts),
-                    Phase::Finish { next } => {
-                        p.finish(model, Finish { tethers: plan.tethers, h, next: next.then_some(gravity) }, part, parts);
+                    Phase::Tethers { parity } => p.project_tethers(plan.tethers.expect("tethers are on"), parity, part, parts),
+                    Phase::Finish { next, parity } => {
+                        p.finish(model, Finish { tethers: plan.tethers, h, next: next.then_some(gravity), parity }, part, parts);
                     }
-                    Phase::Grab { .. } | Phase::Anchors => {}
+                    Phase::Grab { .. } => {}
                 }
             }
         });
+        *kept = footprints;
     }
 }
 

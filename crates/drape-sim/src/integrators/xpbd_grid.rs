@@ -39,6 +39,11 @@ impl GridSweep {
         self.grid.passes.len()
     }
 
+    /// The particles a part of a pass touches ([`GridFamilies::pass_footprint`]).
+    pub(super) fn pass_footprint(&self, pass: usize, part: usize, parts: usize) -> std::ops::Range<usize> {
+        self.grid.pass_footprint(pass, part, parts)
+    }
+
     /// A view for the parts of a step's phases, which write disjoint rows of the multipliers.
     pub(super) fn shared(&mut self) -> SharedGrid<'_> {
         let mut lambdas = [0usize; MAX_FAMILIES];

@@ -28,7 +28,9 @@ pub(super) struct Particles {
     pub previous: Soa,
     /// Positions predicted from the velocities, before the constraints.
     pub predicted: Soa,
-    /// The tethers' anchors, where they are at the end of a substep's sweeps.
+    /// The tethers' anchors where a substep's prediction put them, two buffers: substep s's
+    /// tethers read buffer s mod 2 while the parts that end it write buffer (s + 1) mod 2
+    /// with the next prediction.
     anchors: Vec<Vec3>,
 }
 
@@ -50,6 +52,8 @@ pub(super) struct Finish<'a> {
     pub h: f32,
     /// Start the next substep with this acceleration in the same pass.
     pub next: Option<Acceleration<'a>>,
+    /// Which anchor buffer this substep's tethers read (the next prediction writes the other).
+    pub parity: usize,
 }
 
 impl Particles {
@@ -61,7 +65,7 @@ impl Particles {
         let n = model.particle_count();
         self.previous.resize(n);
         self.predicted.resize(n);
-        self.anchors.resize(model.tethers().anchors.len(), Vec3::ZERO);
+        self.anchors.resize(2 * model.tethers().anchors.len(), Vec3::ZERO);
     }
 
     /// Copies positions and velocities out.
@@ -80,7 +84,7 @@ impl Particles {
             predicted: SharedSoa::new(&mut self.predicted),
             inv_mass: &model.inv_mass,
             anchors: self.anchors.as_mut_ptr(),
-            anchor_count: self.anchors.len(),
+            anchor_count: self.anchors.len() / 2,
         }
     }
 }
@@ -103,50 +107,70 @@ unsafe impl Send for SharedParticles<'_> {}
 unsafe impl Sync for SharedParticles<'_> {}
 
 impl SharedParticles<'_> {
-    /// Starts a substep for this part's particles: v += h a (free particles); x_prev = x;
-    /// x += h v; x_pred = x.
+    /// Starts the first substep for this part's particles: v += h a (free particles);
+    /// x_prev = x; x += h v; x_pred = x; the anchors of `tethers` among them are recorded in
+    /// anchor buffer 0.
     ///
     /// # Safety
     /// Concurrent calls of any pass must be distinct parts of one phase.
-    pub(super) unsafe fn predict(&self, model: &Model, acceleration: Acceleration, h: f32, part: usize, parts: usize) {
+    pub(super) unsafe fn predict(
+        &self,
+        model: &Model,
+        tethers: Option<&Tethers>,
+        acceleration: Acceleration,
+        h: f32,
+        part: usize,
+        parts: usize,
+    ) {
+        let pass = |mut run: Run| {
+            run.predict(&model.fixed, acceleration, h);
+            // SAFETY: the caller's contract; buffer 0 is read only from later phases on.
+            unsafe { self.record_anchors(tethers, &run, 0) };
+        };
         // SAFETY: the caller's contract.
-        unsafe { self.runs(part, parts, |mut run| run.predict(&model.fixed, acceleration, h)) };
+        unsafe { self.runs(part, parts, pass) };
     }
 
     /// Projects the tethers of this part's particles once (between sweeps, when a substep has
-    /// several); anchors are read, never written.
+    /// several), with the anchors of buffer `parity`, which are read, never written.
     ///
     /// # Safety
-    /// As [`SharedParticles::predict`], and the anchors' positions were taken
-    /// ([`SharedParticles::take_anchors`]) since they last moved.
-    pub(super) unsafe fn project_tethers(&self, tethers: &Tethers, part: usize, parts: usize) {
+    /// As [`SharedParticles::predict`], and the substep's prediction is complete.
+    pub(super) unsafe fn project_tethers(&self, tethers: &Tethers, parity: usize, part: usize, parts: usize) {
         // SAFETY: the caller's contract.
-        let anchors = unsafe { self.anchors() };
+        let anchors = unsafe { self.anchors(parity) };
         unsafe { self.runs(part, parts, |run| tethers.project_run(run.x, run.start, anchors)) };
     }
 
-    /// Records where the tethers' anchors are (they move only in predictions).
+    /// Records the positions of the anchors in `run` (fixed particles, which move only in
+    /// predictions) in anchor buffer `parity`.
     ///
     /// # Safety
-    /// No other pass may run meanwhile.
-    pub(super) unsafe fn take_anchors(&self, tethers: &Tethers) {
-        for (k, &a) in tethers.anchors.iter().enumerate().take(self.anchor_count) {
-            // SAFETY: k < anchor_count and a is in bounds (model invariant); no one else runs.
-            unsafe { *self.anchors.add(k) = self.x.get(a as usize) };
+    /// No one may read buffer `parity` meanwhile; the run is this part's.
+    unsafe fn record_anchors(&self, tethers: Option<&Tethers>, run: &Run, parity: usize) {
+        let Some(tethers) = tethers else { return };
+        let end = run.start + run.inv_mass.len();
+        let anchors = &tethers.anchors[..self.anchor_count.min(tethers.anchors.len())];
+        let first = anchors.partition_point(|&a| (a as usize) < run.start);
+        for (k, &a) in anchors.iter().enumerate().skip(first).take_while(|(_, a)| (**a as usize) < end) {
+            let i = a as usize - run.start;
+            // SAFETY: k < anchor_count, so the slot is in buffer `parity`, which is ours now.
+            unsafe { *self.anchors.add(parity * self.anchor_count + k) = Vec3::new(run.x[0][i], run.x[1][i], run.x[2][i]) };
         }
     }
 
     /// Ends a substep for this part's particles ([`Finish`]): tethers; v += (x − x_pred) / h
     /// (the velocity (x − x_prev) / h without the f32 rounding of x_prev + h v at large
     /// coordinates, which would quantise v to ulp(x) / h every substep); contacts; then,
-    /// optionally, the next prediction.
+    /// optionally, the next prediction, which records its anchors in the other buffer.
     ///
     /// # Safety
-    /// As [`SharedParticles::project_tethers`].
+    /// As [`SharedParticles::project_tethers`], and no one reads the other anchor buffer
+    /// meanwhile.
     pub(super) unsafe fn finish(&self, model: &Model, finish: Finish, part: usize, parts: usize) {
         let resting_speed = super::resting_speed(model, finish.h);
         // SAFETY: the caller's contract.
-        let anchors = unsafe { self.anchors() };
+        let anchors = unsafe { self.anchors(finish.parity) };
         let pass = |mut run: Run| {
             if let Some(tethers) = finish.tethers {
                 let [xs, ys, zs] = &mut run.x;
@@ -156,17 +180,21 @@ impl SharedParticles<'_> {
             run.collide(model, resting_speed);
             if let Some(acceleration) = finish.next {
                 run.predict(&model.fixed, acceleration, finish.h);
+                // SAFETY: the caller's contract.
+                unsafe { self.record_anchors(finish.tethers, &run, 1 - finish.parity) };
             }
         };
         // SAFETY: the caller's contract.
         unsafe { self.runs(part, parts, pass) };
     }
 
+    /// Anchor buffer `parity`.
+    ///
     /// # Safety
-    /// No one may write the anchors while the slice lives.
-    unsafe fn anchors<'a>(&self) -> &'a [Vec3] {
-        // SAFETY: the caller's contract; the array lives for the step.
-        unsafe { std::slice::from_raw_parts(self.anchors, self.anchor_count) }
+    /// No one may write the buffer while the slice lives.
+    unsafe fn anchors<'a>(&self, parity: usize) -> &'a [Vec3] {
+        // SAFETY: the caller's contract; the array lives for the step and holds two buffers.
+        unsafe { std::slice::from_raw_parts(self.anchors.add(parity * self.anchor_count), self.anchor_count) }
     }
 
     /// Calls `f` on every run of this part's piece of the particles.
