@@ -28,6 +28,7 @@ pub fn resolve(env: &Environment, fixed: &[bool], x: &mut [Vec3], v: &mut [Vec3]
 
 /// [`resolve`] for a run of particles stored as struct-of-arrays (`fixed`, `x` and `v` of one
 /// length): only particles that may touch a collider are looked at.
+#[inline(always)]
 pub fn resolve_run(env: &Environment, fixed: &[bool], x: [&mut [f32]; 3], v: [&mut [f32]; 3], resting_speed: f32) {
     let (ground, sphere) = (env.ground.enabled, env.sphere.enabled);
     if !ground && !sphere {

@@ -40,6 +40,7 @@ pub mod normals;
 pub mod parallel;
 pub mod pick;
 pub mod safety;
+pub mod simd;
 pub mod simulation;
 pub mod soa;
 pub mod solver;

@@ -124,6 +124,7 @@ impl Tethers {
     /// (anchors are fixed, so only the particle moves). `x` holds those particles' positions;
     /// `anchors` the anchors' positions ([`Tethers::anchor_positions`]), read, never written,
     /// so runs of particles may be projected in parallel with the same result.
+    #[inline(always)]
     pub fn project_run(&self, x: [&mut [f32]; 3], start: usize, anchors: &[Vec3]) {
         let [xs, ys, zs] = x;
         let len = xs.len();

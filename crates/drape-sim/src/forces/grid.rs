@@ -114,35 +114,42 @@ impl SharedForces<'_> {
         let sum = self.sum;
         // SAFETY: the caller's contract (x and v are read only).
         let (xs, vs) = unsafe { (x.read(0, self.n), v.read(0, self.n)) };
-        for &r in &rows[parallel::piece(rows.len(), part, parts)] {
-            for &f in members {
-                let family = &grid.families[f];
-                let m = materials.get(family.kind);
-                let (a0, len) = family.row_span(r as usize, columns);
-                let offset = family.offset(columns);
-                let springs = RowSprings::new(xs, vs, &family.rest[a0..a0 + len], a0, a0 + offset, m.stiffness, m.damping);
-                // SAFETY: row r's span of the family's own output is this part's alone; the
-                // pass's classes keep the rows of first and second particles of concurrent
-                // parts apart (dr = 0: one row per part; dr > 0: rows r and r + dr, and
-                // r + dr is in the other class).
-                unsafe {
-                    if *dr > 0 {
-                        // The two runs lie in different rows: one pass forces and sums them.
-                        springs.add_into(sum.range(a0, len), sum.range(a0 + offset, len));
-                    } else {
-                        // The runs overlap (b = a + dc): forces first, then two sums.
-                        let mut f = self.outputs[f].expect("one output per family").range(a0, len);
-                        springs.write(&mut f);
-                        for (s, f) in sum.range(a0, len).into_iter().zip(&f) {
-                            s.iter_mut().zip(f.iter()).for_each(|(s, f)| *s += f);
-                        }
-                        for (s, f) in sum.range(a0 + offset, len).into_iter().zip(&f) {
-                            s.iter_mut().zip(f.iter()).for_each(|(s, f)| *s -= f);
+        let rows = &rows[parallel::piece(rows.len(), part, parts)];
+        // The rows compiled with the CPU's widest vectors ([`crate::simd`]).
+        crate::simd::wide(
+            #[inline(always)]
+            || {
+                for &r in rows {
+                    for &f in members {
+                        let family = &grid.families[f];
+                        let m = materials.get(family.kind);
+                        let (a0, len) = family.row_span(r as usize, columns);
+                        let offset = family.offset(columns);
+                        let springs = RowSprings::new(xs, vs, &family.rest[a0..a0 + len], a0, a0 + offset, m.stiffness, m.damping);
+                        // SAFETY: row r's span of the family's own output is this part's alone; the
+                        // pass's classes keep the rows of first and second particles of concurrent
+                        // parts apart (dr = 0: one row per part; dr > 0: rows r and r + dr, and
+                        // r + dr is in the other class).
+                        unsafe {
+                            if *dr > 0 {
+                                // The two runs lie in different rows: one pass forces and sums them.
+                                springs.add_into(sum.range(a0, len), sum.range(a0 + offset, len));
+                            } else {
+                                // The runs overlap (b = a + dc): forces first, then two sums.
+                                let mut f = self.outputs[f].expect("one output per family").range(a0, len);
+                                springs.write(&mut f);
+                                for (s, f) in sum.range(a0, len).into_iter().zip(&f) {
+                                    s.iter_mut().zip(f.iter()).for_each(|(s, f)| *s += f);
+                                }
+                                for (s, f) in sum.range(a0 + offset, len).into_iter().zip(&f) {
+                                    s.iter_mut().zip(f.iter()).for_each(|(s, f)| *s -= f);
+                                }
+                            }
                         }
                     }
                 }
-            }
-        }
+            },
+        );
     }
 }
 
@@ -159,6 +166,7 @@ struct RowSprings<'a> {
 
 impl<'a> RowSprings<'a> {
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn new(x: [&'a [f32]; 3], v: [&'a [f32]; 3], rest: &'a [f32], a0: usize, b0: usize, ks: f32, kd: f32) -> Self {
         let len = rest.len();
         let run = |s: [&'a [f32]; 3], start: usize| s.map(|c| &c[start..start + len]);
@@ -175,6 +183,7 @@ impl<'a> RowSprings<'a> {
     }
 
     /// Writes each spring's force on its first particle into `f`.
+    #[inline(always)]
     fn write(&self, f: &mut [&mut [f32]; 3]) {
         let len = self.rest.len();
         let [fx, fy, fz] = f;
@@ -186,6 +195,7 @@ impl<'a> RowSprings<'a> {
 
     /// Adds each spring's force to its first particle's sum and subtracts it from its second's
     /// (the two runs must not overlap).
+    #[inline(always)]
     fn add_into(&self, [ax, ay, az]: [&mut [f32]; 3], [bx, by, bz]: [&mut [f32]; 3]) {
         let len = self.rest.len();
         let (ax, ay, az, bx, by, bz) = (&mut ax[..len], &mut ay[..len], &mut az[..len], &mut bx[..len], &mut by[..len], &mut bz[..len]);

@@ -32,14 +32,18 @@ pub fn spring_force(frame: SpringFrame, rest: f32, va: Vec3, vb: Vec3, m: Materi
 }
 
 /// The same force as a multiple of d = x_b − x_a: f_a = t d with
-/// t = (ks (l − L0) + kd (d/l)·(v_b − v_a)) / l, on plain `f32` components and without
-/// branches so that loops over springs vectorise; a zero-length spring exerts no force.
+/// t = (ks (l − L0) + kd (d/l)·(v_b − v_a)) / l = (ks (l − L0) l + kd d·(v_b − v_a)) / l², on
+/// plain `f32` components and without branches so that loops over springs vectorise; a
+/// zero-length spring exerts no force. The square root and the one division depend only on
+/// l², so they run side by side instead of one after the other.
 #[inline(always)]
 pub fn spring_force_scale(d: [f32; 3], dv: [f32; 3], rest: f32, ks: f32, kd: f32) -> f32 {
-    let length = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-    let inv_length = if length > 0.0 { 1.0 / length } else { 0.0 };
-    let opening = (d[0] * dv[0] + d[1] * dv[1] + d[2] * dv[2]) * inv_length;
-    (ks * (length - rest) + kd * opening) * inv_length
+    let length_squared = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    let length = length_squared.sqrt();
+    let reciprocal = 1.0 / length_squared;
+    let opening = d[0] * dv[0] + d[1] * dv[1] + d[2] * dv[2];
+    let t = (ks * (length - rest) * length + kd * opening) * reciprocal;
+    if length_squared > 0.0 { t } else { 0.0 }
 }
 
 /// Stiffness block K with ∂f_a/∂x_a = -K and ∂f_a/∂x_b = K:

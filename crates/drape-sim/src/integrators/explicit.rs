@@ -192,51 +192,65 @@ impl Substep<'_> {
     /// # Safety
     /// Concurrent calls must be distinct parts of one phase, with no other phase running.
     unsafe fn integrate(&self, gather: bool, springs: &[Vec3], triangles: Option<&[Vec3]>, part: usize, parts: usize) {
+        for run in parallel::runs(self.n, part, parts) {
+            // SAFETY: the caller's contract; each run compiled with the CPU's widest vectors
+            // ([`crate::simd`]).
+            crate::simd::wide(
+                #[inline(always)]
+                || unsafe { self.integrate_run(gather, springs, triangles, run) },
+            );
+        }
+    }
+
+    /// [`Substep::integrate`] for one run of particles.
+    ///
+    /// # Safety
+    /// As [`Substep::integrate`], and the run is this part's.
+    #[inline(always)]
+    unsafe fn integrate_run(&self, gather: bool, springs: &[Vec3], triangles: Option<&[Vec3]>, run: Range<usize>) {
         let (model, h) = (self.model, self.h);
         let env = &model.environment;
         let grab = self.control.grab;
-        for run in parallel::runs(self.n, part, parts) {
-            let (start, len) = (run.start, run.len());
-            // SAFETY: runs are disjoint ranges of particles in bounds, each in one part.
-            let [mut x, mut v, total] = [self.x, self.v, self.total].map(|s| unsafe { s.range(start, len) });
-            let end = start + len;
-            if gather || triangles.is_some() || grab.is_some_and(|g| (start..end).contains(&(g.particle as usize))) {
-                for i in start..end {
-                    let mut extra = Vec3::ZERO;
-                    if gather {
-                        extra += gather_springs(model, springs, i);
-                    }
-                    if let Some(triangles) = triangles {
-                        extra += gather_triangles(model, triangles, i);
-                    }
-                    if let Some(g) = grab.filter(|g| g.particle as usize == i) {
-                        let at = |s: &[&mut [f32]; 3]| Vec3::new(s[0][i - start], s[1][i - start], s[2][i - start]);
-                        extra += forces::grab_force(&g, at(&x), at(&v));
-                    }
-                    for (axis, e) in extra.to_array().into_iter().enumerate() {
-                        total[axis][i - start] += e;
-                    }
+        let (start, len) = (run.start, run.len());
+        // SAFETY: runs are disjoint ranges of particles in bounds, each in one part.
+        let [mut x, mut v, total] = [self.x, self.v, self.total].map(|s| unsafe { s.range(start, len) });
+        let end = start + len;
+        if gather || triangles.is_some() || grab.is_some_and(|g| (start..end).contains(&(g.particle as usize))) {
+            for i in start..end {
+                let mut extra = Vec3::ZERO;
+                if gather {
+                    extra += gather_springs(model, springs, i);
+                }
+                if let Some(triangles) = triangles {
+                    extra += gather_triangles(model, triangles, i);
+                }
+                if let Some(g) = grab.filter(|g| g.particle as usize == i) {
+                    let at = |s: &[&mut [f32]; 3]| Vec3::new(s[0][i - start], s[1][i - start], s[2][i - start]);
+                    extra += forces::grab_force(&g, at(&x), at(&v));
+                }
+                for (axis, e) in extra.to_array().into_iter().enumerate() {
+                    total[axis][i - start] += e;
                 }
             }
-            let (fixed, mass, inv_mass) = (&model.fixed[start..end], &model.mass[start..end], &model.inv_mass[start..end]);
-            for axis in 0..3 {
-                let (g, damping) = (env.gravity[axis], env.air.damping);
-                let (x, v, f) = (&mut x[axis][..len], &mut v[axis][..len], &mut total[axis][..len]);
-                for i in 0..len {
-                    let force = g * mass[i] - damping * mass[i] * v[i] + f[i];
-                    let dv = select(fixed[i], 0.0, force * (inv_mass[i] * h));
-                    match self.scheme {
-                        Scheme::Forward => (x[i], v[i]) = (x[i] + v[i] * h, v[i] + dv),
-                        Scheme::Symplectic => {
-                            v[i] += dv;
-                            x[i] += v[i] * h;
-                        }
-                    }
-                    f[i] = 0.0;
-                }
-            }
-            let ([xs, ys, zs], [vx, vy, vz]) = (&mut x, &mut v);
-            contact::resolve_run(env, fixed, [xs, ys, zs], [vx, vy, vz], super::resting_speed(model, h));
         }
+        let (fixed, mass, inv_mass) = (&model.fixed[start..end], &model.mass[start..end], &model.inv_mass[start..end]);
+        for axis in 0..3 {
+            let (g, damping) = (env.gravity[axis], env.air.damping);
+            let (x, v, f) = (&mut x[axis][..len], &mut v[axis][..len], &mut total[axis][..len]);
+            for i in 0..len {
+                let force = g * mass[i] - damping * mass[i] * v[i] + f[i];
+                let dv = select(fixed[i], 0.0, force * (inv_mass[i] * h));
+                match self.scheme {
+                    Scheme::Forward => (x[i], v[i]) = (x[i] + v[i] * h, v[i] + dv),
+                    Scheme::Symplectic => {
+                        v[i] += dv;
+                        x[i] += v[i] * h;
+                    }
+                }
+                f[i] = 0.0;
+            }
+        }
+        let ([xs, ys, zs], [vx, vy, vz]) = (&mut x, &mut v);
+        contact::resolve_run(env, fixed, [xs, ys, zs], [vx, vy, vz], super::resting_speed(model, h));
     }
 }

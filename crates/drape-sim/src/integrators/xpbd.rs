@@ -104,8 +104,9 @@ struct Plan<'a> {
 enum Phase {
     /// Start a substep (the first of a run of substeps; later ones start in `Finish`).
     Predict,
-    /// One pass of a sweep; `first`: the substep's first sweep (multipliers start at zero).
-    Sweep { pass: usize, first: bool },
+    /// One pass of a sweep; `first`: the substep's first sweep (multipliers start at zero);
+    /// `last`: its last one (multipliers not needed afterwards).
+    Sweep { pass: usize, first: bool, last: bool },
     /// The grab after a sweep, on one particle (part 0).
     Grab { first: bool },
     /// Tethers between sweeps, with anchor buffer `parity`.
@@ -184,7 +185,8 @@ impl Xpbd {
                 if plan.tethers.is_some() && !first {
                     phases.push(Phase::Tethers { parity }); // after the previous sweep and grab
                 }
-                phases.extend((0..passes).map(|pass| Phase::Sweep { pass, first }));
+                let last = iteration + 1 == plan.iterations;
+                phases.extend((0..passes).map(|pass| Phase::Sweep { pass, first, last }));
                 if plan.grab.is_some() {
                     phases.push(Phase::Grab { first });
                 }
@@ -233,8 +235,15 @@ impl Xpbd {
             Some(grid) => Sweep::Grid(grid.shared()),
             None => Sweep::Generic { constraints, lambda: SharedLambda(lambda.as_mut_ptr()) },
         };
-        let inputs =
-            SweepInputs { x: p.x, previous: p.previous, inv_mass: p.inv_mass, materials: &model.materials, h: plan.h, first: true };
+        let inputs = SweepInputs {
+            x: p.x,
+            previous: p.previous,
+            inv_mass: p.inv_mass,
+            materials: &model.materials,
+            h: plan.h,
+            first: true,
+            last: true,
+        };
         let grab_lambda = Mutex::new(Vec3::ZERO);
         let h = plan.h;
         let phases = &phases[..];
@@ -248,7 +257,7 @@ impl Xpbd {
             unsafe {
                 match phases[phase] {
                     Phase::Predict => p.predict(model, plan.tethers, acceleration, h, part, parts),
-                    Phase::Sweep { pass, first } => sweep.project(model, pass, part, parts, SweepInputs { first, ..inputs }),
+                    Phase::Sweep { pass, first, last } => sweep.project(model, pass, part, parts, SweepInputs { first, last, ..inputs }),
                     Phase::Grab { first } if part == 0 => {
                         let mut lambda = grab_lambda.lock().unwrap_or_else(|e| e.into_inner());
                         if first {
@@ -324,10 +333,12 @@ unsafe impl Sync for SharedLambda {}
 #[inline(always)]
 pub(super) fn constraint_delta(d: [f32; 3], motion: [f32; 3], rest: f32, k: f32, c: f32, w: f32, lambda: f32) -> (f32, f32) {
     let length_squared = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    // The square root and the reciprocal depend only on l², so they run side by side.
     let length = length_squared.sqrt();
+    let reciprocal = 1.0 / (((k + c) * w + 1.0) * length_squared);
     let along_motion = d[0] * motion[0] + d[1] * motion[1] + d[2] * motion[2];
     let numerator = (k * (length - rest) + lambda) * length + c * along_motion;
-    let scale = -numerator / (((k + c) * w + 1.0) * length_squared);
+    let scale = -numerator * reciprocal;
     let scale = if length_squared > 0.0 { scale } else { 0.0 };
     (scale * length, scale)
 }

@@ -70,9 +70,12 @@ pub(super) struct SweepInputs<'a> {
     pub materials: &'a Materials,
     /// Substep length, s.
     pub h: f32,
-    /// The substep's first sweep: the multipliers are zero, so they are written, not read
-    /// (nor cleared beforehand).
+    /// The substep's first sweep: the multipliers are zero, so they are not read (nor cleared
+    /// beforehand).
     pub first: bool,
+    /// The substep's last sweep: the multipliers are not needed afterwards, so they are not
+    /// written (with one sweep per substep they are neither read nor written).
+    pub last: bool,
 }
 
 impl SharedGrid<'_> {
@@ -85,17 +88,23 @@ impl SharedGrid<'_> {
     /// positions, or write the substep's start positions, meanwhile.
     pub(super) unsafe fn project(&self, pass: usize, part: usize, parts: usize, inputs: SweepInputs) {
         // SAFETY: the caller's contract.
-        unsafe {
-            if inputs.first {
-                self.project_as::<true>(pass, part, parts, inputs);
-            } else {
-                self.project_as::<false>(pass, part, parts, inputs);
-            }
-        }
+        crate::simd::wide(
+            #[inline(always)]
+            || unsafe {
+                match (inputs.first, inputs.last) {
+                    (true, true) => self.project_as::<false, false>(pass, part, parts, inputs),
+                    (true, false) => self.project_as::<false, true>(pass, part, parts, inputs),
+                    (false, true) => self.project_as::<true, false>(pass, part, parts, inputs),
+                    (false, false) => self.project_as::<true, true>(pass, part, parts, inputs),
+                }
+            },
+        )
     }
 
-    /// [`SharedGrid::project`], compiled once for first sweeps (`FIRST`) and once for later ones.
-    unsafe fn project_as<const FIRST: bool>(&self, pass: usize, part: usize, parts: usize, inputs: SweepInputs) {
+    /// [`SharedGrid::project`], compiled for each combination of reading the multipliers
+    /// (`READ`, all but the first sweep) and writing them (`WRITE`, all but the last).
+    #[inline(always)]
+    unsafe fn project_as<const READ: bool, const WRITE: bool>(&self, pass: usize, part: usize, parts: usize, inputs: SweepInputs) {
         let grid = self.grid;
         let (group, rows) = &grid.passes[pass];
         let (dr, members) = &grid.groups[*group];
@@ -117,11 +126,11 @@ impl SharedGrid<'_> {
                 unsafe {
                     if *dr == 0 {
                         for column_class in 0..2 {
-                            ctx.row_pairs::<FIRST>(inputs.x, rest, lambda, r, family.dc as usize, column_class, k, c);
+                            ctx.row_pairs::<READ, WRITE>(inputs.x, rest, lambda, r, family.dc as usize, column_class, k, c);
                         }
                     } else {
                         let (a0, len) = family.row_span(r, columns);
-                        ctx.row_to_row::<FIRST>(inputs.x, rest, lambda, a0, a0 + family.offset(columns), len, k, c);
+                        ctx.row_to_row::<READ, WRITE>(inputs.x, rest, lambda, a0, a0 + family.offset(columns), len, k, c);
                     }
                 }
             }
@@ -157,7 +166,8 @@ impl Context<'_> {
     /// # Safety
     /// No other thread may touch either run of the positions, or the λ of the first.
     #[allow(clippy::too_many_arguments)]
-    unsafe fn row_to_row<const FIRST: bool>(
+    #[inline(always)]
+    unsafe fn row_to_row<const READ: bool, const WRITE: bool>(
         &self,
         x: SharedSoa,
         rest: &[f32],
@@ -183,7 +193,7 @@ impl Context<'_> {
                 lambda: raw_slice(lambda, a0, m),
             }
         };
-        project_lanes::<FIRST>(lanes, k, c);
+        project_lanes::<READ, WRITE>(lanes, k, c);
     }
 
     /// Springs (r, c) – (r, c + dc) of one row whose ⌊c / dc⌋ has parity `class`: blocks of
@@ -192,7 +202,8 @@ impl Context<'_> {
     /// # Safety
     /// No other thread may touch row r of the positions or its λ.
     #[allow(clippy::too_many_arguments)]
-    unsafe fn row_pairs<const FIRST: bool>(
+    #[inline(always)]
+    unsafe fn row_pairs<const READ: bool, const WRITE: bool>(
         &self,
         x: SharedSoa,
         rest: &[f32],
@@ -213,8 +224,8 @@ impl Context<'_> {
         let (w, rest) = (&self.inv_mass[span.clone()], &rest[span]);
         let row = Row { x: [xs, ys, zs], previous: [px, py, pz], w, rest, lambda: ls };
         match dc {
-            1 => row.project_pairs::<1, FIRST>(class, k, c),
-            _ => row.project_pairs::<2, FIRST>(class, k, c),
+            1 => row.project_pairs::<1, READ, WRITE>(class, k, c),
+            _ => row.project_pairs::<2, READ, WRITE>(class, k, c),
         }
     }
 }
@@ -231,7 +242,8 @@ struct Row<'a> {
 impl Row<'_> {
     /// Springs (c, c + DC) with ⌊c / DC⌋ of parity `class`: blocks of 2 DC particles whose
     /// first DC are joined to their last DC, a fixed interleaving the compiler vectorises.
-    fn project_pairs<const DC: usize, const FIRST: bool>(self, class: usize, k: f32, c: f32) {
+    #[inline(always)]
+    fn project_pairs<const DC: usize, const READ: bool, const WRITE: bool>(self, class: usize, k: f32, c: f32) {
         let cols = self.rest.len();
         let Row { x: [xs, ys, zs], previous: [px, py, pz], w, rest, lambda } = self;
         let (xs, ys, zs, lambda) = (&mut xs[..cols], &mut ys[..cols], &mut zs[..cols], &mut lambda[..cols]);
@@ -250,9 +262,11 @@ impl Row<'_> {
                 zj - *pz.get_unchecked(j) - (zi - *pz.get_unchecked(i)),
             ];
             let l = lambda.get_unchecked_mut(i);
-            let start = if FIRST { 0.0 } else { *l };
+            let start = if READ { *l } else { 0.0 };
             let (delta, scale) = constraint_delta(d, motion, *rest.get_unchecked(i), k, c, wi + wj, start);
-            *l = start + delta;
+            if WRITE {
+                *l = start + delta;
+            }
             *xs.get_unchecked_mut(i) = xi - d[0] * scale * wi;
             *ys.get_unchecked_mut(i) = yi - d[1] * scale * wi;
             *zs.get_unchecked_mut(i) = zi - d[2] * scale * wi;
@@ -276,7 +290,8 @@ impl Row<'_> {
 }
 
 /// Projects independent springs a[i] – b[i]: a straight loop the compiler vectorises.
-fn project_lanes<const FIRST: bool>(l: Lanes, k: f32, c: f32) {
+#[inline(always)]
+fn project_lanes<const READ: bool, const WRITE: bool>(l: Lanes, k: f32, c: f32) {
     let m = l.rest.len();
     let Lanes { a: [ax, ay, az], b: [bx, by, bz], previous_a: [pax, pay, paz], previous_b: [pbx, pby, pbz], wa, wb, rest, lambda } = l;
     let (ax, ay, az, bx, by, bz) = (&mut ax[..m], &mut ay[..m], &mut az[..m], &mut bx[..m], &mut by[..m], &mut bz[..m]);
@@ -285,9 +300,11 @@ fn project_lanes<const FIRST: bool>(l: Lanes, k: f32, c: f32) {
     for i in 0..m {
         let d = [bx[i] - ax[i], by[i] - ay[i], bz[i] - az[i]];
         let motion = [bx[i] - pbx[i] - (ax[i] - pax[i]), by[i] - pby[i] - (ay[i] - pay[i]), bz[i] - pbz[i] - (az[i] - paz[i])];
-        let start = if FIRST { 0.0 } else { lambda[i] };
+        let start = if READ { lambda[i] } else { 0.0 };
         let (delta, scale) = constraint_delta(d, motion, rest[i], k, c, wa[i] + wb[i], start);
-        lambda[i] = start + delta;
+        if WRITE {
+            lambda[i] = start + delta;
+        }
         ax[i] -= d[0] * scale * wa[i];
         ay[i] -= d[1] * scale * wa[i];
         az[i] -= d[2] * scale * wa[i];

@@ -122,13 +122,18 @@ impl SharedParticles<'_> {
         part: usize,
         parts: usize,
     ) {
-        let pass = |mut run: Run| {
-            run.predict(&model.fixed, acceleration, h);
-            // SAFETY: the caller's contract; buffer 0 is read only from later phases on.
-            unsafe { self.record_anchors(tethers, &run, 0) };
+        // SAFETY: the caller's contract; buffer 0 is read only from later phases on.
+        unsafe {
+            self.runs(
+                part,
+                parts,
+                #[inline(always)]
+                |mut run| {
+                    run.predict(&model.fixed, acceleration, h);
+                    self.record_anchors(tethers, &run, 0);
+                },
+            )
         };
-        // SAFETY: the caller's contract.
-        unsafe { self.runs(part, parts, pass) };
     }
 
     /// Projects the tethers of this part's particles once (between sweeps, when a substep has
@@ -139,7 +144,14 @@ impl SharedParticles<'_> {
     pub(super) unsafe fn project_tethers(&self, tethers: &Tethers, parity: usize, part: usize, parts: usize) {
         // SAFETY: the caller's contract.
         let anchors = unsafe { self.anchors(parity) };
-        unsafe { self.runs(part, parts, |run| tethers.project_run(run.x, run.start, anchors)) };
+        unsafe {
+            self.runs(
+                part,
+                parts,
+                #[inline(always)]
+                |run| tethers.project_run(run.x, run.start, anchors),
+            )
+        };
     }
 
     /// Records the positions of the anchors in `run` (fixed particles, which move only in
@@ -147,6 +159,7 @@ impl SharedParticles<'_> {
     ///
     /// # Safety
     /// No one may read buffer `parity` meanwhile; the run is this part's.
+    #[inline(always)]
     unsafe fn record_anchors(&self, tethers: Option<&Tethers>, run: &Run, parity: usize) {
         let Some(tethers) = tethers else { return };
         let end = run.start + run.inv_mass.len();
@@ -171,21 +184,26 @@ impl SharedParticles<'_> {
         let resting_speed = super::resting_speed(model, finish.h);
         // SAFETY: the caller's contract.
         let anchors = unsafe { self.anchors(finish.parity) };
-        let pass = |mut run: Run| {
-            if let Some(tethers) = finish.tethers {
-                let [xs, ys, zs] = &mut run.x;
-                tethers.project_run([xs, ys, zs], run.start, anchors);
-            }
-            run.update_velocity(&model.fixed, finish.h);
-            run.collide(model, resting_speed);
-            if let Some(acceleration) = finish.next {
-                run.predict(&model.fixed, acceleration, finish.h);
-                // SAFETY: the caller's contract.
-                unsafe { self.record_anchors(finish.tethers, &run, 1 - finish.parity) };
-            }
-        };
         // SAFETY: the caller's contract.
-        unsafe { self.runs(part, parts, pass) };
+        unsafe {
+            self.runs(
+                part,
+                parts,
+                #[inline(always)]
+                |mut run| {
+                    if let Some(tethers) = finish.tethers {
+                        let [xs, ys, zs] = &mut run.x;
+                        tethers.project_run([xs, ys, zs], run.start, anchors);
+                    }
+                    run.update_velocity(&model.fixed, finish.h);
+                    run.collide(model, resting_speed);
+                    if let Some(acceleration) = finish.next {
+                        run.predict(&model.fixed, acceleration, finish.h);
+                        self.record_anchors(finish.tethers, &run, 1 - finish.parity);
+                    }
+                },
+            )
+        };
     }
 
     /// Anchor buffer `parity`.
@@ -206,7 +224,11 @@ impl SharedParticles<'_> {
             let (start, len) = (run.start, run.len());
             // SAFETY: runs are disjoint ranges of particles in bounds, each in one part.
             let [x, v, previous, predicted] = [self.x, self.v, self.previous, self.predicted].map(|s| unsafe { s.range(start, len) });
-            f(Run { start, x, v, previous, predicted, inv_mass: &self.inv_mass[run] });
+            // Each run's passes compiled with the CPU's widest vectors ([`crate::simd`]).
+            crate::simd::wide(
+                #[inline(always)]
+                || f(Run { start, x, v, previous, predicted, inv_mass: &self.inv_mass[run] }),
+            );
         }
     }
 }
@@ -224,6 +246,7 @@ struct Run<'a> {
 impl Run<'_> {
     /// See [`Particles::predict`]; fixed particles drift with their velocity (the one that
     /// brings them to their targets) and are not accelerated.
+    #[inline(always)]
     fn predict(&mut self, fixed: &[bool], acceleration: Acceleration, h: f32) {
         let (start, inv_mass) = (self.start, self.inv_mass);
         let fixed = &fixed[start..start + inv_mass.len()];
@@ -243,6 +266,7 @@ impl Run<'_> {
     }
 
     /// v += (x − x_pred) / h for free particles.
+    #[inline(always)]
     fn update_velocity(&mut self, fixed: &[bool], h: f32) {
         let fixed = &fixed[self.start..self.start + self.inv_mass.len()];
         for axis in 0..3 {
@@ -254,6 +278,7 @@ impl Run<'_> {
     }
 
     /// Contacts of the free particles with the ground and the sphere ([`contact`]).
+    #[inline(always)]
     fn collide(&mut self, model: &Model, resting_speed: f32) {
         let fixed = &model.fixed[self.start..self.start + self.inv_mass.len()];
         let ([xs, ys, zs], [vx, vy, vz]) = (&mut self.x, &mut self.v);
@@ -261,6 +286,7 @@ impl Run<'_> {
     }
 
     /// One component of x, v, x_prev and x_pred.
+    #[inline(always)]
     fn axis(&mut self, axis: usize) -> (&mut [f32], &mut [f32], &mut [f32], &mut [f32]) {
         let len = self.inv_mass.len();
         let x = &mut self.x[axis][..len];
