@@ -7,6 +7,17 @@
 //! contracts a multiply and an add into a fused one, and vector square roots and divisions
 //! are correctly rounded at every width, so both versions compute the same bits.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set to run every loop as built, for comparisons ([`set_wide`]).
+static BASELINE_ONLY: AtomicBool = AtomicBool::new(false);
+
+/// Lets [`wide`] use the wider instructions (the default) or not, process-wide: for
+/// measuring what they bring and checking that they change no result.
+pub fn set_wide(enabled: bool) {
+    BASELINE_ONLY.store(!enabled, Ordering::Relaxed);
+}
+
 /// Calls `f`, compiled with AVX2 and FMA where the CPU supports them (detected once; the
 /// check is a load and a bit test), else as built. Everything `f` calls that should use the
 /// wide instructions must be inlined into it (`#[inline(always)]`); functions it calls out of
@@ -15,7 +26,7 @@
 pub fn wide<R>(f: impl FnOnce() -> R) -> R {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        if has_avx2() {
             // SAFETY: the CPU has the features `with_avx2` is compiled for.
             return unsafe { with_avx2(f) };
         }
@@ -33,14 +44,19 @@ unsafe fn with_avx2<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
-/// The instructions [`wide`] runs with on this CPU, for reports.
+/// True when [`wide`] runs with AVX2: the CPU has it and [`set_wide`] did not turn it off.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn has_avx2() -> bool {
+    !BASELINE_ONLY.load(Ordering::Relaxed) && std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+}
+
+/// The instructions [`wide`] runs with now, for reports: "AVX2", "SSE2", or "baseline" off
+/// x86-64.
 pub fn describe() -> &'static str {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-            return "AVX2";
-        }
-        "SSE2"
+        if has_avx2() { "AVX2" } else { "SSE2" }
     }
     #[cfg(not(target_arch = "x86_64"))]
     {

@@ -106,3 +106,30 @@ fn several_sweeps_with_tethers_and_a_grab_agree_across_sweeps_and_thread_counts(
     assert!(corner(&one).distance(Vec3::new(0.8, 0.5, 0.3)) < Vec3::new(0.5, 1.0, 0.5).distance(Vec3::new(0.8, 0.5, 0.3)));
     assert!(one.positions.iter().all(|p| p.is_finite()));
 }
+
+#[test]
+fn wide_vectors_change_no_bit_of_a_step() {
+    // The vectorised loops run with AVX2 where the CPU has it; both builds of them must give
+    // the same bits (nothing is contracted into fused multiply-adds).
+    let bits = |s: &drape_sim::State| s.positions.iter().chain(&s.velocities).flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+    let run = |kind: IntegratorKind| {
+        let mut sim = hanging(40, 8);
+        sim.control.grab = Some(drape_sim::Grab { particle: 40 * 40 - 1, target: Vec3::new(0.8, 0.5, 0.3), stiffness: 20.0, damping: 0.02 });
+        sim.set_integrator(kind);
+        if kind != IntegratorKind::Xpbd {
+            // Within the explicit stability bound, as the benchmark runs it.
+            let bound = drape_sim::integrators::explicit_step_bound(&sim.model, &sim.control);
+            sim.params.substeps = (1.0 / (60.0 * 0.8 * bound)).ceil() as u32;
+        }
+        for _ in 0..10 {
+            sim.step(1.0 / 60.0).unwrap();
+        }
+        bits(&sim.state)
+    };
+    for kind in [IntegratorKind::Xpbd, IntegratorKind::SymplecticEuler] {
+        drape_sim::simd::set_wide(false);
+        let baseline = run(kind);
+        drape_sim::simd::set_wide(true);
+        assert_eq!(run(kind), baseline, "{kind:?} with {}", drape_sim::simd::describe());
+    }
+}

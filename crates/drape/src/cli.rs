@@ -127,6 +127,10 @@ pub struct BenchArgs {
     /// Override the substeps every integrator uses (adaptive Euler ignores it).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
     pub substeps: Option<u32>,
+    /// Run the vectorised loops with SSE2 only, even where the CPU has AVX2 (to measure what
+    /// AVX2 brings; the results are the same bits).
+    #[arg(long)]
+    pub no_avx: bool,
     /// Also write the results as JSON to this file.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,

@@ -315,8 +315,10 @@ fn bench_prints_a_table_and_writes_json() {
     ]);
     assert!(result.status.success(), "{}", text(&result.stderr));
     let table = text(&result.stdout);
-    assert!(table.contains("wall/sim s") && table.lines().count() == 5, "{table}");
+    assert!(table.contains("wall/sim s") && table.lines().count() == 6, "{table}");
+    assert!(table.lines().next().unwrap().contains("threads"), "the first line names the machine: {table}");
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json_path).unwrap()).unwrap();
+    assert!(["AVX2", "SSE2", "baseline"].contains(&json["vectors"].as_str().unwrap()));
     let rows = json["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 4);
     for row in rows {

@@ -59,6 +59,8 @@ pub struct Report {
     pub cpu: String,
     /// Worker threads.
     pub threads: usize,
+    /// Vector instructions of the vectorised loops ("AVX2" or "SSE2").
+    pub vectors: String,
     /// Simulated seconds asked for per run.
     pub duration: f64,
     /// The runs.
@@ -70,6 +72,8 @@ pub fn bench(args: &BenchArgs, verbosity: Verbosity) -> Result<Report> {
     if let Some(threads) = args.threads {
         rayon::ThreadPoolBuilder::new().num_threads(threads as usize).build_global().ok();
     }
+    drape_sim::simd::set_wide(!args.no_avx);
+    let (cpu, threads, vectors) = (cpu_model(), rayon::current_num_threads(), drape_sim::simd::describe().to_string());
     let kinds: Vec<IntegratorKind> = if args.integrators == "all" {
         IntegratorKind::ALL.to_vec()
     } else {
@@ -84,6 +88,7 @@ pub fn bench(args: &BenchArgs, verbosity: Verbosity) -> Result<Report> {
     }
     let mut rows = Vec::new();
     if verbosity != Verbosity::Quiet {
+        println!("# {cpu}, {threads} threads, {vectors} vectors");
         println!("{}", header());
     }
     for &n in &args.sizes {
@@ -98,7 +103,7 @@ pub fn bench(args: &BenchArgs, verbosity: Verbosity) -> Result<Report> {
             rows.push(row);
         }
     }
-    let report = Report { cpu: cpu_model(), threads: rayon::current_num_threads(), duration: args.duration, rows };
+    let report = Report { cpu, threads, vectors, duration: args.duration, rows };
     if let Some(path) = &args.json {
         let json = serde_json::to_string_pretty(&report)?;
         atomic::write(path, |w| writeln!(w, "{json}"))?;
