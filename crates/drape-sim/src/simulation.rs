@@ -58,6 +58,8 @@ pub struct Simulation {
     steps: u64,
     failure: Option<SimError>,
     last_stats: StepStats,
+    /// Scratch space of the normals' update: each triangle's cross product.
+    faces: Vec<Vec3>,
 }
 
 impl Simulation {
@@ -71,7 +73,8 @@ impl Simulation {
         for &i in &pin_indices {
             state.velocities[i as usize] = Vec3::ZERO;
         }
-        normals::update(&model, &state.positions, &mut state.normals);
+        let mut faces = Vec::new();
+        normals::update(&model, &state.positions, &mut state.normals, &mut faces);
         let control = Control { pins: pins_at(&pin_indices, &state.positions), ..Control::default() };
         Ok(Simulation {
             model,
@@ -88,6 +91,7 @@ impl Simulation {
             steps: 0,
             failure: None,
             last_stats: StepStats::default(),
+            faces,
         })
     }
 
@@ -130,7 +134,7 @@ impl Simulation {
         self.time += dt as f64;
         self.steps += 1;
         self.last_stats = stats;
-        normals::update(&self.model, &self.state.positions, &mut self.state.normals);
+        normals::update(&self.model, &self.state.positions, &mut self.state.normals, &mut self.faces);
         Ok(stats)
     }
 

@@ -111,10 +111,12 @@ fn several_sweeps_with_tethers_and_a_grab_agree_across_sweeps_and_thread_counts(
 fn wide_vectors_change_no_bit_of_a_step() {
     // The vectorised loops run with AVX2 where the CPU has it; both builds of them must give
     // the same bits (nothing is contracted into fused multiply-adds).
-    let bits = |s: &drape_sim::State| s.positions.iter().chain(&s.velocities).flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+    let bits =
+        |s: &drape_sim::State| s.positions.iter().chain(&s.velocities).flat_map(|p| p.to_array().map(f32::to_bits)).collect::<Vec<_>>();
     let run = |kind: IntegratorKind| {
         let mut sim = hanging(40, 8);
-        sim.control.grab = Some(drape_sim::Grab { particle: 40 * 40 - 1, target: Vec3::new(0.8, 0.5, 0.3), stiffness: 20.0, damping: 0.02 });
+        sim.control.grab =
+            Some(drape_sim::Grab { particle: 40 * 40 - 1, target: Vec3::new(0.8, 0.5, 0.3), stiffness: 20.0, damping: 0.02 });
         sim.set_integrator(kind);
         if kind != IntegratorKind::Xpbd {
             // Within the explicit stability bound, as the benchmark runs it.
