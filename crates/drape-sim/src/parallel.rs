@@ -42,9 +42,13 @@ pub fn phases(count: usize, parts: usize, run: impl Fn(usize, usize) + Sync) {
 /// on the parts still running, instead of waiting at a barrier for the slowest one (a
 /// wavefront; with rows of a grid as footprints the waits at phase ends all but vanish).
 ///
-/// Parts are handed out as numbered tickets (phase × parts + part) in order; a thread waits
-/// only for parts with smaller tickets, all of which already belong to threads that are
-/// running, so the calling thread alone completes every phase if no helper ever starts, and
+/// Each thread has a home block of consecutive parts and runs them phase after phase, so
+/// that its data stays in its own core's cache (handing parts out in turn to whichever
+/// thread comes first moves half of the data between cores every phase: on two cores that
+/// made the explicit integrators' force pass 40 % and their integration 2.7 times costlier
+/// in cycles than on one thread). A thread whose next part must wait runs the earliest part
+/// no thread has taken yet in the meantime, so a thread that is late or never starts only
+/// costs balance, never progress: the calling thread alone completes every phase, and
 /// nothing deadlocks whatever else the pool is doing. A part that panics abandons the run.
 /// With more than [`MAX_PARTS`] parts the phases run on the calling thread alone.
 pub fn phases_local(
@@ -53,37 +57,41 @@ pub fn phases_local(
     footprint: impl Fn(usize, usize) -> Range<usize> + Sync,
     run: impl Fn(usize, usize) + Sync,
 ) {
-    let total = count * parts;
-    let helpers = rayon::current_num_threads().min(parts).saturating_sub(1);
-    if helpers == 0 || parts > MAX_PARTS {
-        (0..total).for_each(|t| run(t / parts, t % parts));
+    let threads = rayon::current_num_threads().min(parts).min(MAX_BLOCKS);
+    if threads <= 1 || parts > MAX_PARTS {
+        (0..count * parts).for_each(|t| run(t / parts, t % parts));
         return;
     }
-    let schedule = Schedule::new(count, parts);
+    let schedule = Schedule::new(count, parts, threads);
+    let work = Work { schedule: &schedule, footprint: &footprint, run: &run };
     let participate = || {
         let _guard = Abandon(&schedule.abandoned);
+        let home = schedule.arrivals.fetch_add(1, Ordering::Relaxed) % threads;
         loop {
-            let t = schedule.ticket.fetch_add(1, Ordering::Relaxed);
-            if t >= total {
+            let ticket = schedule.take(home).or_else(|| schedule.earliest_untaken(count));
+            let Some((block, k)) = ticket else { return };
+            if !work.run_ticket(block, k, true) {
                 return;
             }
-            let (phase, part) = (t / parts, t % parts);
-            if !schedule.wait_for_inputs(phase, &footprint(phase, part), &footprint) {
-                return;
-            }
-            run(phase, part);
-            schedule.done(phase, part);
         }
     };
-    team(helpers, &participate);
+    team(threads - 1, &participate);
 }
+
+/// Most home blocks of [`phases_local`] (threads beyond share them).
+const MAX_BLOCKS: usize = 64;
 
 /// The bookkeeping of [`phases_local`].
 struct Schedule {
     count: usize,
     parts: usize,
-    /// The next ticket to hand out.
-    ticket: AtomicUsize,
+    /// Home blocks: block b holds parts `piece(parts, b, blocks)`.
+    blocks: usize,
+    /// Threads that joined so far (their home blocks in turn).
+    arrivals: AtomicUsize,
+    /// The next ticket of each block no thread has taken; block b's tickets are its parts
+    /// phase by phase.
+    next: [AtomicUsize; MAX_BLOCKS],
     /// Phases 0..complete are done, every part of them.
     complete: AtomicUsize,
     /// `stamps[p % 2][part]` ≥ p + 1 once that part of phase p is done (a part of phase p + 2
@@ -105,46 +113,84 @@ impl Drop for Abandon<'_> {
 }
 
 impl Schedule {
-    fn new(count: usize, parts: usize) -> Self {
+    fn new(count: usize, parts: usize, blocks: usize) -> Self {
         let row = || std::array::from_fn(|_| AtomicUsize::new(0));
         Schedule {
             count,
             parts,
-            ticket: AtomicUsize::new(0),
+            blocks,
+            arrivals: AtomicUsize::new(0),
+            next: std::array::from_fn(|_| AtomicUsize::new(0)),
             complete: AtomicUsize::new(0),
             stamps: [row(), row()],
             abandoned: AtomicBool::new(false),
         }
     }
 
-    /// Waits until every phase before `phase − 1` is complete and the parts of `phase − 1`
-    /// whose footprints overlap `mine` are done; false if the run was abandoned meanwhile.
-    fn wait_for_inputs(&self, phase: usize, mine: &Range<usize>, footprint: &impl Fn(usize, usize) -> Range<usize>) -> bool {
+    /// The parts of `block`.
+    fn block_parts(&self, block: usize) -> Range<usize> {
+        piece(self.parts, block, self.blocks)
+    }
+
+    /// The phase and part of ticket `k` of `block`.
+    fn ticket(&self, block: usize, k: usize) -> (usize, usize) {
+        let parts = self.block_parts(block);
+        (k / parts.len(), parts.start + k % parts.len())
+    }
+
+    /// Takes ticket `k` of `block` if it is still the next one.
+    fn claim(&self, block: usize, k: usize) -> bool {
+        k < self.count * self.block_parts(block).len()
+            && self.next[block].compare_exchange(k, k + 1, Ordering::Relaxed, Ordering::Relaxed).is_ok()
+    }
+
+    /// Takes the next ticket of `block`, if any is left.
+    fn take(&self, block: usize) -> Option<(usize, usize)> {
+        loop {
+            let k = self.next[block].load(Ordering::Relaxed);
+            if k >= self.count * self.block_parts(block).len() {
+                return None;
+            }
+            if self.claim(block, k) {
+                return Some((block, k));
+            }
+        }
+    }
+
+    /// Takes the untaken ticket of the earliest phase before `before` (any block), if any.
+    /// Every ticket of an earlier phase is then taken, so what this one waits for is already
+    /// in the hands of running threads.
+    fn earliest_untaken(&self, before: usize) -> Option<(usize, usize)> {
+        loop {
+            let mut best: Option<(usize, usize, usize)> = None;
+            for block in 0..self.blocks {
+                let k = self.next[block].load(Ordering::Relaxed);
+                if k >= self.count * self.block_parts(block).len() {
+                    continue;
+                }
+                let phase = self.ticket(block, k).0;
+                if phase < before && best.is_none_or(|(p, _, _)| phase < p) {
+                    best = Some((phase, block, k));
+                }
+            }
+            let (_, block, k) = best?;
+            if self.claim(block, k) {
+                return Some((block, k));
+            }
+        }
+    }
+
+    /// True once every phase before `phase − 1` is complete and the parts of `phase − 1` whose
+    /// footprints overlap `mine` are done.
+    fn inputs_ready(&self, phase: usize, mine: &Range<usize>, footprint: &impl Fn(usize, usize) -> Range<usize>) -> bool {
         let Some(previous) = phase.checked_sub(1) else { return true };
-        if !self.wait_until(|| self.complete.load(Ordering::Acquire) >= previous) {
+        if self.complete.load(Ordering::Acquire) < previous {
             return false;
         }
         let overlaps = |other: Range<usize>| other.start < mine.end && mine.start < other.end;
         (0..self.parts)
             .filter(|&part| overlaps(footprint(previous, part)))
-            .all(|part| self.wait_until(|| self.stamps[previous % 2][part].load(Ordering::Acquire) > previous))
-    }
-
-    /// Spins, then yields, until `ready`; false if the run is abandoned first.
-    fn wait_until(&self, ready: impl Fn() -> bool) -> bool {
-        let mut spins = 0u32;
-        while !ready() {
-            if self.abandoned.load(Ordering::Acquire) {
-                return false;
-            }
-            if spins < 4096 {
-                std::hint::spin_loop();
-                spins += 1;
-            } else {
-                std::thread::yield_now();
-            }
-        }
-        true
+            .all(|part| self.stamps[previous % 2][part].load(Ordering::Acquire) > previous)
     }
 
     /// Records that `part` of `phase` is done and moves `complete` past every phase now
@@ -159,6 +205,43 @@ impl Schedule {
             }
             let _ = self.complete.compare_exchange(w, w + 1, Ordering::SeqCst, Ordering::SeqCst);
         }
+    }
+}
+
+/// What the threads of one [`phases_local`] share.
+struct Work<'a, F, R> {
+    schedule: &'a Schedule,
+    footprint: &'a F,
+    run: &'a R,
+}
+
+impl<F: Fn(usize, usize) -> Range<usize>, R: Fn(usize, usize)> Work<'_, F, R> {
+    /// Runs ticket `k` of `block` once its inputs are ready; while it waits, runs the earliest
+    /// untaken tickets if `helping` (their own inputs are all taken, so they need no help).
+    /// False if the run was abandoned.
+    fn run_ticket(&self, block: usize, k: usize, helping: bool) -> bool {
+        let schedule = self.schedule;
+        let (phase, part) = schedule.ticket(block, k);
+        let mine = (self.footprint)(phase, part);
+        let mut spins = 0u32;
+        while !schedule.inputs_ready(phase, &mine, self.footprint) {
+            if schedule.abandoned.load(Ordering::Acquire) {
+                return false;
+            }
+            if let Some((other, j)) = helping.then(|| schedule.earliest_untaken(phase)).flatten() {
+                if !self.run_ticket(other, j, false) {
+                    return false;
+                }
+            } else if spins < 4096 {
+                std::hint::spin_loop();
+                spins += 1;
+            } else {
+                std::thread::yield_now();
+            }
+        }
+        (self.run)(phase, part);
+        schedule.done(phase, part);
+        true
     }
 }
 
@@ -301,6 +384,36 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn local_phases_finish_when_no_other_thread_can_help() {
+        use std::sync::atomic::AtomicBool;
+        // One of the pool's two threads is held busy outside rayon: the thread running the
+        // phases must take every block's parts itself.
+        let (released, sum) = (AtomicBool::new(false), AtomicUsize::new(0));
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        pool.install(|| {
+            rayon::join(
+                || {
+                    while !released.load(Ordering::Acquire) {
+                        std::hint::spin_loop();
+                    }
+                },
+                || {
+                    phases_local(
+                        40,
+                        8,
+                        |_, part| part * 10..part * 10 + 12,
+                        |phase, part| {
+                            sum.fetch_add(phase * 8 + part, Ordering::Relaxed);
+                        },
+                    );
+                    released.store(true, Ordering::Release);
+                },
+            )
+        });
+        assert_eq!(sum.load(Ordering::Relaxed), (0..320).sum::<usize>());
     }
 
     #[test]
