@@ -1,8 +1,10 @@
 //! Detecting a step that went wrong, at the step where it happens.
 
 use glam::Vec3;
+use rayon::prelude::*;
 
 use crate::model::Model;
+use crate::parallel::{CHUNK, PARALLEL_MIN_ITEMS};
 use crate::spring::SpringKind;
 use crate::state::State;
 
@@ -90,44 +92,75 @@ pub fn check(model: &Model, state: &State, limits: &SafetyLimits, grabbed: Optio
 
 fn check_stretch(model: &Model, x: &[Vec3], limit: f32, grabbed: Option<u32>) -> Option<Fault> {
     let commanded = |i: u32| model.fixed[i as usize] || grabbed == Some(i);
-    let mut worst: Option<(u32, f32)> = None;
-    for (i, s) in model.springs.iter().enumerate() {
+    let stretch_of = |i: usize| {
+        let s = &model.springs[i];
         if s.kind != SpringKind::Structural || s.rest <= 0.0 || commanded(s.a) || commanded(s.b) {
-            continue;
+            return None;
         }
         let stretch = x[s.a as usize].distance(x[s.b as usize]) / s.rest - 1.0;
-        if stretch > limit && worst.is_none_or(|(_, w)| stretch > w) {
-            worst = Some((i as u32, stretch));
-        }
-    }
-    worst.map(|(spring, stretch)| Fault::Overstretched { spring, stretch, limit })
+        (stretch > limit).then_some((i as u32, stretch))
+    };
+    worst(model.springs.len(), stretch_of).map(|(spring, stretch)| Fault::Overstretched { spring, stretch, limit })
 }
 
 fn check_particles(state: &State, limits: &SafetyLimits) -> Option<Fault> {
     let max_speed2 = limits.max_speed * limits.max_speed;
     let max_distance2 = limits.max_distance * limits.max_distance;
-    let mut fastest: Option<(u32, f32)> = None;
-    for (i, (x, v)) in state.positions.iter().zip(&state.velocities).enumerate() {
+    let (x, v) = (&state.positions, &state.velocities);
+    let broken = |i: usize| !(x[i].is_finite() && v[i].is_finite()) || x[i].length_squared() > max_distance2;
+    let first_broken = if x.len() < PARALLEL_MIN_ITEMS {
+        (0..x.len()).find(|&i| broken(i))
+    } else {
+        (0..x.len()).into_par_iter().with_min_len(CHUNK).find_first(|&i| broken(i))
+    };
+    if let Some(i) = first_broken {
         let particle = i as u32;
-        if !(x.is_finite() && v.is_finite()) {
-            return Some(Fault::NonFinite { particle });
-        }
-        let distance2 = x.length_squared();
-        if distance2 > max_distance2 {
-            return Some(Fault::Escaped { particle, distance: distance2.sqrt() });
-        }
-        let speed2 = v.length_squared();
-        if speed2 > max_speed2 && fastest.is_none_or(|(_, s)| speed2 > s) {
-            fastest = Some((particle, speed2));
-        }
+        return Some(if !(x[i].is_finite() && v[i].is_finite()) {
+            Fault::NonFinite { particle }
+        } else {
+            Fault::Escaped { particle, distance: x[i].length() }
+        });
     }
-    fastest.map(|(particle, s2)| Fault::Runaway { particle, speed: s2.sqrt(), limit: limits.max_speed })
+    let speeding = |i: usize| {
+        let speed2 = v[i].length_squared();
+        (speed2 > max_speed2).then_some((i as u32, speed2))
+    };
+    worst(x.len(), speeding).map(|(particle, s2)| Fault::Runaway { particle, speed: s2.sqrt(), limit: limits.max_speed })
+}
+
+/// The largest value of `f` over 0..n with its index (the lowest index among equal ones, as a
+/// sequential scan keeping the first maximum finds), in parallel for large n.
+fn worst(n: usize, f: impl Fn(usize) -> Option<(u32, f32)> + Sync + Send) -> Option<(u32, f32)> {
+    let pick = |a: (u32, f32), b: (u32, f32)| if b.1 > a.1 || (b.1 == a.1 && b.0 < a.0) { b } else { a };
+    if n < PARALLEL_MIN_ITEMS {
+        (0..n).filter_map(f).reduce(pick)
+    } else {
+        (0..n).into_par_iter().with_min_len(CHUNK).filter_map(f).reduce_with(pick)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::build::RopeSpec;
+
+    #[test]
+    fn a_large_cloth_reports_the_first_broken_and_the_worst_particle_as_a_scan_would() {
+        let cloth = crate::build::GridSpec { columns: 100, rows: 100, ..crate::build::GridSpec::default() }.build().unwrap();
+        let limits = SafetyLimits::default();
+        let mut state = State::new(cloth.positions.clone(), Vec3::ZERO);
+        assert_eq!(check(&cloth.model, &state, &limits, None), None);
+        // Equal speeds over the limit: the lower index is reported.
+        state.velocities[7000] = Vec3::new(300.0, 0.0, 0.0);
+        state.velocities[5000] = Vec3::new(0.0, 300.0, 0.0);
+        assert!(matches!(check(&cloth.model, &state, &limits, None), Some(Fault::Runaway { particle: 5000, .. })));
+        // A broken particle wins over speed, and the first one in index order is reported.
+        state.positions[9000].x = f32::NAN;
+        state.positions[3000] = Vec3::splat(1.0e5);
+        assert!(matches!(check(&cloth.model, &state, &limits, None), Some(Fault::Escaped { particle: 3000, .. })));
+        state.velocities[2000].y = f32::INFINITY;
+        assert_eq!(check(&cloth.model, &state, &limits, None), Some(Fault::NonFinite { particle: 2000 }));
+    }
 
     #[test]
     fn torn_springs_are_a_fault() {

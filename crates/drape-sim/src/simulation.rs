@@ -115,17 +115,23 @@ impl Simulation {
             self.control.wind_velocity = Vec3::ZERO;
         }
         let (integrator, model, state, control, params) = (&mut self.integrator, &self.model, &mut self.state, &self.control, &self.params);
-        // Small cloths never start a parallel loop: they step on the calling thread.
-        let stats = if model.springs.len() < parallel::PARALLEL_MIN_ITEMS {
-            integrator.step(model, state, control, params, dt)
-        } else {
-            parallel::in_pool(|| integrator.step(model, state, control, params, dt))
+        let (limits, faces) = (&self.limits, &mut self.faces);
+        // The integrator's step, the pins, the check and the normals: inside the thread pool
+        // (one hand-over per step), or on the calling thread for small cloths, which never
+        // start a parallel loop.
+        let mut step = || {
+            let stats = integrator.step(model, state, control, params, dt);
+            for pin in &control.pins {
+                state.positions[pin.particle as usize] = pin.target;
+            }
+            let fault = safety::check(model, state, limits, control.grab.map(|g| g.particle));
+            if fault.is_none() {
+                normals::update(model, &state.positions, &mut state.normals, faces);
+            }
+            (stats, fault)
         };
-        for pin in &self.control.pins {
-            self.state.positions[pin.particle as usize] = pin.target;
-        }
-        let grabbed = self.control.grab.map(|g| g.particle);
-        if let Some(fault) = safety::check(&self.model, &self.state, &self.limits, grabbed) {
+        let (stats, fault) = if model.springs.len() < parallel::PARALLEL_MIN_ITEMS { step() } else { parallel::in_pool(step) };
+        if let Some(fault) = fault {
             self.state.copy_from(&self.backup);
             let error = SimError::Unstable { time: self.time, step: self.steps, integrator: self.integrator.kind().name(), fault };
             self.failure = Some(error.clone());
@@ -134,7 +140,6 @@ impl Simulation {
         self.time += dt as f64;
         self.steps += 1;
         self.last_stats = stats;
-        normals::update(&self.model, &self.state.positions, &mut self.state.normals, &mut self.faces);
         Ok(stats)
     }
 

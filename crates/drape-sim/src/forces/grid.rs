@@ -135,21 +135,37 @@ impl SharedForces<'_> {
                                 // The two runs lie in different rows: one pass forces and sums them.
                                 springs.add_into(sum.range(a0, len), sum.range(a0 + offset, len));
                             } else {
-                                // The runs overlap (b = a + dc): forces first, then two sums.
+                                // The runs overlap (b = a + dc): forces first, then one pass
+                                // over the row's sums.
                                 let mut f = self.outputs[f].expect("one output per family").range(a0, len);
                                 springs.write(&mut f);
-                                for (s, f) in sum.range(a0, len).into_iter().zip(&f) {
-                                    s.iter_mut().zip(f.iter()).for_each(|(s, f)| *s += f);
-                                }
-                                for (s, f) in sum.range(a0 + offset, len).into_iter().zip(&f) {
-                                    s.iter_mut().zip(f.iter()).for_each(|(s, f)| *s -= f);
-                                }
+                                add_along_row(sum.range(a0, len + offset), &f, offset);
                             }
                         }
                     }
                 }
             },
         );
+    }
+}
+
+/// Adds to a row's sums the forces `f` of its springs (p, p + dc) on their first particles and
+/// subtracts them from their second ones: sum[p] = sum[p] + f[p] − f[p − dc] (those that
+/// exist), in that order, in one pass that the compiler vectorises (f is only read).
+#[inline(always)]
+fn add_along_row(sum: [&mut [f32]; 3], f: &[&mut [f32]; 3], dc: usize) {
+    for (s, f) in sum.into_iter().zip(f) {
+        let len = f.len();
+        let (s, f) = (&mut s[..len + dc], &f[..len]);
+        for p in 0..dc.min(len) {
+            s[p] += f[p];
+        }
+        for p in dc..len {
+            s[p] = (s[p] + f[p]) - f[p - dc];
+        }
+        for p in len.max(dc)..len + dc {
+            s[p] -= f[p - dc];
+        }
     }
 }
 
