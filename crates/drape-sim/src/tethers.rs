@@ -124,10 +124,30 @@ impl Tethers {
     /// (anchors are fixed, so only the particle moves). `x` holds those particles' positions;
     /// `anchors` the anchors' positions ([`Tethers::anchor_positions`]), read, never written,
     /// so runs of particles may be projected in parallel with the same result.
+    ///
+    /// Up to [`MAX_ANCHORS_EACH`] slots of one anchor each are projected in one pass (every
+    /// particle slot after slot, the same arithmetic in the same order).
     #[inline(always)]
     pub fn project_run(&self, x: [&mut [f32]; 3], start: usize, anchors: &[Vec3]) {
         let [xs, ys, zs] = x;
         let len = xs.len();
+        let one_anchor = |k: usize| match &self.slots[k].anchor {
+            SlotAnchor::All(a) => Some((&self.slots[k].length[start..start + len], anchors[*a as usize])),
+            SlotAnchor::Each(_) => None,
+        };
+        let fused = match self.slots.len() {
+            2 => one_anchor(0).zip(one_anchor(1)).map(|(a, b)| project_fused([xs, ys, zs], [a, b])),
+            3 => one_anchor(0).zip(one_anchor(1)).zip(one_anchor(2)).map(|((a, b), c)| project_fused([xs, ys, zs], [a, b, c])),
+            4 => one_anchor(0)
+                .zip(one_anchor(1))
+                .zip(one_anchor(2))
+                .zip(one_anchor(3))
+                .map(|(((a, b), c), d)| project_fused([xs, ys, zs], [a, b, c, d])),
+            _ => None,
+        };
+        if fused.is_some() {
+            return;
+        }
         for slot in &self.slots {
             let length = &slot.length[start..start + len];
             match &slot.anchor {
@@ -153,16 +173,35 @@ fn project_slot(x: [&mut [f32]; 3], length: &[f32], anchor: impl Fn(usize) -> Ve
     let m = length.len();
     let (xs, ys, zs) = (&mut xs[..m], &mut ys[..m], &mut zs[..m]);
     for i in 0..m {
-        let a = anchor(i);
-        let d = [xs[i] - a.x, ys[i] - a.y, zs[i] - a.z];
-        let length_squared = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        let limit = length[i];
-        let over = length_squared > limit * limit;
-        let scale = limit / length_squared.sqrt();
-        xs[i] = select(over, a.x + d[0] * scale, xs[i]);
-        ys[i] = select(over, a.y + d[1] * scale, ys[i]);
-        zs[i] = select(over, a.z + d[2] * scale, zs[i]);
+        [xs[i], ys[i], zs[i]] = project_one([xs[i], ys[i], zs[i]], anchor(i), length[i]);
     }
+}
+
+/// [`project_slot`] for K slots of one anchor each in one pass: each particle through the
+/// slots in order (the loop over slots is unrolled, the loop over particles vectorises).
+#[inline(always)]
+fn project_fused<const K: usize>(x: [&mut [f32]; 3], slots: [(&[f32], Vec3); K]) {
+    let [xs, ys, zs] = x;
+    let m = xs.len();
+    let (xs, ys, zs) = (&mut xs[..m], &mut ys[..m], &mut zs[..m]);
+    let lengths = slots.map(|(length, _)| &length[..m]);
+    for i in 0..m {
+        let mut p = [xs[i], ys[i], zs[i]];
+        for k in 0..K {
+            p = project_one(p, slots[k].1, lengths[k][i]);
+        }
+        [xs[i], ys[i], zs[i]] = p;
+    }
+}
+
+/// One tether: p moved onto the sphere of radius `limit` around `a` if it is further.
+#[inline(always)]
+fn project_one(p: [f32; 3], a: Vec3, limit: f32) -> [f32; 3] {
+    let d = [p[0] - a.x, p[1] - a.y, p[2] - a.z];
+    let length_squared = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    let over = length_squared > limit * limit;
+    let scale = limit / length_squared.sqrt();
+    [select(over, a.x + d[0] * scale, p[0]), select(over, a.y + d[1] * scale, p[1]), select(over, a.z + d[2] * scale, p[2])]
 }
 
 /// The cloth's in-plane springs (structural and shear) as an adjacency list.
@@ -286,6 +325,32 @@ mod tests {
         for (i, a, _) in tethers.iter() {
             // Row-major grid: the nearest upper-edge pin is straight up the column.
             assert_eq!(a as usize, i as usize % 6);
+        }
+    }
+
+    #[test]
+    fn slots_projected_in_one_pass_give_the_bits_of_one_pass_per_slot() {
+        let n = 50;
+        let wobble = |i: usize, k: f32| ((i as f32 * 12.9898 + k).sin() * 43758.545).fract() * 2.0;
+        let points: Vec<Vec3> = (0..n).map(|i| Vec3::new(wobble(i, 1.0), wobble(i, 2.0), wobble(i, 3.0))).collect();
+        for slot_count in 1..=MAX_ANCHORS_EACH {
+            let slot =
+                |k: usize| TetherSlot { anchor: SlotAnchor::All(k as u32), length: (0..n).map(|i| 0.5 + wobble(i, k as f32)).collect() };
+            let tethers = Tethers { anchors: (0..slot_count as u32).collect(), slots: (0..slot_count).map(slot).collect() };
+            let anchors: Vec<Vec3> = (0..slot_count).map(|k| Vec3::splat(0.3 * k as f32)).collect();
+            let mut fused = Soa::default();
+            fused.load(&points);
+            let Soa { x: xs, y: ys, z: zs } = &mut fused;
+            tethers.project_run([&mut xs[..], &mut ys[..], &mut zs[..]], 0, &anchors);
+            let mut one_by_one = Soa::default();
+            one_by_one.load(&points);
+            let Soa { x: xs, y: ys, z: zs } = &mut one_by_one;
+            for (k, slot) in tethers.slots.iter().enumerate() {
+                project_slot([&mut xs[..], &mut ys[..], &mut zs[..]], &slot.length, |_| anchors[k]);
+            }
+            let bits = |s: &Soa| [&s.x, &s.y, &s.z].map(|c| c.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+            assert_eq!(bits(&fused), bits(&one_by_one), "{slot_count} slots");
+            assert_ne!(fused.x, points.iter().map(|p| p.x).collect::<Vec<_>>(), "some particles were pulled in");
         }
     }
 
