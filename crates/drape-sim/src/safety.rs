@@ -1,10 +1,8 @@
 //! Detecting a step that went wrong, at the step where it happens.
 
 use glam::Vec3;
-use rayon::prelude::*;
 
 use crate::model::Model;
-use crate::parallel::{CHUNK, PARALLEL_MIN_ITEMS};
 use crate::spring::SpringKind;
 use crate::state::State;
 
@@ -92,51 +90,45 @@ pub fn check(model: &Model, state: &State, limits: &SafetyLimits, grabbed: Optio
 
 fn check_stretch(model: &Model, x: &[Vec3], limit: f32, grabbed: Option<u32>) -> Option<Fault> {
     let commanded = |i: u32| model.fixed[i as usize] || grabbed == Some(i);
-    let stretch_of = |i: usize| {
-        let s = &model.springs[i];
-        if s.kind != SpringKind::Structural || s.rest <= 0.0 || commanded(s.a) || commanded(s.b) {
-            return None;
+    // Compared squared first, so that only springs near or past the limit pay a square root
+    // and a division (the prefilter is a little loose, so that rounding never hides one).
+    let slack = (1.0 + limit) * (1.0 + limit) * (1.0 - 1.0e-5);
+    let mut worst: Option<(u32, f32)> = None;
+    for (i, s) in model.springs.iter().enumerate() {
+        if s.kind != SpringKind::Structural || s.rest <= 0.0 {
+            continue;
+        }
+        let length_squared = (x[s.b as usize] - x[s.a as usize]).length_squared();
+        if length_squared <= slack * s.rest * s.rest || commanded(s.a) || commanded(s.b) {
+            continue;
         }
         let stretch = x[s.a as usize].distance(x[s.b as usize]) / s.rest - 1.0;
-        (stretch > limit).then_some((i as u32, stretch))
-    };
-    worst(model.springs.len(), stretch_of).map(|(spring, stretch)| Fault::Overstretched { spring, stretch, limit })
+        if stretch > limit && worst.is_none_or(|(_, w)| stretch > w) {
+            worst = Some((i as u32, stretch));
+        }
+    }
+    worst.map(|(spring, stretch)| Fault::Overstretched { spring, stretch, limit })
 }
 
 fn check_particles(state: &State, limits: &SafetyLimits) -> Option<Fault> {
     let max_speed2 = limits.max_speed * limits.max_speed;
     let max_distance2 = limits.max_distance * limits.max_distance;
-    let (x, v) = (&state.positions, &state.velocities);
-    let broken = |i: usize| !(x[i].is_finite() && v[i].is_finite()) || x[i].length_squared() > max_distance2;
-    let first_broken = if x.len() < PARALLEL_MIN_ITEMS {
-        (0..x.len()).find(|&i| broken(i))
-    } else {
-        (0..x.len()).into_par_iter().with_min_len(CHUNK).find_first(|&i| broken(i))
-    };
-    if let Some(i) = first_broken {
+    let mut fastest: Option<(u32, f32)> = None;
+    for (i, (x, v)) in state.positions.iter().zip(&state.velocities).enumerate() {
         let particle = i as u32;
-        return Some(if !(x[i].is_finite() && v[i].is_finite()) {
-            Fault::NonFinite { particle }
-        } else {
-            Fault::Escaped { particle, distance: x[i].length() }
-        });
+        if !(x.is_finite() && v.is_finite()) {
+            return Some(Fault::NonFinite { particle });
+        }
+        let distance2 = x.length_squared();
+        if distance2 > max_distance2 {
+            return Some(Fault::Escaped { particle, distance: distance2.sqrt() });
+        }
+        let speed2 = v.length_squared();
+        if speed2 > max_speed2 && fastest.is_none_or(|(_, s)| speed2 > s) {
+            fastest = Some((particle, speed2));
+        }
     }
-    let speeding = |i: usize| {
-        let speed2 = v[i].length_squared();
-        (speed2 > max_speed2).then_some((i as u32, speed2))
-    };
-    worst(x.len(), speeding).map(|(particle, s2)| Fault::Runaway { particle, speed: s2.sqrt(), limit: limits.max_speed })
-}
-
-/// The largest value of `f` over 0..n with its index (the lowest index among equal ones, as a
-/// sequential scan keeping the first maximum finds), in parallel for large n.
-fn worst(n: usize, f: impl Fn(usize) -> Option<(u32, f32)> + Sync + Send) -> Option<(u32, f32)> {
-    let pick = |a: (u32, f32), b: (u32, f32)| if b.1 > a.1 || (b.1 == a.1 && b.0 < a.0) { b } else { a };
-    if n < PARALLEL_MIN_ITEMS {
-        (0..n).filter_map(f).reduce(pick)
-    } else {
-        (0..n).into_par_iter().with_min_len(CHUNK).filter_map(f).reduce_with(pick)
-    }
+    fastest.map(|(particle, s2)| Fault::Runaway { particle, speed: s2.sqrt(), limit: limits.max_speed })
 }
 
 #[cfg(test)]
@@ -145,7 +137,7 @@ mod tests {
     use crate::build::RopeSpec;
 
     #[test]
-    fn a_large_cloth_reports_the_first_broken_and_the_worst_particle_as_a_scan_would() {
+    fn the_first_broken_and_the_lowest_index_among_the_worst_are_reported() {
         let cloth = crate::build::GridSpec { columns: 100, rows: 100, ..crate::build::GridSpec::default() }.build().unwrap();
         let limits = SafetyLimits::default();
         let mut state = State::new(cloth.positions.clone(), Vec3::ZERO);
@@ -160,6 +152,21 @@ mod tests {
         assert!(matches!(check(&cloth.model, &state, &limits, None), Some(Fault::Escaped { particle: 3000, .. })));
         state.velocities[2000].y = f32::INFINITY;
         assert_eq!(check(&cloth.model, &state, &limits, None), Some(Fault::NonFinite { particle: 2000 }));
+    }
+
+    #[test]
+    fn a_spring_just_past_the_limit_is_caught_and_one_just_within_is_not() {
+        let rope = RopeSpec { segments: 4, ..RopeSpec::default() }.build().unwrap();
+        let limits = SafetyLimits { max_stretch: 0.5, ..SafetyLimits::default() };
+        let rest = rope.model.springs.iter().find(|s| s.a == 3 || s.b == 3).map(|s| s.rest).unwrap();
+        for (factor, caught) in [(1.5001, true), (1.4999, false)] {
+            let mut state = State::new(rope.positions.clone(), Vec3::ZERO);
+            // Stretch the last segment to `factor` of its rest length.
+            let direction = (state.positions[4] - state.positions[3]).normalize();
+            state.positions[4] = state.positions[3] + direction * rest * factor;
+            let fault = check(&rope.model, &state, &limits, None);
+            assert_eq!(matches!(fault, Some(Fault::Overstretched { .. })), caught, "{factor}: {fault:?}");
+        }
     }
 
     #[test]
