@@ -138,17 +138,21 @@ impl Schedule {
         (k / parts.len(), parts.start + k % parts.len())
     }
 
+    /// The tickets of `block`: its parts in every phase.
+    fn tickets(&self, block: usize) -> usize {
+        self.count * self.block_parts(block).len()
+    }
+
     /// Takes ticket `k` of `block` if it is still the next one.
     fn claim(&self, block: usize, k: usize) -> bool {
-        k < self.count * self.block_parts(block).len()
-            && self.next[block].compare_exchange(k, k + 1, Ordering::Relaxed, Ordering::Relaxed).is_ok()
+        self.next[block].compare_exchange(k, k + 1, Ordering::Relaxed, Ordering::Relaxed).is_ok()
     }
 
     /// Takes the next ticket of `block`, if any is left.
     fn take(&self, block: usize) -> Option<(usize, usize)> {
         loop {
             let k = self.next[block].load(Ordering::Relaxed);
-            if k >= self.count * self.block_parts(block).len() {
+            if k >= self.tickets(block) {
                 return None;
             }
             if self.claim(block, k) {
@@ -165,7 +169,7 @@ impl Schedule {
             let mut best: Option<(usize, usize, usize)> = None;
             for block in 0..self.blocks {
                 let k = self.next[block].load(Ordering::Relaxed);
-                if k >= self.count * self.block_parts(block).len() {
+                if k >= self.tickets(block) {
                     continue;
                 }
                 let phase = self.ticket(block, k).0;

@@ -128,10 +128,7 @@ impl SharedParticles<'_> {
                 part,
                 parts,
                 #[inline(always)]
-                |mut run| {
-                    run.predict(&model.fixed, acceleration, h);
-                    self.record_anchors(tethers, &run, 0);
-                },
+                |mut run| self.start_substep(&mut run, &model.fixed, tethers, acceleration, h, 0),
             )
         };
     }
@@ -152,6 +149,27 @@ impl SharedParticles<'_> {
                 |run| tethers.project_run(run.x, run.start, anchors),
             )
         };
+    }
+
+    /// Starts a substep for `run` ([`Run::predict`]) and records where its anchors of
+    /// `tethers` now are in anchor buffer `parity`.
+    ///
+    /// # Safety
+    /// As [`SharedParticles::record_anchors`].
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn start_substep(
+        &self,
+        run: &mut Run,
+        fixed: &[bool],
+        tethers: Option<&Tethers>,
+        acceleration: Acceleration,
+        h: f32,
+        parity: usize,
+    ) {
+        run.predict(fixed, acceleration, h);
+        // SAFETY: the caller's contract.
+        unsafe { self.record_anchors(tethers, run, parity) };
     }
 
     /// Records the positions of the anchors in `run` (fixed particles, which move only in
@@ -198,8 +216,7 @@ impl SharedParticles<'_> {
                     run.update_velocity(&model.fixed, finish.h);
                     run.collide(model, resting_speed);
                     if let Some(acceleration) = finish.next {
-                        run.predict(&model.fixed, acceleration, finish.h);
-                        self.record_anchors(finish.tethers, &run, 1 - finish.parity);
+                        self.start_substep(&mut run, &model.fixed, finish.tethers, acceleration, finish.h, 1 - finish.parity);
                     }
                 },
             )
