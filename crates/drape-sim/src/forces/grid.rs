@@ -3,10 +3,14 @@
 //! The same forces as [`super::spring_forces`] + [`super::gather_springs`], computed family by
 //! family ([`GridFamilies`]): for each row, the forces of the family's springs a → a + offset
 //! in one straight, vectorised loop over contiguous `f32` slices, added at once to the row of
-//! first particles and subtracted from the row of second ones. Rows whose springs reach the
-//! same particles are never summed at the same time (the passes of
-//! [`GridFamilies::passes`]), so there are no atomics, and the order of the sums is fixed, so
-//! the result does not depend on the thread count.
+//! first particles and subtracted from the row of second ones.
+//!
+//! The rows are taken in blocks of [`BLOCK_ROWS`], every family of a row before the next row,
+//! so that a block's positions, velocities and sums stay in the L1 cache while all its springs
+//! are summed. A block's springs reach at most two rows past it (the longest row offset), so
+//! the blocks of one colour — even blocks, then odd ones — never touch the same sums: two
+//! passes sum every spring once, with no atomics, and the order of the sums is fixed by the
+//! blocks alone, so the result does not depend on the thread count.
 
 use glam::Vec3;
 
@@ -27,6 +31,23 @@ pub struct GridForces {
     on_first: Vec<Soa>,
     /// Total spring force on each particle.
     sum: Soa,
+}
+
+/// Rows per block of the force passes: at least the longest row offset (2), so that a block's
+/// springs never reach the next block of its colour.
+pub const BLOCK_ROWS: usize = 4;
+
+/// Passes that sum every spring's force once: the even blocks of rows, then the odd ones.
+pub const PASSES: usize = 2;
+
+/// The rows of the blocks that `part` of `parts` of `pass` sums (the pass's blocks of
+/// [`BLOCK_ROWS`] rows, split into consecutive pieces).
+fn pass_rows(rows: usize, pass: usize, part: usize, parts: usize) -> impl Iterator<Item = usize> {
+    let in_pass = rows.div_ceil(BLOCK_ROWS).saturating_sub(pass).div_ceil(PASSES);
+    parallel::piece(in_pass, part, parts).flat_map(move |j| {
+        let start = (PASSES * j + pass) * BLOCK_ROWS;
+        start..(start + BLOCK_ROWS).min(rows)
+    })
 }
 
 impl GridForces {
@@ -51,16 +72,9 @@ impl GridForces {
         let parts = parallel::parts_for(model.springs.len());
         // SAFETY: parts of a pass run on disjoint rows after the earlier parts on theirs; x
         // and v are only read.
-        let footprint = |pass, part| shared.grid.pass_footprint(pass, part, parts);
-        parallel::phases_local(shared.pass_count(), parts, footprint, |pass, part| unsafe {
-            shared.add(pass, part, parts, sx, sv, &model.materials)
-        });
+        let footprint = |pass, part| pass_footprint(shared.grid, pass, part, parts);
+        parallel::phases_local(PASSES, parts, footprint, |pass, part| unsafe { shared.add(pass, part, parts, sx, sv, &model.materials) });
         (self.x, self.v, self.sum) = (xs, vs, sum);
-    }
-
-    /// Passes that sum every spring's force once ([`SharedForces::add`]).
-    pub fn pass_count(&self) -> usize {
-        self.grid.passes.len()
     }
 
     /// Total spring force on particle i (after [`GridForces::compute`]).
@@ -69,9 +83,9 @@ impl GridForces {
         self.sum.get(i)
     }
 
-    /// The particles a part of a pass touches ([`GridFamilies::pass_footprint`]).
+    /// The particles a part of a pass touches ([`crate::parallel::phases_local`]).
     pub(crate) fn pass_footprint(&self, pass: usize, part: usize, parts: usize) -> std::ops::Range<usize> {
-        self.grid.pass_footprint(pass, part, parts)
+        pass_footprint(&self.grid, pass, part, parts)
     }
 
     /// The passes that add every spring's force into `sum` (one vector per particle).
@@ -79,6 +93,16 @@ impl GridForces {
         let outputs = std::array::from_fn(|f| self.on_first.get_mut(f).map(SharedSoa::new));
         SharedForces { grid: &self.grid, sum: SharedSoa::new(sum), outputs, n: sum.x.len() }
     }
+}
+
+/// The particles that `part` of `parts` of `pass` touches: from the first row of its blocks to
+/// two rows past the last (what their springs reach).
+fn pass_footprint(grid: &GridFamilies, pass: usize, part: usize, parts: usize) -> std::ops::Range<usize> {
+    let mut rows = pass_rows(grid.rows, pass, part, parts);
+    let Some(first) = rows.next() else { return 0..0 };
+    let last = rows.last().unwrap_or(first);
+    let reach = grid.groups.iter().map(|(dr, _)| *dr).max().unwrap_or(0);
+    first * grid.columns..(last + reach + 1).min(grid.rows) * grid.columns
 }
 
 /// [`GridForces`] shared by the parts of a step's phases.
@@ -96,12 +120,7 @@ unsafe impl Send for SharedForces<'_> {}
 unsafe impl Sync for SharedForces<'_> {}
 
 impl SharedForces<'_> {
-    /// Passes that sum every spring's force once.
-    pub(crate) fn pass_count(&self) -> usize {
-        self.grid.passes.len()
-    }
-
-    /// Adds the forces of this part's piece of one pass's rows to the sums.
+    /// Adds the forces of the springs starting in this part's blocks of one pass to the sums.
     ///
     /// # Safety
     /// Concurrent calls must be distinct parts of one pass; no one may write `x` or `v`, or
@@ -109,37 +128,36 @@ impl SharedForces<'_> {
     pub(crate) unsafe fn add(&self, pass: usize, part: usize, parts: usize, x: SharedSoa, v: SharedSoa, materials: &Materials) {
         let grid = self.grid;
         let columns = grid.columns;
-        let (group, rows) = &grid.passes[pass];
-        let (dr, members) = &grid.groups[*group];
         let sum = self.sum;
         // SAFETY: the caller's contract (x and v are read only).
         let (xs, vs) = unsafe { (x.read(0, self.n), v.read(0, self.n)) };
-        let rows = &rows[parallel::piece(rows.len(), part, parts)];
         // The rows compiled with the CPU's widest vectors ([`crate::simd`]).
         crate::simd::wide(
             #[inline(always)]
             || {
-                for &r in rows {
-                    for &f in members {
-                        let family = &grid.families[f];
-                        let m = materials.get(family.kind);
-                        let (a0, len) = family.row_span(r as usize, columns);
-                        let offset = family.offset(columns);
-                        let springs = RowSprings::new(xs, vs, &family.rest[a0..a0 + len], a0, a0 + offset, m.stiffness, m.damping);
-                        // SAFETY: row r's span of the family's own output is this part's alone; the
-                        // pass's classes keep the rows of first and second particles of concurrent
-                        // parts apart (dr = 0: one row per part; dr > 0: rows r and r + dr, and
-                        // r + dr is in the other class).
-                        unsafe {
-                            if *dr > 0 {
-                                // The two runs lie in different rows: one pass forces and sums them.
-                                springs.add_into(sum.range(a0, len), sum.range(a0 + offset, len));
-                            } else {
-                                // The runs overlap (b = a + dc): forces first, then one pass
-                                // over the row's sums.
-                                let mut f = self.outputs[f].expect("one output per family").range(a0, len);
-                                springs.write(&mut f);
-                                add_along_row(sum.range(a0, len + offset), &f, offset);
+                for r in pass_rows(grid.rows, pass, part, parts) {
+                    for (dr, members) in grid.groups.iter().filter(|(dr, _)| r + dr < grid.rows) {
+                        for &f in members {
+                            let family = &grid.families[f];
+                            let m = materials.get(family.kind);
+                            let (a0, len) = family.row_span(r, columns);
+                            let offset = family.offset(columns);
+                            let springs = RowSprings::new(xs, vs, &family.rest[a0..a0 + len], a0, a0 + offset, m.stiffness, m.damping);
+                            // SAFETY: row r's span of the family's own output is this part's
+                            // alone, and so are the sums of rows r to r + dr: concurrent parts
+                            // hold other blocks of this pass's colour, which are a block apart
+                            // ([`BLOCK_ROWS`] ≥ dr).
+                            unsafe {
+                                if *dr > 0 {
+                                    // The two runs lie in different rows: one pass forces and sums them.
+                                    springs.add_into(sum.range(a0, len), sum.range(a0 + offset, len));
+                                } else {
+                                    // The runs overlap (b = a + dc): forces first, then one pass
+                                    // over the row's sums.
+                                    let mut f = self.outputs[f].expect("one output per family").range(a0, len);
+                                    springs.write(&mut f);
+                                    add_along_row(sum.range(a0, len + offset), &f, offset);
+                                }
                             }
                         }
                     }
@@ -232,6 +250,30 @@ mod tests {
     use super::*;
     use crate::build::GridSpec;
     use crate::forces::{gather_springs, spring_forces};
+
+    #[test]
+    fn blocks_cover_every_row_once_and_parts_of_a_pass_never_meet() {
+        let cloth = GridSpec { columns: 5, rows: 23, ..GridSpec::default() }.build().unwrap();
+        let grid = GridFamilies::detect(&cloth.model).unwrap();
+        for parts in 1..=7 {
+            let mut rows: Vec<usize> =
+                (0..PASSES).flat_map(|pass| (0..parts).flat_map(move |part| pass_rows(23, pass, part, parts))).collect();
+            rows.sort();
+            assert_eq!(rows, (0..23).collect::<Vec<_>>(), "{parts} parts");
+            for pass in 0..PASSES {
+                let footprints: Vec<_> = (0..parts).map(|part| pass_footprint(&grid, pass, part, parts)).collect();
+                for (part, f) in footprints.iter().enumerate() {
+                    // Every spring starting in the part's rows reaches at most two rows on.
+                    for r in pass_rows(23, pass, part, parts) {
+                        assert!(f.start <= r * 5 && (r + 3).min(23) * 5 <= f.end, "{parts} parts, pass {pass}, row {r}: {f:?}");
+                    }
+                    for g in &footprints[part + 1..] {
+                        assert!(f.end <= g.start || g.is_empty(), "{parts} parts, pass {pass}: {f:?} meets {g:?}");
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn grid_pass_gives_the_generic_forces() {

@@ -13,7 +13,7 @@ use glam::Vec3;
 
 use crate::contact;
 use crate::control::Control;
-use crate::forces::grid::{GridForces, SharedForces};
+use crate::forces::grid::{self, GridForces, SharedForces};
 use crate::forces::{self, gather_springs, gather_triangles};
 use crate::model::{Layout, Model};
 use crate::parallel;
@@ -66,7 +66,7 @@ impl Explicit {
         let h = dt / substeps as f32;
         self.fit(model, state);
         let drag = forces::drag_on(model);
-        let spring_passes = self.grid.as_ref().map_or(1, |g| g.pass_count());
+        let spring_passes = if self.grid.is_some() { grid::PASSES } else { 1 };
         let per_substep = spring_passes + usize::from(drag) + 1;
         let phase_of = |k: usize| match k {
             k if k < spring_passes => Phase::Springs(k),
