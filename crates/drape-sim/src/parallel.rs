@@ -260,12 +260,12 @@ fn team(helpers: usize, participate: &(impl Fn() + Sync)) {
 }
 
 /// Parts per phase of [`phases`] for work over `items` elements: one below
-/// [`PARALLEL_MIN_ITEMS`], else eight per thread. At the end of every phase a thread waits
-/// for the others' last parts, so smaller parts waste less: measured in `perf` on the
-/// 128 × 128 benchmark cloth with two threads, the time spent waiting is 15 % of the step with
-/// two parts per thread, 10 % with four and 6–8 % with eight or sixteen.
+/// [`PARALLEL_MIN_ITEMS`], else four per thread. More parts balance the threads better, but
+/// each costs its scheduling and its rows' edges: on the benchmark cloth with two threads
+/// (alternated runs, `drape bench`), four per thread took 0.049 wall s per simulated second at
+/// N = 64 against 0.063 with eight, and were as fast as eight at N = 128 and 256.
 pub fn parts_for(items: usize) -> usize {
-    if items < PARALLEL_MIN_ITEMS { 1 } else { (8 * rayon::current_num_threads()).min(MAX_PARTS) }
+    if items < PARALLEL_MIN_ITEMS { 1 } else { (4 * rayon::current_num_threads()).min(MAX_PARTS) }
 }
 
 /// Particles per run of a per-particle pass: a run's slices stay in the L1 cache while the
