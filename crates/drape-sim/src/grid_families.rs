@@ -21,17 +21,9 @@ pub struct GridFamilies {
     pub rows: usize,
     /// One entry per (kind, offset) present.
     pub families: Vec<Family>,
-    /// Runs of consecutive families with the same row offset dr: those of one group follow
-    /// the same class rule, so one parallel pass over rows handles all of them (fewer
-    /// fork-joins per sweep) while the families keep their order (which a Gauss-Seidel
-    /// sweep's result depends on).
+    /// Runs of consecutive families with the same row offset dr (as dr and the families), in
+    /// the order of the model's springs.
     pub groups: Vec<(usize, Vec<usize>)>,
-    /// The passes of a sweep over every spring: one per class of each group, as the group and
-    /// the class's rows. A class's rows hold springs that touch pairwise disjoint particles:
-    /// rows with ⌊r / dr⌋ even, or odd, for dr > 0; every row for dr = 0 (along a row the
-    /// springs split into two column classes, ⌊c / dc⌋ even or odd, taken one after the other
-    /// within the row).
-    pub passes: Vec<(usize, Vec<u32>)>,
 }
 
 /// Springs (r, c) – (r + dr, c + dc) for every r, c where both ends exist.
@@ -105,26 +97,7 @@ impl GridFamilies {
                 _ => groups.push((family.dr, vec![f])),
             }
         }
-        let mut passes = Vec::new();
-        for (g, &(dr, _)) in groups.iter().enumerate() {
-            let row_count = rows - dr.min(rows);
-            for class in 0..if dr == 0 { 1 } else { 2 } {
-                passes.push((g, (0..row_count).filter(|r| dr == 0 || (r / dr) % 2 == class).map(|r| r as u32).collect()));
-            }
-        }
-        (complete && families.len() <= MAX_FAMILIES).then_some(GridFamilies { columns, rows, families, groups, passes })
-    }
-}
-
-impl GridFamilies {
-    /// The particles that `part` of `parts` of a pass touches ([`crate::parallel::phases_local`]):
-    /// from the first row of its piece of the pass's rows to dr rows past the last.
-    pub fn pass_footprint(&self, pass: usize, part: usize, parts: usize) -> std::ops::Range<usize> {
-        let (group, rows) = &self.passes[pass];
-        let rows = &rows[crate::parallel::piece(rows.len(), part, parts)];
-        let (Some(&first), Some(&last)) = (rows.first(), rows.last()) else { return 0..0 };
-        let end_row = (last as usize + self.groups[*group].0 + 1).min(self.rows);
-        first as usize * self.columns..end_row * self.columns
+        (complete && families.len() <= MAX_FAMILIES).then_some(GridFamilies { columns, rows, families, groups })
     }
 }
 
@@ -145,39 +118,6 @@ mod tests {
         let mut missing = grid.model.clone();
         missing.springs.pop();
         assert!(GridFamilies::detect(&missing).is_none(), "an incomplete family falls back to the generic paths");
-    }
-
-    #[test]
-    fn passes_cover_every_row_of_each_group_once_with_disjoint_rows_per_class() {
-        let grid = GridSpec { columns: 6, rows: 9, ..GridSpec::default() }.build().unwrap();
-        let families = GridFamilies::detect(&grid.model).unwrap();
-        for (g, (dr, _)) in families.groups.iter().enumerate() {
-            let mut rows: Vec<u32> = families.passes.iter().filter(|(pg, _)| *pg == g).flat_map(|(_, r)| r.clone()).collect();
-            rows.sort();
-            assert_eq!(rows, (0..(9 - dr) as u32).collect::<Vec<_>>(), "group {g}");
-            for (_, class) in families.passes.iter().filter(|(pg, _)| *pg == g && *dr > 0) {
-                // Rows r and r + dr of one class never meet: no particle is shared.
-                assert!(class.iter().all(|r| !class.contains(&(r + *dr as u32))), "dr {dr}: {class:?}");
-            }
-        }
-    }
-
-    #[test]
-    fn pass_footprints_hold_every_particle_their_rows_touch() {
-        let grid = GridSpec { columns: 5, rows: 11, ..GridSpec::default() }.build().unwrap();
-        let families = GridFamilies::detect(&grid.model).unwrap();
-        let parts = 4;
-        for (pass, (group, rows)) in families.passes.iter().enumerate() {
-            let dr = families.groups[*group].0;
-            for part in 0..parts {
-                let footprint = families.pass_footprint(pass, part, parts);
-                assert!(footprint.end <= 55, "pass {pass} part {part}: {footprint:?}");
-                for &r in &rows[crate::parallel::piece(rows.len(), part, parts)] {
-                    let touched = r as usize * 5..(r as usize + dr + 1) * 5;
-                    assert!(footprint.start <= touched.start && touched.end <= footprint.end, "pass {pass} part {part} row {r}");
-                }
-            }
-        }
     }
 
     #[test]

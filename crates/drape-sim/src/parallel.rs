@@ -57,13 +57,27 @@ pub fn phases_local(
     footprint: impl Fn(usize, usize) -> Range<usize> + Sync,
     run: impl Fn(usize, usize) + Sync,
 ) {
+    phases_chained(count, parts, footprint, |_, _| None, run);
+}
+
+/// [`phases_local`] where a part may also wait for one earlier part of its own phase:
+/// `after(phase, part)`, a part with a lower index (a pipeline: part p of a phase working on
+/// what part p − k of the same phase left, say rows below its rows). Lower indices keep the
+/// guarantee that whatever a waiting thread runs meanwhile waits only for parts already taken.
+pub fn phases_chained(
+    count: usize,
+    parts: usize,
+    footprint: impl Fn(usize, usize) -> Range<usize> + Sync,
+    after: impl Fn(usize, usize) -> Option<usize> + Sync,
+    run: impl Fn(usize, usize) + Sync,
+) {
     let threads = rayon::current_num_threads().min(parts).min(MAX_BLOCKS);
     if threads <= 1 || parts > MAX_PARTS {
         (0..count * parts).for_each(|t| run(t / parts, t % parts));
         return;
     }
     let schedule = Schedule::new(count, parts, threads);
-    let work = Work { schedule: &schedule, footprint: &footprint, run: &run };
+    let work = Work { schedule: &schedule, footprint: &footprint, after: &after, run: &run };
     let participate = || {
         let _guard = Abandon(&schedule.abandoned);
         let home = schedule.arrivals.fetch_add(1, Ordering::Relaxed) % threads;
@@ -184,9 +198,18 @@ impl Schedule {
         }
     }
 
-    /// True once every phase before `phase − 1` is complete and the parts of `phase − 1` whose
-    /// footprints overlap `mine` are done.
-    fn inputs_ready(&self, phase: usize, mine: &Range<usize>, footprint: &impl Fn(usize, usize) -> Range<usize>) -> bool {
+    /// True once every phase before `phase − 1` is complete, the parts of `phase − 1` whose
+    /// footprints overlap `mine` are done, and so is part `after` of this phase.
+    fn inputs_ready(
+        &self,
+        phase: usize,
+        mine: &Range<usize>,
+        after: Option<usize>,
+        footprint: &impl Fn(usize, usize) -> Range<usize>,
+    ) -> bool {
+        if after.is_some_and(|part| self.stamps[phase % 2][part].load(Ordering::Acquire) <= phase) {
+            return false;
+        }
         let Some(previous) = phase.checked_sub(1) else { return true };
         if self.complete.load(Ordering::Acquire) < previous {
             return false;
@@ -213,13 +236,14 @@ impl Schedule {
 }
 
 /// What the threads of one [`phases_local`] share.
-struct Work<'a, F, R> {
+struct Work<'a, F, A, R> {
     schedule: &'a Schedule,
     footprint: &'a F,
+    after: &'a A,
     run: &'a R,
 }
 
-impl<F: Fn(usize, usize) -> Range<usize>, R: Fn(usize, usize)> Work<'_, F, R> {
+impl<F: Fn(usize, usize) -> Range<usize>, A: Fn(usize, usize) -> Option<usize>, R: Fn(usize, usize)> Work<'_, F, A, R> {
     /// Runs ticket `k` of `block` once its inputs are ready; while it waits, runs the earliest
     /// untaken tickets if `helping` (their own inputs are all taken, so they need no help).
     /// False if the run was abandoned.
@@ -227,8 +251,10 @@ impl<F: Fn(usize, usize) -> Range<usize>, R: Fn(usize, usize)> Work<'_, F, R> {
         let schedule = self.schedule;
         let (phase, part) = schedule.ticket(block, k);
         let mine = (self.footprint)(phase, part);
+        let after = (self.after)(phase, part);
+        assert!(after.is_none_or(|earlier| earlier < part), "part {part} of phase {phase} waits for a later part");
         let mut spins = 0u32;
-        while !schedule.inputs_ready(phase, &mine, self.footprint) {
+        while !schedule.inputs_ready(phase, &mine, after, self.footprint) {
             if schedule.abandoned.load(Ordering::Acquire) {
                 return false;
             }
@@ -352,7 +378,7 @@ mod tests {
     }
 
     #[test]
-    fn local_phases_order_every_pair_of_overlapping_parts() {
+    fn local_phases_order_every_pair_of_overlapping_parts_and_every_chained_pair() {
         let (count, parts) = (60, 8);
         // Pseudo-random footprints in 0..100: some empty, some everything.
         let footprint = |phase: usize, part: usize| {
@@ -363,11 +389,13 @@ mod tests {
                 _ => h % 100..h % 100 + h % 30,
             }
         };
+        // Every third phase a pipeline: part p after part p − 3 (or p − 1 for the first ones).
+        let after = |phase: usize, part: usize| (phase.is_multiple_of(3) && part > 0).then(|| if part >= 3 { part - 3 } else { part - 1 });
         let clock = AtomicUsize::new(0);
         let span: Vec<[AtomicUsize; 2]> = (0..count * parts).map(|_| [AtomicUsize::new(0), AtomicUsize::new(0)]).collect();
         let pool = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap();
         pool.install(|| {
-            phases_local(count, parts, footprint, |phase, part| {
+            phases_chained(count, parts, footprint, after, |phase, part| {
                 let [start, end] = &span[phase * parts + part];
                 start.store(clock.fetch_add(1, Ordering::SeqCst) + 1, Ordering::SeqCst);
                 (0..(phase * part) % 200).for_each(|_| std::hint::spin_loop());
@@ -387,6 +415,9 @@ mod tests {
                     assert!(at(earlier, 1) < at(t, 0), "ticket {earlier} ({other:?}) must end before {t} ({mine:?}) starts");
                 }
             }
+            if let Some(before) = after(phase, part) {
+                assert!(at(phase * parts + before, 1) < at(t, 0), "part {before} of phase {phase} must end before part {part} starts");
+            }
         }
     }
 
@@ -405,10 +436,13 @@ mod tests {
                     }
                 },
                 || {
-                    phases_local(
+                    // Odd phases chain each part to the one four before it, in the other
+                    // thread's home block.
+                    phases_chained(
                         40,
                         8,
                         |_, part| part * 10..part * 10 + 12,
+                        |phase, part| (phase % 2 == 1 && part >= 4).then(|| part - 4),
                         |phase, part| {
                             sum.fetch_add(phase * 8 + part, Ordering::Relaxed);
                         },

@@ -10,7 +10,12 @@ use drape_sim::{Integrator, IntegratorKind, MeshSpec, PinSpec, Plane, Simulation
 
 /// The benchmark cloth (1 m, 0.2 kg, ks = 5000 N/m) at N × N, flat at 1 m, two corners pinned.
 fn hanging(n: usize, substeps: u32) -> Simulation {
-    let mut sim = sim_of(grid(n, Plane::Xz, Vec3::new(0.0, 1.0, 0.0)), PinSpec::UpperCorners, IntegratorKind::Xpbd);
+    hanging_from(n, substeps, PinSpec::UpperCorners)
+}
+
+/// [`hanging`] with other pins.
+fn hanging_from(n: usize, substeps: u32, pins: PinSpec) -> Simulation {
+    let mut sim = sim_of(grid(n, Plane::Xz, Vec3::new(0.0, 1.0, 0.0)), pins, IntegratorKind::Xpbd);
     no_air_no_colliders(&mut sim);
     let stiff = drape_sim::Material { stiffness: 5000.0, damping: 0.2 };
     sim.model.materials =
@@ -46,6 +51,28 @@ fn grid_sweep_and_generic_sweep_agree_on_a_hanging_cloth() {
     assert!(da.center_of_mass.distance(db.center_of_mass) < 0.01, "{} vs {}", da.center_of_mass, db.center_of_mass);
     assert!((da.max_stretch - db.max_stretch).abs() < 0.01, "{} vs {}", da.max_stretch, db.max_stretch);
     assert!(a.positions.iter().all(|p| p.is_finite()));
+}
+
+#[test]
+fn a_cloth_pinned_at_its_last_row_hangs_like_its_mirror_image() {
+    // Pinned at the corners of its last row (z = +0.5) instead of its first (z = −0.5), the
+    // cloth is the mirror image z → −z of the usual one. The grid sweep runs along columns
+    // from row 0 whichever edge holds the pins (towards them here, away from them usually):
+    // both orders carry a correction along the whole column, so the two cloths hang alike.
+    let n = 64;
+    let first = hanging(n, 6);
+    let last_row = (n * (n - 1)) as u32;
+    let last = hanging_from(n, 6, PinSpec::Indices(vec![last_row, last_row + n as u32 - 1]));
+    let a = run_with(&first, &mut Xpbd::default(), 120);
+    let b = run_with(&last, &mut Xpbd::default(), 120);
+    let (da, db) = (
+        drape_sim::diagnostics::diagnose(&first.model, &a.positions, &a.velocities),
+        drape_sim::diagnostics::diagnose(&last.model, &b.positions, &b.velocities),
+    );
+    let mirrored = db.center_of_mass * Vec3::new(1.0, 1.0, -1.0);
+    assert!(da.center_of_mass.distance(mirrored) < 0.005, "{} vs mirrored {mirrored}", da.center_of_mass);
+    assert!((da.max_stretch - db.max_stretch).abs() < 0.01, "stretch {} vs {}", da.max_stretch, db.max_stretch);
+    assert!(da.max_stretch.max(db.max_stretch) < 0.08, "stretch {} and {}", da.max_stretch, db.max_stretch);
 }
 
 #[test]
@@ -99,7 +126,10 @@ fn several_sweeps_with_tethers_and_a_grab_agree_across_sweeps_and_thread_counts(
         drape_sim::diagnostics::diagnose(&sim.model, &one.positions, &one.velocities),
         drape_sim::diagnostics::diagnose(&sim.model, &generic.positions, &generic.velocities),
     );
-    assert!(da.center_of_mass.distance(db.center_of_mass) < 0.01, "{} vs {}", da.center_of_mass, db.center_of_mass);
+    // The grid sweep runs along columns from the pins out, which carries the cloth's weight to
+    // them faster than the colour order: with three sweeps per substep the generic sweep's
+    // cloth sags about a centimetre more after half a second.
+    assert!(da.center_of_mass.distance(db.center_of_mass) < 0.02, "{} vs {}", da.center_of_mass, db.center_of_mass);
     let corner = |s: &drape_sim::State| s.positions[64 * 64 - 1];
     assert!(corner(&one).distance(corner(&generic)) < 0.02, "{} vs {}", corner(&one), corner(&generic));
     // The grab pulled the corner towards its target (it started at (0.5, 1, 0.5)).

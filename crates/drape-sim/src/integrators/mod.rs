@@ -21,6 +21,7 @@ mod symplectic_euler;
 mod xpbd;
 mod xpbd_grid;
 mod xpbd_particles;
+mod xpbd_passes;
 
 pub use adaptive_euler::{AdaptiveEuler, explicit_step_bound};
 pub use backward_euler::BackwardEuler;

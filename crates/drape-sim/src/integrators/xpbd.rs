@@ -39,6 +39,9 @@ pub struct Xpbd {
     phases: Vec<Phase>,
     /// What each part of each phase touches (phase × parts + part).
     footprints: Vec<Range<usize>>,
+    /// The part of its own pass that each part of a grid sweep pass waits for (pass × parts
+    /// + part; see [`GridSweep::pass_after`]).
+    chains: Vec<Option<usize>>,
     lambda: Vec<f32>,
     /// The springs as this step's constraints, in the model's (colour-sorted) order.
     constraints: Vec<Constraint>,
@@ -228,7 +231,12 @@ impl Xpbd {
         footprints.clear();
         footprints.extend((0..self.phases.len() * parts).map(|t| self.footprint(model, plan, t / parts, t % parts, parts)));
         let gravity = Acceleration::Gravity { g: model.environment.gravity, damping: model.environment.air.damping };
-        let Xpbd { particles, phases, lambda, constraints, grid, footprints: kept, .. } = self;
+        let mut chains = std::mem::take(&mut self.chains);
+        chains.clear();
+        if let Some(grid) = &self.grid {
+            chains.extend((0..grid.pass_count() * parts).map(|t| grid.pass_after(t / parts, t % parts, parts)));
+        }
+        let Xpbd { particles, phases, lambda, constraints, grid, footprints: kept, chains: kept_chains, .. } = self;
         lambda.resize(model.springs.len(), 0.0);
         let p = particles.shared(model);
         let sweep = match grid {
@@ -248,11 +256,16 @@ impl Xpbd {
         let h = plan.h;
         let phases = &phases[..];
         let footprint = |phase: usize, part: usize| footprints[phase * parts + part].clone();
-        parallel::phases_local(phases.len(), parts, footprint, |phase, part| {
+        let after = |phase: usize, part: usize| match phases[phase] {
+            Phase::Sweep { pass, .. } => chains.get(pass * parts + part).copied().flatten(),
+            _ => None,
+        };
+        parallel::phases_chained(phases.len(), parts, footprint, after, |phase, part| {
             // SAFETY: a part runs after the earlier parts that touch its particles (its
-            // footprint), and parts of one phase touch disjoint particles: a sweep pass's
-            // springs are independent, the grab is part 0's, and particle passes split the
-            // particles into pieces. Anchor buffers are written two phases or more before
+            // footprint), and parts of one phase touch disjoint particles or, in a grid
+            // sweep's pass along columns, run after the part they share particles with (their
+            // chain): a sweep pass's springs are independent, the grab is part 0's, and
+            // particle passes split the particles into pieces. Anchor buffers are written two phases or more before
             // they are read, or the reader waits for the whole phase that wrote them.
             unsafe {
                 match phases[phase] {
@@ -274,6 +287,7 @@ impl Xpbd {
             }
         });
         *kept = footprints;
+        *kept_chains = chains;
     }
 }
 

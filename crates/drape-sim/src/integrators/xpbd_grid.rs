@@ -1,18 +1,18 @@
 //! XPBD's spring sweep specialised to a regular grid, laid out for SIMD.
 //!
 //! On a grid every spring belongs to a *family* — its kind and its row/column offset
-//! (dr, dc): (0, 1), (1, 0), (1, ±1), (0, 2), (2, 0) — and a family splits into two classes
-//! whose springs share no particle: rows with ⌊r / dr⌋ even or odd for dr > 0, columns with
-//! ⌊c / dc⌋ even or odd along a row for dr = 0. Within a class the springs of one row are
-//! independent and sit at consecutive indices, so with positions stored as struct-of-arrays
-//! the projection of a whole row is a straight loop over contiguous `f32` slices that the
-//! compiler vectorises (4 or 8 springs per instruction), and rows of a class run in
-//! parallel. The arithmetic per spring is exactly the generic sweep's
+//! (dr, dc): (0, 1), (1, 0), (1, ±1), (0, 2), (2, 0). The springs of one family in one row
+//! are independent (along a row, within one column class) and sit at consecutive indices, so
+//! with positions stored as struct-of-arrays the projection of a row's run of them is a
+//! straight loop over contiguous `f32` slices that the compiler vectorises (4 or 8 springs
+//! per instruction). The passes that order the rows and split them between parts are
+//! [`super::xpbd_passes`]. The arithmetic per spring is exactly the generic sweep's
 //! ([`super::xpbd::constraint_delta`]); only the order of the Gauss-Seidel sweep differs
-//! (class by class instead of colour by colour), and it is fixed, so results do not depend
-//! on the thread count.
+//! (pass by pass instead of colour by colour), and it is fixed, so results do not depend on
+//! the thread count.
 
 use super::xpbd::constraint_delta;
+use super::xpbd_passes::{self, Pass, Pipeline};
 use crate::grid_families::{GridFamilies, MAX_FAMILIES};
 use crate::model::Model;
 use crate::soa::{SharedSoa, raw_slice};
@@ -24,6 +24,8 @@ pub(super) struct GridSweep {
     grid: GridFamilies,
     /// XPBD multiplier of each family's spring starting at particle a (indexed by a).
     lambda: Vec<Vec<f32>>,
+    /// The passes of one sweep.
+    passes: Vec<Pass>,
 }
 
 impl GridSweep {
@@ -31,17 +33,36 @@ impl GridSweep {
     pub(super) fn detect(model: &Model) -> Option<GridSweep> {
         let grid = GridFamilies::detect(model)?;
         let lambda = vec![vec![0.0; model.particle_count()]; grid.families.len()];
-        Some(GridSweep { grid, lambda })
+        let passes = xpbd_passes::passes(&grid);
+        Some(GridSweep { grid, lambda, passes })
     }
 
     /// Passes of one sweep ([`SharedGrid::project`]).
     pub(super) fn pass_count(&self) -> usize {
-        self.grid.passes.len()
+        self.passes.len()
     }
 
-    /// The particles a part of a pass touches ([`GridFamilies::pass_footprint`]).
+    /// The particles a part of a pass touches ([`parallel::phases_local`]).
     pub(super) fn pass_footprint(&self, pass: usize, part: usize, parts: usize) -> std::ops::Range<usize> {
-        self.grid.pass_footprint(pass, part, parts)
+        match &self.passes[pass] {
+            Pass::Rows { dr, rows, .. } => xpbd_passes::rows_footprint(&self.grid, *dr, rows, part, parts),
+            Pass::Columns { families } => {
+                let reach = families.iter().map(|&f| self.grid.families[f].dr).max().unwrap_or(0);
+                self.pipeline(parts).footprint(part, reach)
+            }
+        }
+    }
+
+    /// The part of the same pass that `part` must wait for ([`parallel::phases_chained`]).
+    pub(super) fn pass_after(&self, pass: usize, part: usize, parts: usize) -> Option<usize> {
+        match &self.passes[pass] {
+            Pass::Rows { .. } => None,
+            Pass::Columns { .. } => self.pipeline(parts).after(part),
+        }
+    }
+
+    fn pipeline(&self, parts: usize) -> Pipeline {
+        Pipeline { columns: self.grid.columns, rows: self.grid.rows, parts }
     }
 
     /// A view for the parts of a step's phases, which write disjoint rows of the multipliers.
@@ -50,13 +71,14 @@ impl GridSweep {
         for (address, lambda) in lambdas.iter_mut().zip(self.lambda.iter_mut()) {
             *address = lambda.as_mut_ptr() as usize;
         }
-        SharedGrid { grid: &self.grid, lambdas }
+        SharedGrid { grid: &self.grid, passes: &self.passes, lambdas }
     }
 }
 
 /// [`GridSweep`] shared by the parts of a step's phases.
 pub(super) struct SharedGrid<'a> {
     grid: &'a GridFamilies,
+    passes: &'a [Pass],
     /// Each family's λ as an address.
     lambdas: [usize; MAX_FAMILIES],
 }
@@ -79,13 +101,12 @@ pub(super) struct SweepInputs<'a> {
 }
 
 impl SharedGrid<'_> {
-    /// This part's piece of one pass of a Gauss-Seidel sweep. A sweep is the passes in order,
-    /// group by group of families ([`GridFamilies::groups`]): along rows each row on its own
-    /// (both column classes), otherwise one pass per row class.
+    /// This part's piece of one pass of a Gauss-Seidel sweep ([`xpbd_passes`]).
     ///
     /// # Safety
-    /// Concurrent calls must be distinct parts of one pass, and nothing else may touch the
-    /// positions, or write the substep's start positions, meanwhile.
+    /// Concurrent calls must be distinct parts of one pass (a part of a pass along columns
+    /// after the part it goes on from), and nothing else may touch the positions, or write
+    /// the substep's start positions, meanwhile.
     pub(super) unsafe fn project(&self, pass: usize, part: usize, parts: usize, inputs: SweepInputs) {
         // SAFETY: the caller's contract.
         crate::simd::wide(
@@ -106,31 +127,63 @@ impl SharedGrid<'_> {
     #[inline(always)]
     unsafe fn project_as<const READ: bool, const WRITE: bool>(&self, pass: usize, part: usize, parts: usize, inputs: SweepInputs) {
         let grid = self.grid;
-        let (group, rows) = &grid.passes[pass];
-        let (dr, members) = &grid.groups[*group];
         let (columns, n) = (grid.columns, inputs.inv_mass.len());
         // SAFETY: no one writes the start positions during a sweep (the caller's contract).
         let previous = unsafe { inputs.previous.read(0, n) };
         let ctx = Context { previous, inv_mass: inputs.inv_mass, columns };
         let h = inputs.h;
-        for &r in &rows[crate::parallel::piece(rows.len(), part, parts)] {
-            let r = r as usize;
-            for &f in members {
-                let family = &grid.families[f];
-                let m = inputs.materials.get(family.kind);
-                let (k, c) = (m.stiffness * h * h, m.damping * h);
-                let (lambda, rest) = (self.lambdas[f] as *mut f32, &family.rest[..]);
-                // SAFETY: within a class, the rows' springs touch pairwise disjoint particles
-                // (see the module documentation), each row is in one part, and each spring's λ
-                // and rest are indexed by its own first particle.
-                unsafe {
-                    if *dr == 0 {
-                        for column_class in 0..2 {
-                            ctx.row_pairs::<READ, WRITE>(inputs.x, rest, lambda, r, family.dc as usize, column_class, k, c);
+        let constants = |f: usize| {
+            let family = &grid.families[f];
+            let m = inputs.materials.get(family.kind);
+            (family, m.stiffness * h * h, m.damping * h, self.lambdas[f] as *mut f32)
+        };
+        match &self.passes[pass] {
+            Pass::Rows { dr, families, rows } => {
+                for &r in xpbd_passes::part_rows(rows, part, parts) {
+                    let r = r as usize;
+                    for &f in families {
+                        let (family, k, c, lambda) = constants(f);
+                        let rest = &family.rest[..];
+                        // SAFETY: the rows' springs of one pass touch pairwise disjoint particles
+                        // ([`xpbd_passes`]), each row is in one part, and each spring's λ and rest
+                        // are indexed by its own first particle.
+                        unsafe {
+                            if *dr == 0 {
+                                for column_class in 0..2 {
+                                    ctx.row_pairs::<READ, WRITE>(inputs.x, rest, lambda, r, family.dc as usize, column_class, k, c);
+                                }
+                            } else {
+                                let (a0, len) = family.row_span(r, columns);
+                                ctx.row_to_row::<READ, WRITE>(inputs.x, rest, lambda, a0, a0 + family.offset(columns), len, k, c);
+                            }
                         }
-                    } else {
-                        let (a0, len) = family.row_span(r, columns);
-                        ctx.row_to_row::<READ, WRITE>(inputs.x, rest, lambda, a0, a0 + family.offset(columns), len, k, c);
+                    }
+                }
+            }
+            Pass::Columns { families } => {
+                let (rows, span) = (Pipeline { columns, rows: grid.rows, parts }).part(part);
+                for r in rows {
+                    for &f in families {
+                        let (family, k, c, lambda) = constants(f);
+                        if r + family.dr < grid.rows && !span.is_empty() {
+                            let a0 = r * columns + span.start;
+                            // SAFETY: the part's columns of its rows and of the rows its springs
+                            // reach are its own now: the parts that share them come before it
+                            // in its chain or work on other columns, and a spring along a
+                            // column touches no other column.
+                            unsafe {
+                                ctx.row_to_row::<READ, WRITE>(
+                                    inputs.x,
+                                    &family.rest,
+                                    lambda,
+                                    a0,
+                                    a0 + family.dr * columns,
+                                    span.len(),
+                                    k,
+                                    c,
+                                )
+                            };
+                        }
                     }
                 }
             }
