@@ -61,6 +61,7 @@ impl GridSweep {
         }
     }
 
+    /// How `parts` parts split the pass along columns.
     fn pipeline(&self, parts: usize) -> Pipeline {
         Pipeline { columns: self.grid.columns, rows: self.grid.rows, parts }
     }
