@@ -126,8 +126,8 @@ fn several_sweeps_with_tethers_and_a_grab_agree_across_sweeps_and_thread_counts(
         drape_sim::diagnostics::diagnose(&sim.model, &one.positions, &one.velocities),
         drape_sim::diagnostics::diagnose(&sim.model, &generic.positions, &generic.velocities),
     );
-    // The grid sweep runs along columns from the pins out, which carries the cloth's weight to
-    // them faster than the colour order: with three sweeps per substep the generic sweep's
+    // The grid sweep runs along columns in row order, which carries the cloth's weight to the
+    // pins faster than the colour order: with three sweeps per substep the generic sweep's
     // cloth sags about a centimetre more after half a second.
     assert!(da.center_of_mass.distance(db.center_of_mass) < 0.02, "{} vs {}", da.center_of_mass, db.center_of_mass);
     let corner = |s: &drape_sim::State| s.positions[64 * 64 - 1];

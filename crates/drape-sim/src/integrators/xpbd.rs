@@ -265,8 +265,9 @@ impl Xpbd {
             // footprint), and parts of one phase touch disjoint particles or, in a grid
             // sweep's pass along columns, run after the part they share particles with (their
             // chain): a sweep pass's springs are independent, the grab is part 0's, and
-            // particle passes split the particles into pieces. Anchor buffers are written two phases or more before
-            // they are read, or the reader waits for the whole phase that wrote them.
+            // particle passes split the particles into pieces. Anchor buffers are written two
+            // phases or more before they are read, or the reader waits for the whole phase
+            // that wrote them.
             unsafe {
                 match phases[phase] {
                     Phase::Predict => p.predict(model, plan.tethers, acceleration, h, part, parts),

@@ -10,12 +10,11 @@
 //!   of 64 particles hanging under its own weight (ks = 5000 N/m, 0.2 kg, 8 substeps of
 //!   1/60 s with one sweep each, 5 s) is left stretched 17 % in this order, either way along
 //!   the chain, and 31 % in red-black order; a cloth pinned at its last row instead of its
-//!   first hangs alike (a test). Every column is a chain of these
-//!   springs independent of the others, so the pass is a pipeline: the rows are split into
-//!   blocks and the columns into [`CHUNKS`] chunks, and the part for (block b, chunk k) runs
-//!   once the part for (block b − 1, chunk k) is done ([`parallel::phases_chained`]). Each
-//!   block's rows are the rows its thread holds in the other passes, so no data moves between
-//!   cores. Measured on the benchmark cloth (two corners of row 0 pinned), mean of the final
+//!   first hangs alike (a test). Every column is a chain of these springs independent of the
+//!   others, so the pass is a pipeline: the rows are split into blocks and the columns into
+//!   [`CHUNKS`] chunks, and the part for (block b, chunk k) runs once the part for
+//!   (block b − 1, chunk k) is done ([`parallel::phases_chained`]). Each block's rows are the
+//!   rows its thread holds in the other passes, so no data moves between cores. Measured on the benchmark cloth (two corners of row 0 pinned), mean of the final
 //!   stretch at 1.5–2.5 s and its peak over 2.5 s: 3N/32 substeps in this order give
 //!   4.1 % / 8.5 % at N = 64, 4.4 % / 10.5 % at 128 and 5.4 % / 10.9 % at 256, where
 //!   red-black rows with N/8 substeps gave 4.3 % / 11.3 %, 4.7 % / 15.8 % and 5.4 % / 18.7 %.
@@ -46,7 +45,7 @@ const UNIT: usize = 8;
 pub(super) enum Pass {
     /// One row class of consecutive families with row offset `dr`.
     Rows { dr: usize, families: Vec<usize>, rows: Vec<u32> },
-    /// Every family along columns, each row's after the previous row's, from the pins out.
+    /// Every family along columns, each row's after the previous row's, from row 0 on.
     Columns { families: Vec<usize> },
 }
 
