@@ -14,7 +14,7 @@ mod validate;
 use std::path::{Path, PathBuf};
 
 pub use error::SceneError;
-pub use schema::{Pin, Scene, Shape};
+pub use schema::{Pin, Scene, Shape, Substeps};
 pub use validate::limits;
 
 use drape_sim::{ContactMaterial, GridSpec, IntegrationParameters, RopeSpec, SafetyLimits, Simulation};
@@ -171,11 +171,14 @@ impl Scene {
         sim.control.wind = self.wind;
         let v = &self.solver;
         sim.params = IntegrationParameters {
-            substeps: v.substeps as u32,
+            substeps: v.substeps.count() as u32,
+            auto_substeps: v.substeps == schema::Substeps::Auto,
             iterations: v.iterations as u32,
             cg_tolerance: v.cg_tolerance,
             cg_max_iterations: v.cg_max_iterations as u32,
             tethers: v.tethers,
+            tolerance: v.tolerance,
+            max_iterations: v.max_iterations as u32,
             ..IntegrationParameters::default()
         };
         sim.limits = SafetyLimits { max_speed: v.max_speed, max_stretch: v.max_stretch, ..SafetyLimits::default() };
@@ -207,11 +210,14 @@ impl Scene {
         self.wind = sim.control.wind;
         let p = sim.params;
         self.solver.integrator = sim.integrator();
-        self.solver.substeps = p.substeps as u64;
+        self.solver.substeps =
+            if p.auto_substeps && p.substeps == 1 { schema::Substeps::Auto } else { schema::Substeps::Count(p.substeps as u64) };
         self.solver.iterations = p.iterations as u64;
         self.solver.cg_tolerance = p.cg_tolerance;
         self.solver.cg_max_iterations = p.cg_max_iterations as u64;
         self.solver.tethers = p.tethers;
+        self.solver.tolerance = p.tolerance;
+        self.solver.max_iterations = p.max_iterations as u64;
         self.solver.max_speed = sim.limits.max_speed;
         self.solver.max_stretch = sim.limits.max_stretch;
     }

@@ -205,6 +205,65 @@ impl Default for Cloth {
     }
 }
 
+/// `solver.substeps`: "auto" or a count.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Substeps {
+    /// Chosen by the integrator.
+    Auto,
+    /// This many (a least or an exact count, see [`Solver::substeps`]).
+    Count(u64),
+}
+
+impl Substeps {
+    /// The count, 1 for "auto" (the least any integrator takes).
+    pub fn count(self) -> u64 {
+        match self {
+            Substeps::Auto => 1,
+            Substeps::Count(n) => n,
+        }
+    }
+}
+
+impl std::fmt::Display for Substeps {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Substeps::Auto => f.write_str("auto"),
+            Substeps::Count(n) => write!(f, "{n}"),
+        }
+    }
+}
+
+impl Serialize for Substeps {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Substeps::Auto => serializer.serialize_str("auto"),
+            Substeps::Count(n) => serializer.serialize_u64(*n),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Substeps {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = Substeps;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a whole number of substeps or \"auto\"")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Substeps, E> {
+                if v == "auto" { Ok(Substeps::Auto) } else { Err(E::invalid_value(serde::de::Unexpected::Str(v), &self)) }
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Substeps, E> {
+                Ok(Substeps::Count(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Substeps, E> {
+                u64::try_from(v).map(Substeps::Count).map_err(|_| E::invalid_value(serde::de::Unexpected::Signed(v), &self))
+            }
+        }
+        deserializer.deserialize_any(Visitor)
+    }
+}
+
 /// `[solver]`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -213,8 +272,10 @@ pub struct Solver {
     pub integrator: IntegratorKind,
     /// Step, s (adaptive-euler: the largest substep is chosen below it).
     pub dt: f32,
-    /// Substeps per step (forward, symplectic, backward Euler, XPBD).
-    pub substeps: u64,
+    /// Substeps per step: "auto" (forward and symplectic Euler take what their stability
+    /// bound asks for; the others at least one) or a count (forward and symplectic Euler take
+    /// exactly that many, the others at least that many).
+    pub substeps: Substeps,
     /// XPBD constraint sweeps per substep.
     pub iterations: u64,
     /// Backward Euler: CG relative residual tolerance.
@@ -227,6 +288,10 @@ pub struct Solver {
     pub max_stretch: f32,
     /// XPBD: tether free particles to the pins (long-range attachments).
     pub tethers: bool,
+    /// BDF2: relative force residual at which a step's Newton iterations stop.
+    pub tolerance: f32,
+    /// BDF2: most Newton iterations per substep.
+    pub max_iterations: u64,
 }
 
 impl Default for Solver {
@@ -235,13 +300,15 @@ impl Default for Solver {
         Solver {
             integrator: IntegratorKind::BackwardEuler,
             dt: 0.0041667,
-            substeps: p.substeps as u64,
+            substeps: Substeps::Auto,
             iterations: p.iterations as u64,
             cg_tolerance: p.cg_tolerance,
             cg_max_iterations: p.cg_max_iterations as u64,
             max_speed: drape_sim::SafetyLimits::default().max_speed,
             max_stretch: drape_sim::SafetyLimits::default().max_stretch,
             tethers: p.tethers,
+            tolerance: p.tolerance,
+            max_iterations: p.max_iterations as u64,
         }
     }
 }

@@ -166,10 +166,14 @@ pub(crate) fn validate(scene: &Scene, checker: &mut Checker) {
     }
     let s = &scene.solver;
     checker.positive("solver.dt", s.dt, limits::DT);
-    checker.count("solver.substeps", s.substeps, 1, limits::SUBSTEPS);
+    if let crate::schema::Substeps::Count(n) = s.substeps {
+        checker.count("solver.substeps", n, 1, limits::SUBSTEPS);
+    }
     checker.count("solver.iterations", s.iterations, 1, 1000);
     checker.positive("solver.cg_tolerance", s.cg_tolerance, 1.0);
     checker.count("solver.cg_max_iterations", s.cg_max_iterations, 1, 100_000);
+    checker.positive("solver.tolerance", s.tolerance, 1.0);
+    checker.count("solver.max_iterations", s.max_iterations, 1, 1000);
     checker.positive("solver.max_speed", s.max_speed, 1.0e6);
     checker.number("solver.max_stretch", s.max_stretch, 0.01, 100.0);
     checker.number("air.density", scene.air.density, 0.0, 1.0e3);

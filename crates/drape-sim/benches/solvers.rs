@@ -3,11 +3,12 @@
 //! Run with `cargo bench -p drape-sim`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use drape_sim::forces::spring::{SpringFrame, stiffness_block};
 use drape_sim::forces::{self, ForceBuffers, ForceSet};
-use drape_sim::glam::{Mat3, Vec2, Vec3};
-use drape_sim::solver::cg::{self, CgWorkspace, Problem};
-use drape_sim::solver::{BlockSystem, Row};
+use drape_sim::glam::{Vec2, Vec3};
+use drape_sim::soa::Soa;
+use drape_sim::solver::Operator;
+use drape_sim::solver::multigrid::{Hierarchy, SystemScale};
+use drape_sim::solver::pcg::{self, PcgWorkspace};
 use drape_sim::{GridSpec, IntegratorKind, Material, Materials, PinSpec, Plane, Simulation};
 
 const N: usize = 64;
@@ -56,30 +57,43 @@ fn integrator_steps(c: &mut Criterion) {
 
 fn cg_solve(c: &mut Criterion) {
     let sim = cloth(IntegratorKind::BackwardEuler);
-    let (model, x) = (&sim.model, &sim.state.positions);
+    let model = &sim.model;
     let h = 1.0 / 60.0f32;
-    let mut system = BlockSystem::default();
-    system.fit(model.particle_count(), model.springs.len());
-    for (s, block) in model.springs.iter().zip(&mut system.coupling) {
-        let k = stiffness_block(SpringFrame::new(x[s.a as usize], x[s.b as usize]), s.rest, model.materials.get(s.kind).stiffness);
-        *block = k * (h * h);
-    }
-    for i in 0..model.particle_count() {
-        let mut diagonal = Mat3::from_diagonal(Vec3::splat(model.mass[i]));
-        for e in model.spring_incidence().of(i) {
-            diagonal += system.coupling[e.element as usize];
-        }
-        system.rows[i] = if model.fixed[i] { Row::default() } else { Row { diagonal, inverse: diagonal.inverse() } };
-    }
-    let b: Vec<Vec3> = (0..model.particle_count()).map(|i| Vec3::new(0.0, -9.81 * model.mass[i] * h, 0.0)).collect();
-    let problem = Problem { system: &system, incidence: model.spring_incidence(), springs: &model.springs, constrained: &model.fixed };
-    let mut workspace = CgWorkspace::default();
-    c.bench_function("CG solve 64x64 (to 1e-4)", |bench| {
+    let scale = SystemScale { inertia: 1.0, damping: h, stiffness: h * h };
+    let mut x = Soa::default();
+    x.load(&sim.state.positions);
+    let mut operator = Operator::for_model(model);
+    operator.assemble(model, &x, None, scale, None);
+    operator.diagonal_mut().finish(|i| model.mass[i]);
+    let mut hierarchy = Hierarchy::build(model, &operator).expect("a grid has coarse levels");
+    hierarchy.assemble(&operator, scale);
+    let mut b = Soa::default();
+    b.load(
+        &(0..model.particle_count())
+            .map(|i| if model.fixed[i] { Vec3::ZERO } else { Vec3::new(0.0, -9.81 * model.mass[i] * h * h, 0.0) })
+            .collect::<Vec<_>>(),
+    );
+    let mut workspace = PcgWorkspace::default();
+    let mut group = c.benchmark_group("CG solve 64x64 (to 1e-4)");
+    group.bench_function("block Jacobi", |bench| {
         bench.iter(|| {
-            let mut dv = vec![Vec3::ZERO; b.len()];
-            cg::solve(&problem, &b, &mut dv, 1e-4, 0.0, 500, &mut workspace)
+            let mut dx = Soa::default();
+            dx.zero(b.x.len());
+            let mut apply = |p: &Soa, q: &mut Soa| operator.apply(model, p, q);
+            let mut jacobi = |r: &Soa, z: &mut Soa| operator.diagonal().jacobi(1.0, r, z);
+            pcg::solve(&mut apply, &mut jacobi, &b, &mut dx, 1e-4, 0.0, 2000, &mut workspace)
         })
     });
+    group.bench_function("multigrid", |bench| {
+        bench.iter(|| {
+            let mut dx = Soa::default();
+            dx.zero(b.x.len());
+            let mut apply = |p: &Soa, q: &mut Soa| operator.apply(model, p, q);
+            let mut v_cycle = |r: &Soa, z: &mut Soa| hierarchy.precondition(model, &operator, r, z);
+            pcg::solve(&mut apply, &mut v_cycle, &b, &mut dx, 1e-4, 0.0, 2000, &mut workspace)
+        })
+    });
+    group.finish();
 }
 
 criterion_group!(benches, force_pass, integrator_steps, cg_solve);

@@ -60,6 +60,10 @@ pub struct Model {
     pub environment: Environment,
     /// Layout the particles came from.
     pub topology: Topology,
+    /// The rest shape: where the particles sit with every spring at its rest length (a grid
+    /// or a mesh as built, a rope straight). Solvers that coarsen the cloth read rest lengths
+    /// of coarse springs from it.
+    pub rest: Vec<Vec3>,
     spring_incidence: Incidence,
     triangle_incidence: Incidence,
     colouring: Colouring,
@@ -67,12 +71,13 @@ pub struct Model {
 }
 
 impl Model {
-    /// Assembles a model; every particle starts free. Indices must be in range (builders check).
+    /// Assembles a model; every particle starts free. Indices must be in range and `rest` must
+    /// hold one position per particle (builders check).
     ///
     /// Springs are stored sorted by colour (see [`Colouring`]), so that each colour is a
     /// contiguous run that solvers sweep with perfect locality; within a colour the builder's
     /// order is kept.
-    pub fn new(mass: Vec<f32>, uv: Vec<Vec2>, springs: Vec<Spring>, triangles: Vec<[u32; 3]>, topology: Topology) -> Self {
+    pub fn new(mass: Vec<f32>, uv: Vec<Vec2>, springs: Vec<Spring>, triangles: Vec<[u32; 3]>, rest: Vec<Vec3>, topology: Topology) -> Self {
         let n = mass.len();
         let inv_mass = mass.iter().map(|&m| 1.0 / m).collect();
         let by_colour = Colouring::greedy(n, &springs);
@@ -90,6 +95,7 @@ impl Model {
             materials: Materials::default(),
             environment: Environment::default(),
             topology,
+            rest,
             spring_incidence,
             triangle_incidence,
             colouring,

@@ -340,6 +340,19 @@ pub fn for_each_mut2<A: Send, B: Send>(a: &mut [A], b: &mut [B], f: impl Fn(usiz
     }
 }
 
+/// max f(i) for i in 0..n (0 when n = 0), chunk by chunk.
+pub fn max(n: usize, partials: &mut Vec<f64>, f: impl Fn(usize) -> f64 + Sync + Send) -> f64 {
+    if n < PARALLEL_MIN_ITEMS {
+        return (0..n).map(f).fold(0.0, f64::max);
+    }
+    let chunks = n.div_ceil(CHUNK);
+    partials.resize(chunks, 0.0);
+    partials.par_iter_mut().enumerate().for_each(|(c, p)| {
+        *p = (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).fold(0.0, f64::max);
+    });
+    partials.iter().copied().fold(0.0, f64::max)
+}
+
 /// Σ f(i) for i in 0..n in f64, summed chunk by chunk in a fixed order.
 ///
 /// `partials` is scratch space (resized once, reused without allocating).

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use crate::parallel;
 
 /// Three `f32` arrays: x, y and z of one vector per particle.
-#[derive(Clone, Debug, Default)]
+#[derive(Debug, Default)]
 pub struct Soa {
     /// x components.
     pub x: Vec<f32>,
@@ -16,6 +16,19 @@ pub struct Soa {
     pub y: Vec<f32>,
     /// z components.
     pub z: Vec<f32>,
+}
+
+impl Clone for Soa {
+    fn clone(&self) -> Self {
+        Soa { x: self.x.clone(), y: self.y.clone(), z: self.z.clone() }
+    }
+
+    /// Reuses the allocations (the derived version would allocate anew).
+    fn clone_from(&mut self, source: &Self) {
+        self.x.clone_from(&source.x);
+        self.y.clone_from(&source.y);
+        self.z.clone_from(&source.z);
+    }
 }
 
 impl Soa {

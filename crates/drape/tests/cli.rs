@@ -81,7 +81,9 @@ fn run_without_a_scene_uses_the_built_in_default_and_resolution_overrides() {
 fn unstable_run_writes_its_summary_and_exits_non_zero() {
     let dir = tempfile::tempdir().unwrap();
     let summary = dir.path().join("s.json");
-    let result = drape(&["run", "--integrator", "forward-euler", "--duration", "1", "--summary", summary.to_str().unwrap()]);
+    // One fixed substep (without `--substeps` forward Euler takes what its stability bound asks for).
+    let result =
+        drape(&["run", "--integrator", "forward-euler", "--substeps", "1", "--duration", "1", "--summary", summary.to_str().unwrap()]);
     assert_eq!(result.status.code(), Some(1), "{}", text(&result.stderr));
     assert!(text(&result.stderr).contains("unstable at t ="), "{}", text(&result.stderr));
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();

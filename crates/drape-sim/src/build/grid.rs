@@ -26,7 +26,7 @@ pub struct GridSpec {
     pub columns: usize,
     /// Number of rows.
     pub rows: usize,
-    /// Total mass, kg, spread evenly over the particles.
+    /// Total mass, kg, spread by area ([`super::lumping::by_quad_area`]).
     pub mass: f32,
     /// Centre of the grid, m.
     pub center: Vec3,
@@ -72,7 +72,8 @@ impl GridSpec {
         }
         let springs = grid_springs(columns, rows, &positions);
         let triangles = grid_triangles(columns, rows);
-        let model = Model::new(vec![mass / n as f32; n], uv, springs, triangles, Topology::Grid { columns, rows });
+        let masses = super::lumping::by_quad_area(&positions, columns, rows, mass);
+        let model = Model::new(masses, uv, springs, triangles, positions.clone(), Topology::Grid { columns, rows });
         Ok(Blueprint { model, positions })
     }
 }

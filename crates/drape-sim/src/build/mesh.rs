@@ -17,7 +17,7 @@ pub struct MeshSpec {
     pub triangles: Vec<[u32; 3]>,
     /// Texture coordinates, one per vertex; empty to project onto the bounding box's xy.
     pub uv: Vec<Vec2>,
-    /// Total mass, kg, spread evenly over the vertices.
+    /// Total mass, kg, spread by area ([`super::lumping::by_triangle_area`]).
     pub mass: f32,
 }
 
@@ -37,7 +37,8 @@ impl MeshSpec {
         self.check_triangles()?;
         let springs = mesh_springs(&self.positions, &self.triangles);
         let uv = if self.uv.is_empty() { planar_uv(&self.positions) } else { self.uv.clone() };
-        let model = Model::new(vec![mass / n as f32; n], uv, springs, self.triangles.clone(), Topology::Mesh);
+        let masses = super::lumping::by_triangle_area(&self.positions, &self.triangles, mass);
+        let model = Model::new(masses, uv, springs, self.triangles.clone(), self.positions.clone(), Topology::Mesh);
         Ok(Blueprint { model, positions: self.positions.clone() })
     }
 

@@ -1,6 +1,7 @@
 //! Cloth set-up: grids, ropes and arbitrary triangle meshes, and the choice of fixed particles.
 
 mod grid;
+pub mod lumping;
 mod mesh;
 mod pin;
 mod rope;

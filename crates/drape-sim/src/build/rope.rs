@@ -55,7 +55,11 @@ impl RopeSpec {
         }));
         let n = segments + 1;
         let uv = (0..n).map(|i| Vec2::new(i as f32 / segments as f32, 0.5)).collect();
-        let model = Model::new(vec![mass / n as f32; n], uv, springs, Vec::new(), Topology::Rope);
+        let masses = super::lumping::by_segment_length(&vec![segment; segments], mass);
+        // At rest the rope is straight, from the start towards the end.
+        let direction = (end - start).try_normalize().unwrap_or(Vec3::NEG_Y);
+        let rest = (0..n).map(|i| start + direction * (segment * i as f32)).collect();
+        let model = Model::new(masses, uv, springs, Vec::new(), rest, Topology::Rope);
         Ok(Blueprint { model, positions })
     }
 }

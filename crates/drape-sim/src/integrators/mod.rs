@@ -7,26 +7,23 @@
 //! | `symplectic-euler` | semi-implicit Euler, fixed substeps | h < 2 / ω_max; energy bounded |
 //! | `backward-euler` | linearised implicit Euler (Baraff & Witkin 1998), PCG | unconditionally |
 //! | `xpbd` | extended position-based dynamics, small steps (Macklin et al. 2016, 2019) | unconditionally |
+//! | `bdf2` | BDF2, Newton iterations with multigrid-preconditioned CG (the fast method) | unconditionally |
 //!
 //! Every integrator advances free particles under forces, moves fixed particles
 //! kinematically with the velocity set on them by [`crate::Simulation`] (so they reach
 //! their targets at the end of the step), and finishes every substep with
 //! [`crate::contact::resolve`].
 
-mod adaptive_euler;
-mod backward_euler;
 mod explicit;
-mod forward_euler;
-mod symplectic_euler;
+mod explicit_euler;
+mod implicit;
 mod xpbd;
 mod xpbd_grid;
 mod xpbd_particles;
 mod xpbd_passes;
 
-pub use adaptive_euler::{AdaptiveEuler, explicit_step_bound};
-pub use backward_euler::BackwardEuler;
-pub use forward_euler::ForwardEuler;
-pub use symplectic_euler::SymplecticEuler;
+pub use explicit_euler::{ExplicitEuler, explicit_step_bound, symplectic_step_bound};
+pub use implicit::{Implicit, Method};
 pub use xpbd::Xpbd;
 
 use std::fmt;
@@ -51,11 +48,23 @@ pub struct IntegrationParameters {
     pub cg_max_iterations: u32,
     /// Most substeps adaptive Euler may take in one step.
     pub max_substeps: u32,
+    /// Forward and symplectic Euler take the substeps their stability bound asks for (at
+    /// least `substeps`); off, they take exactly `substeps`.
+    pub auto_substeps: bool,
     /// XPBD: long-range attachments to the pins (see [`crate::tethers`]). Off by default:
     /// they forbid any stretch away from the pins, right for nearly inextensible cloth (a few
     /// percent of stretch) and wrong for an elastic one.
     pub tethers: bool,
+    /// BDF2: relative force residual at which a step's Newton iterations stop — the force
+    /// left unbalanced, ‖h² f − M (x − x̂ − h v̂)‖, over the larger of its value at the start
+    /// of the step and the cloth's weight h² ‖M g‖.
+    pub tolerance: f32,
+    /// BDF2: most Newton iterations per substep; past it the next steps take more substeps.
+    pub max_iterations: u32,
 }
+
+/// Default [`IntegrationParameters::tolerance`].
+pub const DEFAULT_TOLERANCE: f32 = 0.02;
 
 impl Default for IntegrationParameters {
     fn default() -> Self {
@@ -65,7 +74,10 @@ impl Default for IntegrationParameters {
             cg_tolerance: 1e-4,
             cg_max_iterations: 200,
             max_substeps: 20_000,
+            auto_substeps: true,
             tethers: false,
+            tolerance: DEFAULT_TOLERANCE,
+            max_iterations: 8,
         }
     }
 }
@@ -77,8 +89,11 @@ pub struct StepStats {
     pub substeps: u32,
     /// Solver iterations summed over substeps (CG iterations or constraint sweeps).
     pub iterations: u32,
-    /// Worst relative CG residual of the step (0 for methods without a linear solve).
+    /// Worst relative residual of the step: backward Euler's CG residual, BDF2's force
+    /// residual ([`IntegrationParameters::tolerance`]); 0 for methods without a solve.
     pub residual: f32,
+    /// Linear-solver iterations summed over substeps (BDF2's conjugate gradients).
+    pub linear_iterations: u32,
 }
 
 /// Advances a cloth by one step.
@@ -102,18 +117,22 @@ pub enum IntegratorKind {
     SymplecticEuler,
     /// Linearised backward Euler solved by preconditioned conjugate gradients.
     BackwardEuler,
-    /// Small-step XPBD, the fast unconditionally stable method.
+    /// Small-step XPBD.
     Xpbd,
+    /// BDF2 with Newton iterations and a multigrid-preconditioned linear solve: the fast
+    /// method that keeps the material's stiffness.
+    Bdf2,
 }
 
 impl IntegratorKind {
     /// All kinds in documentation order.
-    pub const ALL: [IntegratorKind; 5] = [
+    pub const ALL: [IntegratorKind; 6] = [
         IntegratorKind::ForwardEuler,
         IntegratorKind::AdaptiveEuler,
         IntegratorKind::SymplecticEuler,
         IntegratorKind::BackwardEuler,
         IntegratorKind::Xpbd,
+        IntegratorKind::Bdf2,
     ];
 
     /// Scene-file name.
@@ -124,22 +143,24 @@ impl IntegratorKind {
             IntegratorKind::SymplecticEuler => "symplectic-euler",
             IntegratorKind::BackwardEuler => "backward-euler",
             IntegratorKind::Xpbd => "xpbd",
+            IntegratorKind::Bdf2 => "bdf2",
         }
     }
 
     /// True for methods that stay finite at any step size.
     pub fn unconditionally_stable(self) -> bool {
-        matches!(self, IntegratorKind::BackwardEuler | IntegratorKind::Xpbd)
+        matches!(self, IntegratorKind::BackwardEuler | IntegratorKind::Xpbd | IntegratorKind::Bdf2)
     }
 
     /// A fresh integrator of this kind.
     pub fn create(self) -> Box<dyn Integrator> {
         match self {
-            IntegratorKind::ForwardEuler => Box::new(ForwardEuler::default()),
-            IntegratorKind::AdaptiveEuler => Box::new(AdaptiveEuler::default()),
-            IntegratorKind::SymplecticEuler => Box::new(SymplecticEuler::default()),
-            IntegratorKind::BackwardEuler => Box::new(BackwardEuler::default()),
+            IntegratorKind::ForwardEuler | IntegratorKind::AdaptiveEuler | IntegratorKind::SymplecticEuler => {
+                Box::new(ExplicitEuler::new(self))
+            }
+            IntegratorKind::BackwardEuler => Box::new(Implicit::backward_euler()),
             IntegratorKind::Xpbd => Box::new(Xpbd::default()),
+            IntegratorKind::Bdf2 => Box::new(Implicit::bdf2()),
         }
     }
 }
@@ -152,7 +173,7 @@ impl fmt::Display for IntegratorKind {
 
 /// An unknown integrator name.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("unknown integrator `{0}`; expected one of forward-euler, adaptive-euler, symplectic-euler, backward-euler, xpbd")]
+#[error("unknown integrator `{0}`; expected one of forward-euler, adaptive-euler, symplectic-euler, backward-euler, xpbd, bdf2")]
 pub struct UnknownIntegrator(pub String);
 
 impl FromStr for IntegratorKind {

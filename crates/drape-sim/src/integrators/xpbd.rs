@@ -89,7 +89,7 @@ impl Integrator for Xpbd {
             self.run(model, &plan, substeps, Acceleration::Gravity { g: env.gravity, damping: env.air.damping });
         }
         self.particles.store(state);
-        StepStats { substeps, iterations: substeps * iterations, residual: 0.0 }
+        StepStats { substeps, iterations: substeps * iterations, ..StepStats::default() }
     }
 }
 

@@ -1,8 +1,13 @@
-//! Linear algebra for the implicit integrator: a block-sparse symmetric system and a
-//! block-Jacobi preconditioned conjugate gradient solver.
+//! Linear algebra for the implicit integrators: a block-sparse symmetric system, conjugate
+//! gradients, and the multigrid preconditioner for grids and ropes.
 
-pub mod block_system;
-pub mod cg;
+pub mod dense;
+pub mod diagonal;
+pub mod grid_system;
+pub mod multigrid;
+pub mod operator;
+pub mod pcg;
+pub mod spring_system;
 
-pub use block_system::{BlockSystem, Row};
-pub use cg::{CgResult, CgWorkspace};
+pub use grid_system::GridSystem;
+pub use operator::Operator;

@@ -48,7 +48,7 @@ pub fn run(sim: &mut Simulation, dt: f32, steps: usize) {
 }
 
 /// Integrators and the substeps each needs for the tests' stiff-ish settings.
-pub const ALL: [IntegratorKind; 5] = IntegratorKind::ALL;
+pub const ALL: [IntegratorKind; 6] = IntegratorKind::ALL;
 
 /// Deterministic pseudo-random numbers in [-1, 1).
 pub struct Lcg(pub u64);

@@ -139,6 +139,7 @@ fn rebuild_applies_a_new_resolution() {
 fn unstable_simulation_shows_a_banner_whose_reset_recovers() {
     let mut session = Session::new(SceneFile::built_in()).unwrap();
     session.sim.set_integrator(IntegratorKind::ForwardEuler);
+    session.sim.params.auto_substeps = false; // the user fixed one substep: forward Euler blows up
     session.dt = 0.02;
     for _ in 0..20 {
         session.advance(0.05);

@@ -119,7 +119,7 @@ pub fn setup(n: u64, kind: IntegratorKind, substeps: Option<u32>) -> Result<(Sim
     let mut sim = file.simulation().map_err(|e| anyhow::anyhow!("{e}"))?;
     let dt = 1.0 / 60.0;
     sim.params.substeps = substeps.unwrap_or_else(|| match kind {
-        IntegratorKind::BackwardEuler | IntegratorKind::AdaptiveEuler => 1,
+        IntegratorKind::BackwardEuler | IntegratorKind::AdaptiveEuler | IntegratorKind::Bdf2 => 1,
         // With tethers, the sweep along columns in row order and the CFL rule, 3 N / 32
         // substeps keep the final stretch near 5 % and the peak under 11 % over 2.5 s (mean of
         // the final stretch at 1.5–2.5 s, N = 64, 128, 256: 4.1, 4.4, 5.4 %; peaks 8.5, 10.5,

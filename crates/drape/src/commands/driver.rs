@@ -45,7 +45,7 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         scene.solver.integrator = kind;
     }
     if let Some(substeps) = args.substeps {
-        scene.solver.substeps = substeps as u64;
+        scene.solver.substeps = drape_scene::Substeps::Count(substeps as u64);
     }
     let sim = scene.simulation(&file.base_dir, &file.origin).map_err(|e| anyhow::anyhow!("{e}"))?;
     Ok(Prepared { file, scene, sim })

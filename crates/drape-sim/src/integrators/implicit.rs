@@ -1,0 +1,399 @@
+//! The implicit integrators: backward Euler (one linearised step, Baraff & Witkin 1998) and
+//! BDF2 with Newton iterations (the fast method that gives the material's own cloth), on one
+//! loop and one multigrid-preconditioned solver.
+//!
+//! **Time discretisation.** The second-order backward differentiation formula with variable
+//! steps (Hairer & Wanner, "Solving ODEs II", §III.5; for cloth Choi & Ko 2002): with
+//! ω = h_n / h_{n−1},
+//!
+//!   x̂ = ((1 + ω)² x_n − ω² x_{n−1}) / (1 + 2ω),  v̂ likewise,  h_e = h (1 + ω) / (1 + 2ω),
+//!   v_{n+1} = (x_{n+1} − x̂) / h_e,   M (v_{n+1} − v̂) = h_e f(x_{n+1}, v_{n+1}).
+//!
+//! ω = 0 is backward Euler: always for [`Method::BackwardEuler`], and for BDF2's first step
+//! and whenever the state was changed from outside (a reset). BDF2 damps the stiff stretching
+//! modes as backward Euler does, but its error in the slow ones — the swing of the whole
+//! cloth — is of second order, so a swinging cloth keeps its energy at the frame step where
+//! backward Euler loses much of it.
+//!
+//! **Solve.** x_{n+1} minimises the incremental potential ½ ‖x − x̂ − h_e v̂‖²_M / h_e² + E(x)
+//! (Martin et al. 2011; Gast et al. 2015), E the springs' energy plus the work of the other
+//! forces. A Newton iteration solves (c M + h_e D + h_e² K) Δx = h_e² f − M (x − x̂ − h_e v̂)
+//! with the exact spring stiffness and damping blocks (transverse term clamped under
+//! compression, so the system is positive definite; ∂f/∂x of the damping force left out, as
+//! in Baraff & Witkin) and c = 1 + h_e · air damping, by conjugate gradients preconditioned by
+//! a multigrid V-cycle ([`crate::solver::multigrid`]) on grids and ropes, by block Jacobi
+//! elsewhere. Gravity, air drag and wind are evaluated at each iterate; spring damping, air
+//! damping and the grab spring enter the Jacobian.
+//!
+//! - **Backward Euler** takes one Newton iteration from x_n + h v_n per substep — Baraff &
+//!   Witkin's linearised step, with f evaluated at the predicted positions — and solves it to
+//!   `cg_tolerance` (relative to the larger of ‖b‖ and the cloth's weight h² ‖M g‖).
+//! - **BDF2** iterates from the inertial prediction plus the last substep's acceleration along
+//!   gravity, with up to [`LINEAR_ITERATIONS`] CG iterations per Newton iteration (an inexact
+//!   Newton method), until the last iteration changed no structural spring's strain l / L0 by
+//!   more than `tolerance`, or `max_iterations` are spent. A resting cloth's first guess is
+//!   exact (its equilibrium is a fixed point of every iteration), so a cloth at rest hangs at
+//!   the material's own stretch however few iterations a step takes. A substep that spends
+//!   `max_iterations` without reaching the tolerance makes the next steps take twice as many
+//!   substeps (up to [`MAX_SUBSTEP_FACTOR`] times the scene's `substeps`, the least); they
+//!   halve again once every substep of a step converges within half of them.
+
+use glam::Vec3;
+
+use super::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
+use crate::contact;
+use crate::control::Control;
+use crate::forces::{self, grab_force};
+use crate::model::{Layout, Model};
+use crate::parallel;
+use crate::soa::Soa;
+use crate::solver::Operator;
+use crate::solver::multigrid::{Hierarchy, SystemScale};
+use crate::solver::pcg::{self, PcgResult, PcgWorkspace};
+use crate::state::State;
+
+/// Most conjugate-gradient iterations per Newton iteration.
+pub const LINEAR_ITERATIONS: u32 = 2;
+
+/// Relative residual at which a Newton iteration's linear solve stops (an inexact Newton
+/// method's forcing term, Eisenstat & Walker 1996): the outer iterations correct the rest.
+const FORCING: f32 = 0.25;
+
+/// Most times the scene's substeps the adaptive rule may take.
+pub const MAX_SUBSTEP_FACTOR: u32 = 64;
+
+/// Which implicit method.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Method {
+    /// One linearised backward Euler step per substep.
+    #[default]
+    BackwardEuler,
+    /// BDF2, Newton iterations to a tolerance.
+    Bdf2,
+}
+
+/// An implicit integrator ([`Method`]).
+#[derive(Debug, Default)]
+pub struct Implicit {
+    scheme: Method,
+    /// The state one substep back, x_{n−1} and v_{n−1}, and the substep h_{n−1} from it.
+    previous: Option<(Soa, Soa, f32)>,
+    /// What the last step handed back, to tell a state changed from outside.
+    handed: (Vec<Vec3>, Vec<Vec3>),
+    /// Multiplier of the scene's substeps chosen by the adaptive rule.
+    factor: u32,
+    operator: Option<Operator>,
+    hierarchy: Option<Hierarchy>,
+    /// The layout and fixed particles the operator and hierarchy were built for.
+    built: Option<(Layout, Vec<bool>)>,
+    /// The state at the start of the substep.
+    xn: Soa,
+    vn: Soa,
+    x_hat: Soa,
+    /// x̂ + h_e v̂: the inertial target.
+    inertial: Soa,
+    x: Soa,
+    v: Soa,
+    force: Soa,
+    rhs: Soa,
+    dx: Soa,
+    /// A third of each triangle's drag.
+    drag: Vec<Vec3>,
+    /// Each structural spring's length at the last iterate.
+    lengths: Vec<f32>,
+    pcg: PcgWorkspace,
+}
+
+/// What one substep did.
+#[derive(Clone, Copy, Debug, Default)]
+struct Outcome {
+    iterations: u32,
+    linear_iterations: u32,
+    /// The largest strain change of the last iteration.
+    residual: f32,
+}
+
+impl Integrator for Implicit {
+    fn kind(&self) -> IntegratorKind {
+        match self.scheme {
+            Method::BackwardEuler => IntegratorKind::BackwardEuler,
+            Method::Bdf2 => IntegratorKind::Bdf2,
+        }
+    }
+
+    fn step(&mut self, model: &Model, state: &mut State, control: &Control, params: &IntegrationParameters, dt: f32) -> StepStats {
+        self.refresh(model, state);
+        let factor = self.factor.max(1);
+        let least = params.substeps.max(1);
+        let substeps = least.saturating_mul(factor).min(params.max_substeps.max(least));
+        let h = dt / substeps as f32;
+        let max_iterations = params.max_iterations.max(1);
+        let mut stats = StepStats { substeps, ..StepStats::default() };
+        let mut hardest = 0;
+        self.xn.load(&state.positions);
+        self.vn.load(&state.velocities);
+        for _ in 0..substeps {
+            let outcome = self.substep(model, control, params, h);
+            stats.iterations += outcome.iterations;
+            stats.linear_iterations += outcome.linear_iterations;
+            stats.residual = stats.residual.max(outcome.residual);
+            hardest = hardest.max(outcome.iterations);
+        }
+        self.xn.store(&mut state.positions);
+        self.vn.store(&mut state.velocities);
+        self.factor = if self.scheme == Method::BackwardEuler {
+            1
+        } else if stats.residual > params.tolerance && hardest >= max_iterations {
+            (factor * 2).min(MAX_SUBSTEP_FACTOR)
+        } else if 2 * hardest <= max_iterations {
+            (factor / 2).max(1)
+        } else {
+            factor
+        };
+        self.handed.0.clone_from(&state.positions);
+        self.handed.1.clone_from(&state.velocities);
+        stats
+    }
+}
+
+impl Implicit {
+    /// Backward Euler.
+    pub fn backward_euler() -> Self {
+        Implicit { scheme: Method::BackwardEuler, ..Implicit::default() }
+    }
+
+    /// BDF2 with Newton iterations.
+    pub fn bdf2() -> Self {
+        Implicit { scheme: Method::Bdf2, ..Implicit::default() }
+    }
+
+    /// How many times the scene's substeps the next step takes (the adaptive rule).
+    pub fn substep_factor(&self) -> u32 {
+        self.factor.max(1)
+    }
+
+    /// Rebuilds what depends on the layout and the pins, and forgets the history when the
+    /// state is not the one the last step handed back.
+    fn refresh(&mut self, model: &Model, state: &State) {
+        let fits = self.built.as_ref().is_some_and(|(layout, fixed)| *layout == model.layout() && *fixed == model.fixed);
+        if !fits {
+            let operator = Operator::for_model(model);
+            self.hierarchy = Hierarchy::build(model, &operator);
+            self.operator = Some(operator);
+            self.built = Some((model.layout(), model.fixed.clone()));
+            self.previous = None;
+            self.lengths.clear();
+        }
+        let same = |a: &[Vec3], b: &[Vec3]| a.len() == b.len() && a.iter().zip(b).zip(&model.fixed).all(|((p, q), &f)| f || p == q);
+        if !(same(&state.positions, &self.handed.0) && same(&state.velocities, &self.handed.1)) {
+            self.previous = None;
+        }
+    }
+
+    fn substep(&mut self, model: &Model, control: &Control, params: &IntegrationParameters, h: f32) -> Outcome {
+        let n = model.particle_count();
+        for v in [&mut self.x_hat, &mut self.inertial, &mut self.x, &mut self.v, &mut self.dx] {
+            v.resize(n);
+        }
+        let he = self.predict(model, h);
+        let scale = SystemScale { inertia: 1.0 + he * model.environment.air.damping, damping: he, stiffness: he * he };
+        let mut outcome = Outcome::default();
+        match self.scheme {
+            Method::BackwardEuler => {
+                // One linearised step, solved to the CG tolerance.
+                self.velocities(model, he);
+                self.assemble(model, control, scale, he);
+                let floor = (he * he) as f64 * self.weight(model);
+                let result = self.solve(model, params.cg_tolerance, floor, params.cg_max_iterations.max(1));
+                outcome =
+                    Outcome { iterations: result.iterations, linear_iterations: result.iterations, residual: result.relative_residual };
+            }
+            Method::Bdf2 => {
+                self.strain_change(model);
+                let mut last_change = f32::INFINITY;
+                loop {
+                    self.velocities(model, he);
+                    self.assemble(model, control, scale, he);
+                    outcome.linear_iterations += self.solve(model, FORCING, 0.0, LINEAR_ITERATIONS).iterations;
+                    outcome.iterations += 1;
+                    let change = self.strain_change(model);
+                    outcome.residual = remaining_error(change, last_change);
+                    last_change = change;
+                    if outcome.residual <= params.tolerance || outcome.iterations >= params.max_iterations.max(1) {
+                        break;
+                    }
+                }
+            }
+        }
+        self.velocities(model, he);
+        // The history, then the new state, then contacts.
+        let previous = self.previous.get_or_insert_with(Default::default);
+        previous.0.clone_from(&self.xn);
+        previous.1.clone_from(&self.vn);
+        previous.2 = h;
+        std::mem::swap(&mut self.xn, &mut self.x);
+        std::mem::swap(&mut self.vn, &mut self.v);
+        let resting = super::resting_speed(model, h);
+        let (Soa { x, y, z }, Soa { x: vx, y: vy, z: vz }) = (&mut self.xn, &mut self.vn);
+        contact::resolve_run(&model.environment, &model.fixed, [x, y, z], [vx, vy, vz], resting);
+        outcome
+    }
+
+    /// x̂, x̂ + h_e v̂ and the initial guess for a substep h; returns h_e.
+    fn predict(&mut self, model: &Model, h: f32) -> f32 {
+        // Backward Euler keeps no history: every step is a first step.
+        let previous = self.previous.as_ref().filter(|_| self.scheme == Method::Bdf2);
+        let (omega, h_prev) = match previous {
+            Some((_, _, h_prev)) => (h / h_prev, *h_prev),
+            None => (0.0, h),
+        };
+        let (a, b) = ((1.0 + omega).powi(2) / (1.0 + 2.0 * omega), omega * omega / (1.0 + 2.0 * omega));
+        let he = h * (1.0 + omega) / (1.0 + 2.0 * omega);
+        let g = model.environment.gravity;
+        let g2 = g.length_squared();
+        let (xn, vn) = (&self.xn, &self.vn);
+        for i in 0..model.particle_count() {
+            let (x, v) = (xn.get(i), vn.get(i));
+            if model.fixed[i] {
+                // Fixed particles move on with the velocity that brings them to their targets.
+                let end = x + v * h;
+                self.x_hat.set(i, end);
+                self.inertial.set(i, end);
+                self.x.set(i, end);
+                continue;
+            }
+            let (x_hat, v_hat, along) = match previous {
+                Some((xp, vp, _)) => {
+                    // The last substep's acceleration along gravity, between 0 and g, starts
+                    // the iterations (Chen et al. 2024, "Vertex block descent", §3.4): a falling
+                    // cloth starts in free fall, a resting one exactly where it rests.
+                    let acceleration = (v - vp.get(i)) / h_prev;
+                    let along = if g2 > 0.0 { g * (acceleration.dot(g) / g2).clamp(0.0, 1.0) } else { Vec3::ZERO };
+                    (x * a - xp.get(i) * b, v * a - vp.get(i) * b, along)
+                }
+                None if self.scheme == Method::BackwardEuler => (x, v, Vec3::ZERO),
+                None => (x, v, g),
+            };
+            let target = x_hat + v_hat * he;
+            self.x_hat.set(i, x_hat);
+            self.inertial.set(i, target);
+            self.x.set(i, target + along * (he * he));
+        }
+        he
+    }
+
+    /// v(x) = (x − x̂) / h_e for free particles; fixed ones keep their velocity.
+    fn velocities(&mut self, model: &Model, he: f32) {
+        for (v, (x, (x_hat, vn))) in [
+            (&mut self.v.x, (&self.x.x, (&self.x_hat.x, &self.vn.x))),
+            (&mut self.v.y, (&self.x.y, (&self.x_hat.y, &self.vn.y))),
+            (&mut self.v.z, (&self.x.z, (&self.x_hat.z, &self.vn.z))),
+        ] {
+            parallel::for_each_mut(v, |i, v| *v = if model.fixed[i] { vn[i] } else { (x[i] - x_hat[i]) / he });
+        }
+    }
+
+    /// The system at the current iterate and its right-hand side h_e² f − M (x − x̂ − h_e v̂).
+    fn assemble(&mut self, model: &Model, control: &Control, scale: SystemScale, he: f32) {
+        let operator = self.operator.as_mut().expect("refresh builds the operator");
+        operator.assemble(model, &self.x, Some(&self.v), scale, Some(&mut self.force));
+        operator.diagonal_mut().finish(|i| model.mass[i] * scale.inertia);
+        let grab = control.grab.filter(|g| !model.fixed[g.particle as usize]);
+        if let Some(grab) = grab {
+            operator.diagonal_mut().add(grab.particle as usize, he * grab.damping + he * he * grab.stiffness);
+        }
+        let drag = forces::drag_on(model);
+        if drag {
+            self.drag.resize(model.triangles.len(), Vec3::ZERO);
+            let (x, v, wind) = (&self.x, &self.v, control.wind_velocity);
+            parallel::for_each_mut(&mut self.drag, |t, d| *d = forces::drag_share(model, t, wind, |i| x.get(i), |i| v.get(i)));
+        }
+        let env = &model.environment;
+        self.rhs.resize(model.particle_count());
+        let (x, v, inertial, force, triangles) = (&self.x, &self.v, &self.inertial, &self.force, &self.drag);
+        for i in 0..model.particle_count() {
+            if model.fixed[i] {
+                self.rhs.set(i, Vec3::ZERO);
+                continue;
+            }
+            let m = model.mass[i];
+            let mut f = force.get(i) + env.gravity * m - env.air.damping * m * v.get(i);
+            if drag {
+                f += forces::gather_triangles(model, triangles, i);
+            }
+            if let Some(g) = grab.filter(|g| g.particle as usize == i) {
+                f += grab_force(&g, x.get(i), v.get(i));
+            }
+            self.rhs.set(i, f * (he * he) - (x.get(i) - inertial.get(i)) * m);
+        }
+        if let Some(hierarchy) = &mut self.hierarchy {
+            hierarchy.assemble(self.operator.as_ref().expect("refresh builds the operator"), scale);
+        }
+    }
+
+    /// ‖M g‖ over the free particles.
+    fn weight(&self, model: &Model) -> f64 {
+        let m2: f64 = model.mass.iter().zip(&model.fixed).filter(|(_, f)| !**f).map(|(&m, _)| (m as f64).powi(2)).sum();
+        (m2 * model.environment.gravity.length_squared() as f64).sqrt()
+    }
+
+    /// One Newton correction: Δx from the system to a residual of `tolerance` relative to the
+    /// larger of ‖b‖ and `floor`, in at most `iterations` CG iterations; x += Δx.
+    fn solve(&mut self, model: &Model, tolerance: f32, floor: f64, iterations: u32) -> PcgResult {
+        let operator = self.operator.as_ref().expect("refresh builds the operator");
+        self.dx.zero(model.particle_count());
+        let mut apply = |p: &Soa, q: &mut Soa| operator.apply(model, p, q);
+        let result = match &mut self.hierarchy {
+            Some(hierarchy) => {
+                let mut v_cycle = |r: &Soa, z: &mut Soa| hierarchy.precondition(model, operator, r, z);
+                pcg::solve(&mut apply, &mut v_cycle, &self.rhs, &mut self.dx, tolerance, floor, iterations, &mut self.pcg)
+            }
+            None => {
+                let mut jacobi = |r: &Soa, z: &mut Soa| operator.diagonal().jacobi(1.0, r, z);
+                pcg::solve(&mut apply, &mut jacobi, &self.rhs, &mut self.dx, tolerance, floor, iterations, &mut self.pcg)
+            }
+        };
+        for (x, dx) in [(&mut self.x.x, &self.dx.x), (&mut self.x.y, &self.dx.y), (&mut self.x.z, &self.dx.z)] {
+            parallel::for_each_mut(x, |i, x| *x += dx[i]);
+        }
+        result
+    }
+
+    /// The largest change of a structural spring's strain since the last call.
+    fn strain_change(&mut self, model: &Model) -> f32 {
+        match self.operator.as_ref().expect("refresh builds the operator") {
+            Operator::Grid(grid) => grid.strain_change(&self.x, &mut self.lengths),
+            Operator::Springs(_) => {
+                let fresh = self.lengths.len() != model.springs.len();
+                self.lengths.resize(model.springs.len(), 0.0);
+                let mut worst = 0.0f32;
+                for (s, last) in model.springs.iter().zip(&mut self.lengths) {
+                    if s.kind != crate::SpringKind::Structural {
+                        continue;
+                    }
+                    let l = self.x.get(s.a as usize).distance(self.x.get(s.b as usize));
+                    worst = worst.max(((l - *last) / s.rest).abs());
+                    *last = l;
+                }
+                if fresh { f32::INFINITY } else { worst }
+            }
+        }
+    }
+}
+
+/// The strain error left after an iteration that changed the strain by `change`, the one
+/// before by `last`: for an iteration converging linearly with rate ρ = change / last, the
+/// rest of the geometric series, change · ρ / (1 − ρ) (Aitken's estimate), with ρ at most
+/// [`MAX_RATE`]; the change itself after the first iteration or while the changes grow.
+fn remaining_error(change: f32, last: f32) -> f32 {
+    let rate = change / last;
+    if !(rate.is_finite() && rate < 1.0) {
+        return change;
+    }
+    let rate = rate.min(MAX_RATE);
+    change.max(change * rate / (1.0 - rate))
+}
+
+/// Largest convergence rate [`remaining_error`] assumes (a rate near 1 would make every
+/// estimate unbounded).
+const MAX_RATE: f32 = 0.9;
