@@ -14,10 +14,10 @@ mod validate;
 use std::path::{Path, PathBuf};
 
 pub use error::SceneError;
-pub use schema::{Pin, Scene, Shape, Substeps};
+pub use schema::{MaterialKeys, Pin, Scene, Shape, Springs, Substeps};
 pub use validate::limits;
 
-use drape_sim::{ContactMaterial, GridSpec, IntegrationParameters, RopeSpec, SafetyLimits, Simulation};
+use drape_sim::{ContactMaterial, Fabric, GridSpec, IntegrationParameters, Materials, RopeSpec, SafetyLimits, Simulation};
 use locate::Locator;
 use validate::{Checker, at_key};
 
@@ -120,6 +120,31 @@ impl Scene {
         }
     }
 
+    /// The cloth's fabric, if it names a built-in one.
+    pub fn fabric(&self) -> Option<Fabric> {
+        self.cloth.fabric.as_deref().and_then(Fabric::named)
+    }
+
+    /// The cloth's mass for an area of `area` m²: `cloth.mass`, else the fabric's areal
+    /// density times the area, else 0.2 kg.
+    pub fn mass(&self, area: f32) -> f32 {
+        self.cloth.mass.or_else(|| self.fabric().map(|f| f.density * area)).unwrap_or(DEFAULT_MASS)
+    }
+
+    /// The materials of `model`: every `[springs.*]` key given, the rest from the fabric at
+    /// the model's spacing, else the built-in defaults.
+    pub fn materials(&self, model: &drape_sim::Model) -> Materials {
+        self.springs.over(&self.fallback_materials(model))
+    }
+
+    /// What a `[springs.*]` key left out means for `model`.
+    fn fallback_materials(&self, model: &drape_sim::Model) -> Materials {
+        match self.fabric() {
+            Some(fabric) => fabric.materials(cell_spacing(model), self.gravity.length()),
+            None => Materials::default(),
+        }
+    }
+
     /// Builds the simulation; relative mesh paths start at `base_dir`.
     pub fn simulation(&self, base_dir: &Path, origin: &str) -> Result<Simulation, SceneErrors> {
         let locator = Locator::new("");
@@ -130,20 +155,20 @@ impl Scene {
                 size: c.size,
                 columns: c.resolution[0] as usize,
                 rows: c.resolution[1] as usize,
-                mass: c.mass,
+                mass: self.mass(c.size.x * c.size.y),
                 center: c.center,
                 plane: c.plane,
             }
             .build()
             .map_err(|e| fail("cloth", e.to_string()))?,
-            Shape::Rope => RopeSpec { start: c.start, end: c.end, segments: c.segments as usize, length: c.length, mass: c.mass }
+            Shape::Rope => RopeSpec { start: c.start, end: c.end, segments: c.segments as usize, length: c.length, mass: self.mass(0.0) }
                 .build()
                 .map_err(|e| fail("cloth", e.to_string()))?,
             Shape::Mesh => {
                 let relative = c.path.as_deref().unwrap_or_default();
                 let mut mesh = mesh_file::load_obj(&base_dir.join(relative)).map_err(|e| fail("cloth.path", e))?;
-                mesh.mass = c.mass;
                 place_mesh(&mut mesh.positions, c.scale, c.center);
+                mesh.mass = self.mass(mesh_area(&mesh.positions, &mesh.triangles));
                 mesh.build().map_err(|e| fail("cloth.path", e.to_string()))?
             }
         };
@@ -157,7 +182,7 @@ impl Scene {
     /// Copies materials, environment, wind and solver settings onto a running simulation
     /// (everything that does not need a rebuild).
     pub fn apply_settings(&self, sim: &mut Simulation) {
-        sim.model.materials = self.springs;
+        sim.model.materials = self.materials(&sim.model);
         let env = &mut sim.model.environment;
         env.gravity = self.gravity;
         env.air = self.air;
@@ -190,7 +215,7 @@ impl Scene {
     /// Copies the live settings of `sim` back into the scene (the inverse of
     /// [`Scene::apply_settings`]), e.g. before saving what the user has tuned.
     pub fn capture_settings(&mut self, sim: &Simulation) {
-        self.springs = sim.model.materials;
+        self.springs = Springs::differing(&sim.model.materials, &self.fallback_materials(&sim.model));
         let env = &sim.model.environment;
         self.gravity = env.gravity;
         self.air = env.air;
@@ -221,6 +246,32 @@ impl Scene {
         self.solver.max_speed = sim.limits.max_speed;
         self.solver.max_stretch = sim.limits.max_stretch;
     }
+}
+
+/// `cloth.mass` when neither it nor a fabric is given, kg.
+pub const DEFAULT_MASS: f32 = 0.2;
+
+/// The spacing of a model's cells, m: a grid's columns and rows, else the mean structural
+/// spring rest length both ways.
+pub fn cell_spacing(model: &drape_sim::Model) -> glam::Vec2 {
+    if let drape_sim::Topology::Grid { columns, rows } = model.topology {
+        if columns > 1 && rows > 1 {
+            return glam::Vec2::new(model.rest[0].distance(model.rest[1]), model.rest[0].distance(model.rest[columns]));
+        }
+    }
+    let structural: Vec<f32> = model.springs.iter().filter(|s| s.kind == drape_sim::SpringKind::Structural).map(|s| s.rest).collect();
+    glam::Vec2::splat(structural.iter().sum::<f32>() / structural.len().max(1) as f32)
+}
+
+/// Total area of a triangle mesh, m².
+fn mesh_area(positions: &[glam::Vec3], triangles: &[[u32; 3]]) -> f32 {
+    triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| positions.get(i as usize).copied().unwrap_or_default());
+            0.5 * (b - a).cross(c - a).length()
+        })
+        .sum()
 }
 
 /// Scales positions and moves their bounding-box centre to `center`.

@@ -4,7 +4,7 @@
 //! in the README ("Scene files").
 
 use drape_sim::IntegratorKind;
-pub use drape_sim::{Air, Material, Materials as Springs, Wind};
+pub use drape_sim::{Air, Material, Materials, Wind};
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -18,7 +18,7 @@ pub struct Scene {
     pub gravity: Vec3,
     /// What is simulated.
     pub cloth: Cloth,
-    /// Materials per spring kind.
+    /// Materials per spring kind, as the file gives them.
     pub springs: Springs,
     /// Integrator and step.
     pub solver: Solver,
@@ -160,8 +160,12 @@ pub struct Cloth {
     pub size: Vec2,
     /// Grid particles per row, number of rows.
     pub resolution: [u64; 2],
-    /// Total mass, kg.
-    pub mass: f32,
+    /// Total mass, kg; without it, the fabric's areal density times the area, else 0.2.
+    pub mass: Option<f32>,
+    /// A built-in fabric (`drape_sim::FABRICS`): spring materials in sheet units mapped to this
+    /// cloth's resolution, and its areal density; the `[springs.*]` keys and `mass` given
+    /// override it.
+    pub fabric: Option<String>,
     /// Centre of the grid (or of the mesh's bounding box), m.
     pub center: Vec3,
     /// Grid plane: "xy" hangs vertically, "xz" lies flat.
@@ -190,7 +194,8 @@ impl Default for Cloth {
             shape: Shape::Grid,
             size: Vec2::ONE,
             resolution: [32, 32],
-            mass: 0.2,
+            mass: None,
+            fabric: None,
             center: Vec3::new(0.0, 1.5, 0.0),
             plane: drape_sim::Plane::Xy,
             pin: Pin::Named("upper-edge".into()),
@@ -261,6 +266,63 @@ impl<'de> Deserialize<'de> for Substeps {
             }
         }
         deserializer.deserialize_any(Visitor)
+    }
+}
+
+/// `[springs.structural]`, `[springs.shear]`, `[springs.bending]` as the file gives them: a
+/// key left out takes the fabric's value (`cloth.fabric`), or the built-in default.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Springs {
+    /// Structural springs.
+    pub structural: MaterialKeys,
+    /// Shear springs.
+    pub shear: MaterialKeys,
+    /// Bending springs.
+    pub bending: MaterialKeys,
+}
+
+/// One spring kind's keys.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MaterialKeys {
+    /// ks, N/m.
+    pub stiffness: Option<f32>,
+    /// kd, N s/m.
+    pub damping: Option<f32>,
+}
+
+impl Springs {
+    /// Every key given, from `materials`.
+    pub fn all(materials: &Materials) -> Springs {
+        let keys = |m: Material| MaterialKeys { stiffness: Some(m.stiffness), damping: Some(m.damping) };
+        Springs { structural: keys(materials.structural), shear: keys(materials.shear), bending: keys(materials.bending) }
+    }
+
+    /// The materials: each key given, else `fallback`'s.
+    pub fn over(&self, fallback: &Materials) -> Materials {
+        let pick = |keys: MaterialKeys, m: Material| Material {
+            stiffness: keys.stiffness.unwrap_or(m.stiffness),
+            damping: keys.damping.unwrap_or(m.damping),
+        };
+        Materials {
+            structural: pick(self.structural, fallback.structural),
+            shear: pick(self.shear, fallback.shear),
+            bending: pick(self.bending, fallback.bending),
+        }
+    }
+
+    /// Only the keys where `materials` differs from `fallback`.
+    pub fn differing(materials: &Materials, fallback: &Materials) -> Springs {
+        let keys = |m: Material, f: Material| MaterialKeys {
+            stiffness: (m.stiffness != f.stiffness).then_some(m.stiffness),
+            damping: (m.damping != f.damping).then_some(m.damping),
+        };
+        Springs {
+            structural: keys(materials.structural, fallback.structural),
+            shear: keys(materials.shear, fallback.shear),
+            bending: keys(materials.bending, fallback.bending),
+        }
     }
 }
 

@@ -99,7 +99,8 @@ pub mod limits {
 }
 
 /// `[cloth]` keys that apply to some shapes only; the others apply to all.
-const SHAPE_KEYS: [(&str, &[Shape]); 10] = [
+const SHAPE_KEYS: [(&str, &[Shape]); 11] = [
+    ("fabric", &[Shape::Grid, Shape::Mesh]),
     ("size", &[Shape::Grid]),
     ("resolution", &[Shape::Grid]),
     ("plane", &[Shape::Grid]),
@@ -120,7 +121,14 @@ pub(crate) fn applies_to(shape: Shape, key: &str) -> bool {
 /// Checks every range and combination; returns all errors found.
 pub(crate) fn validate(scene: &Scene, checker: &mut Checker) {
     let c = &scene.cloth;
-    checker.positive("cloth.mass", c.mass, limits::MASS);
+    if let Some(mass) = c.mass {
+        checker.positive("cloth.mass", mass, limits::MASS);
+    }
+    if let Some(name) = &c.fabric {
+        if drape_sim::Fabric::named(name).is_none() {
+            checker.fail("cloth.fabric", format!("unknown fabric `{name}`; expected one of {}", drape_sim::Fabric::names().join(", ")));
+        }
+    }
     checker.point("cloth.velocity", c.velocity, limits::LENGTH);
     checker.point("gravity", scene.gravity, 1.0e3);
     for (key, shapes) in SHAPE_KEYS {
@@ -161,8 +169,12 @@ pub(crate) fn validate(scene: &Scene, checker: &mut Checker) {
     }
     validate_pin(scene, checker);
     for (kind, m) in [("structural", scene.springs.structural), ("shear", scene.springs.shear), ("bending", scene.springs.bending)] {
-        checker.number(&format!("springs.{kind}.stiffness"), m.stiffness, 0.0, limits::STIFFNESS);
-        checker.number(&format!("springs.{kind}.damping"), m.damping, 0.0, limits::DAMPING);
+        if let Some(stiffness) = m.stiffness {
+            checker.number(&format!("springs.{kind}.stiffness"), stiffness, 0.0, limits::STIFFNESS);
+        }
+        if let Some(damping) = m.damping {
+            checker.number(&format!("springs.{kind}.damping"), damping, 0.0, limits::DAMPING);
+        }
     }
     let s = &scene.solver;
     checker.positive("solver.dt", s.dt, limits::DT);

@@ -53,6 +53,18 @@ fn main() -> ExitCode {
     }
 }
 
+/// How close a BDF2 run came to its tolerance, for the closing line.
+fn accuracy_note(summary: &summary::Summary) -> String {
+    match &summary.accuracy {
+        Some(a) if a.unconverged_steps == 0 => format!("; strain error at most {:.2e} (tolerance {:.2e})", a.worst_residual, a.tolerance),
+        Some(a) => format!(
+            "; strain error up to {:.2e}, above the tolerance {:.2e} in {} of {} steps (raise solver.max_iterations or substeps)",
+            a.worst_residual, a.tolerance, a.unconverged_steps, summary.steps
+        ),
+        None => String::new(),
+    }
+}
+
 /// Prints the outcome of a simulating command and picks the exit code: 0 done, 1 unstable,
 /// 2 bad input or I/O error, 130 interrupted.
 fn report(result: anyhow::Result<summary::Summary>, verbosity: Verbosity) -> ExitCode {
@@ -72,6 +84,12 @@ fn report(result: anyhow::Result<summary::Summary>, verbosity: Verbosity) -> Exi
                     summary.wall_seconds,
                     summary.wall_seconds / summary.sim_seconds.max(1e-12),
                     summary.last.max_stretch
+                );
+                eprintln!(
+                    "      substeps per step: mean {:.1}, most {}{}",
+                    summary.mean_substeps,
+                    summary.most_substeps,
+                    accuracy_note(&summary)
                 );
             }
             ExitCode::SUCCESS

@@ -44,10 +44,32 @@ pub struct Summary {
     pub peak_stretch: f32,
     /// Lowest z reached by the centre of mass at any frame, m (the swing reach of the benchmark).
     pub min_center_of_mass_z: f32,
-    /// Solver iterations summed over the run (CG iterations or XPBD sweeps).
+    /// Solver iterations summed over the run (backward Euler: CG iterations; BDF2: Newton
+    /// iterations; XPBD: constraint sweeps).
     pub solver_iterations: u64,
+    /// Conjugate-gradient iterations summed over the run (backward Euler and BDF2).
+    pub linear_iterations: u64,
     /// Worst relative CG residual of any step (backward Euler; 0 for the other methods).
     pub worst_cg_residual: f32,
+    /// BDF2's accuracy: the tolerance asked for (`solver.tolerance`), the worst strain error
+    /// any step was left with, and how many steps ended above the tolerance (at their
+    /// `max_iterations`); the other methods report `null`.
+    pub accuracy: Option<Accuracy>,
+    /// Mean substeps per step over the run.
+    pub mean_substeps: f64,
+    /// Most substeps any step took.
+    pub most_substeps: u32,
+}
+
+/// How close a BDF2 run came to its tolerance.
+#[derive(Debug, Serialize)]
+pub struct Accuracy {
+    /// `solver.tolerance`: the strain error a step may leave.
+    pub tolerance: f32,
+    /// The worst strain error any step was left with.
+    pub worst_residual: f32,
+    /// Steps that ended above the tolerance.
+    pub unconverged_steps: u64,
 }
 
 /// The failure of an unstable run.

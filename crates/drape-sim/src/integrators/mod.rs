@@ -64,7 +64,7 @@ pub struct IntegrationParameters {
 }
 
 /// Default [`IntegrationParameters::tolerance`].
-pub const DEFAULT_TOLERANCE: f32 = 0.02;
+pub const DEFAULT_TOLERANCE: f32 = 0.003;
 
 impl Default for IntegrationParameters {
     fn default() -> Self {

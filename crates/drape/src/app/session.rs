@@ -206,9 +206,28 @@ impl Session {
         }
     }
 
+    /// Makes the cloth of `fabric` (or custom springs with `None`) and rebuilds it: the
+    /// fabric's springs and density replace the current springs and mass.
+    pub fn set_fabric(&mut self, fabric: Option<String>) {
+        let mut scene = self.current_scene();
+        if fabric.is_some() {
+            scene.springs = drape_scene::Springs::default();
+            scene.cloth.mass = None;
+        } else {
+            scene.springs = drape_scene::Springs::all(&self.sim.model.materials);
+            scene.cloth.mass = Some(self.sim.model.total_mass());
+        }
+        scene.cloth.fabric = fabric;
+        self.rebuild_from(scene);
+    }
+
     /// Rebuilds the cloth with the pending edits (resolution, size), keeping every setting.
     pub fn rebuild(&mut self) {
-        let mut scene = self.current_scene();
+        let scene = self.current_scene();
+        self.rebuild_from(scene);
+    }
+
+    fn rebuild_from(&mut self, mut scene: Scene) {
         scene.cloth.resolution = self.cloth_edit.resolution;
         scene.cloth.size = self.cloth_edit.size.into();
         match Scene::parse(&scene.to_toml(), "rebuild")

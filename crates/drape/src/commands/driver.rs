@@ -95,8 +95,15 @@ pub struct Outcome {
     pub min_center_of_mass_z: f32,
     /// Solver iterations summed.
     pub iterations: u64,
-    /// Worst relative CG residual of any step (backward Euler; 0 otherwise).
+    /// Linear-solver (CG) iterations summed.
+    pub linear_iterations: u64,
+    /// Worst relative residual of any step ([`drape_sim::StepStats::residual`]).
     pub worst_residual: f32,
+    /// Substeps summed over the steps, and the most any step took.
+    pub substeps: u64,
+    pub most_substeps: u32,
+    /// Steps whose residual stayed above the tolerance (BDF2).
+    pub unconverged_steps: u64,
 }
 
 /// Runs `timeline`, calling `on_frame(sim, k)` for k = 0 (the initial state) and after every
@@ -116,8 +123,13 @@ pub fn drive(
         peak_stretch: d.max_stretch,
         min_center_of_mass_z: d.center_of_mass.z,
         iterations: 0,
+        linear_iterations: 0,
         worst_residual: 0.0,
+        substeps: 0,
+        most_substeps: 0,
+        unconverged_steps: 0,
     };
+    let tolerance = sim.params.tolerance;
     on_frame(sim, 0)?;
     let mut progress = Progress::new(timeline.frames, "frames", verbosity);
     'frames: while outcome.frames < timeline.frames {
@@ -130,7 +142,13 @@ pub fn drive(
             match sim.step(timeline.dt as f32) {
                 Ok(stats) => {
                     outcome.iterations += stats.iterations as u64;
+                    outcome.linear_iterations += stats.linear_iterations as u64;
                     outcome.worst_residual = outcome.worst_residual.max(stats.residual);
+                    outcome.substeps += stats.substeps as u64;
+                    outcome.most_substeps = outcome.most_substeps.max(stats.substeps);
+                    if sim.integrator() == drape_sim::IntegratorKind::Bdf2 && stats.residual > tolerance {
+                        outcome.unconverged_steps += 1;
+                    }
                 }
                 Err(e) => {
                     outcome.physics_seconds += started.elapsed().as_secs_f64();

@@ -3,13 +3,13 @@
 use std::time::Instant;
 
 use anyhow::Result;
-use drape_sim::{SimError, Simulation};
+use drape_sim::{IntegratorKind, SimError, Simulation};
 
 use super::driver::{self, Outcome, Timeline};
 use crate::cli::RunArgs;
 use crate::export::{Exporter, atomic};
 use crate::progress::Verbosity;
-use crate::summary::{Failure, Final, Summary};
+use crate::summary::{Accuracy, Failure, Final, Summary};
 
 /// Runs the scene. Instability is not an error here: the summary says `stable: false`.
 pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<Summary> {
@@ -73,6 +73,14 @@ pub fn summarise(name: &str, sim: &Simulation, timeline: &Timeline, fps: f64, ou
         peak_stretch: outcome.peak_stretch,
         min_center_of_mass_z: outcome.min_center_of_mass_z,
         solver_iterations: outcome.iterations,
-        worst_cg_residual: outcome.worst_residual,
+        linear_iterations: outcome.linear_iterations,
+        worst_cg_residual: if sim.integrator() == IntegratorKind::BackwardEuler { outcome.worst_residual } else { 0.0 },
+        accuracy: (sim.integrator() == IntegratorKind::Bdf2).then_some(Accuracy {
+            tolerance: sim.params.tolerance,
+            worst_residual: outcome.worst_residual,
+            unconverged_steps: outcome.unconverged_steps,
+        }),
+        mean_substeps: if sim.steps() > 0 { outcome.substeps as f64 / sim.steps() as f64 } else { 0.0 },
+        most_substeps: outcome.most_substeps,
     }
 }

@@ -50,6 +50,22 @@ pub fn ui(ui: &mut Ui, session: &mut Session) {
             session.sim.drop_cloth();
         }
     });
+    if session.file.scene.cloth.shape != Shape::Rope {
+        let current = session.file.scene.cloth.fabric.clone();
+        let mut chosen = current.clone();
+        egui::ComboBox::from_label("Fabric").selected_text(current.as_deref().unwrap_or("custom springs")).show_ui(ui, |ui| {
+            ui.selectable_value(&mut chosen, None, "custom springs");
+            for f in drape_sim::FABRICS {
+                ui.selectable_value(&mut chosen, Some(f.name.to_string()), f.name).on_hover_text(format!(
+                    "{} kg/m², stretch {} N/m, shear {} N/m, bending {:.1e} N·m",
+                    f.density, f.stretch, f.shear, f.bending
+                ));
+            }
+        });
+        if chosen != current {
+            session.set_fabric(chosen);
+        }
+    }
     ui.label("Springs");
     for kind in SpringKind::ALL {
         let m = session.sim.model.materials.get_mut(kind);

@@ -45,15 +45,21 @@ pub fn ui(ui: &mut Ui, session: &mut Session, stats: FrameStats) {
             .on_hover_text("Integration step: 0.00001 to 0.05 s");
     });
     let adaptive = kind == IntegratorKind::AdaptiveEuler;
+    let explicit = matches!(kind, IntegratorKind::ForwardEuler | IntegratorKind::SymplecticEuler);
     ui.add_enabled_ui(!adaptive, |ui| {
         ui.horizontal(|ui| {
-            let label = ui.label("Substeps");
-            ui.add(egui::DragValue::new(&mut session.sim.params.substeps).range(1..=10_000))
+            let params = &mut session.sim.params;
+            if explicit {
+                ui.checkbox(&mut params.auto_substeps, "Auto")
+                    .on_hover_text("Take the substeps the stability bound asks for (at least the count)");
+            }
+            let label = ui.label(if explicit && params.auto_substeps || !explicit { "Substeps (least)" } else { "Substeps" });
+            ui.add(egui::DragValue::new(&mut params.substeps).range(1..=10_000))
                 .labelled_by(label.id)
                 .on_hover_text("Substeps per step: 1 to 10000");
             if kind == IntegratorKind::Xpbd {
                 let label = ui.label("Iterations");
-                ui.add(egui::DragValue::new(&mut session.sim.params.iterations).range(1..=100))
+                ui.add(egui::DragValue::new(&mut params.iterations).range(1..=100))
                     .labelled_by(label.id)
                     .on_hover_text("XPBD sweeps per substep: 1 to 100");
             }
@@ -63,8 +69,39 @@ pub fn ui(ui: &mut Ui, session: &mut Session, stats: FrameStats) {
                 .on_hover_text("Long-range attachments: no particle drifts further from a pin than the cloth between them allows");
         }
     });
-    if adaptive {
-        ui.label(format!("Adaptive substeps: {}", session.sim.last_stats().substeps));
+    if kind == IntegratorKind::Bdf2 {
+        ui.horizontal(|ui| {
+            let params = &mut session.sim.params;
+            let label = ui.label("Tolerance");
+            ui.add(egui::DragValue::new(&mut params.tolerance).speed(0.0001).range(1e-5..=0.1).max_decimals(5))
+                .labelled_by(label.id)
+                .on_hover_text("Largest strain error a step may leave (0.00001 to 0.1)");
+            let label = ui.label("Max iterations");
+            ui.add(egui::DragValue::new(&mut params.max_iterations).range(1..=100))
+                .labelled_by(label.id)
+                .on_hover_text("Newton iterations per substep before taking more substeps: 1 to 100");
+        });
+    }
+    let last = session.sim.last_stats();
+    match kind {
+        IntegratorKind::Bdf2 => {
+            let met = last.residual <= session.sim.params.tolerance;
+            let text = format!(
+                "Last step: {} substeps, {} Newton / {} CG iterations, strain error {:.1e}{}",
+                last.substeps,
+                last.iterations,
+                last.linear_iterations,
+                last.residual,
+                if met { "" } else { " (above tolerance)" }
+            );
+            ui.label(text);
+        }
+        IntegratorKind::BackwardEuler => {
+            ui.label(format!("Last step: {} substeps, {} CG iterations, residual {:.1e}", last.substeps, last.iterations, last.residual));
+        }
+        _ => {
+            ui.label(format!("Last step: {} substeps", last.substeps));
+        }
     }
     ui.separator();
     let m = &session.sim.model;
