@@ -54,6 +54,15 @@ pub fn resolve_run(env: &Environment, fixed: &[bool], x: [&mut [f32]; 3], v: [&m
 /// which keeps it above the ground.
 #[inline]
 pub fn resolve_particle(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_speed: f32) {
+    resolve_particle_scaled(env, x, v, resting_speed, 1.0);
+}
+
+/// [`resolve_particle`] with Coulomb's bound on the friction impulse scaled by
+/// `friction_scale`: for a step that advances time h while its velocities change over an
+/// effective step h_e (BDF2: h_e = 2h/3), the normal impulse the contact absorbs is m v_n
+/// gathered over h_e, so the friction it allows over h is μ v_n h / h_e (scale h / h_e).
+#[inline]
+pub fn resolve_particle_scaled(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_speed: f32, friction_scale: f32) {
     let sphere = &env.sphere;
     let ground = &env.ground;
     if sphere.enabled {
@@ -62,15 +71,20 @@ pub fn resolve_particle(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_s
         if distance < sphere.radius {
             let normal = if distance > 0.0 { offset / distance } else { Vec3::Y };
             *x = sphere.center + normal * sphere.radius;
-            respond(x, v, normal, 0.0, sphere.contact, resting_speed);
+            respond(x, v, normal, 0.0, scaled(sphere.contact, friction_scale), resting_speed);
         }
     }
     if ground.enabled && x.y < ground.height {
-        respond(x, v, Vec3::Y, ground.height - x.y, ground.contact, resting_speed);
+        respond(x, v, Vec3::Y, ground.height - x.y, scaled(ground.contact, friction_scale), resting_speed);
         if sphere.enabled {
             leave_sphere_horizontally(env, x, v, resting_speed);
         }
     }
+}
+
+/// `material` with its friction coefficient scaled.
+fn scaled(material: ContactMaterial, friction_scale: f32) -> ContactMaterial {
+    ContactMaterial { friction: material.friction * friction_scale, ..material }
 }
 
 /// Moves a particle inside the sphere out along the horizontal radius at its height.

@@ -85,14 +85,17 @@ fn damped_oscillator_decays_at_kd_over_two_m() {
 
 /// A flat cloth falling face-down under quadratic drag follows v(t) = v_t tanh(g t / v_t),
 /// v_t = sqrt(2 m g / (rho c_d A)) (1.79 m/s for 0.2 kg, 1 m², rho = 1.225, c_d = 1); checked
-/// at t = 0.5 and 1 s (where it is within 0.1 % of v_t), within 3 %. The edges carry less
-/// area per unit mass and sag a little, which shrinks the projected area: the cloth falls
-/// about 2 % fast. (Later, a falling plate starts to tumble — a real instability — so the
-/// check stops at 1 s.)
+/// at t = 0.5 and 1 s (where it is within 0.1 % of v_t), within 2 %, while it is still flat
+/// (every particle within 1 cm of the mean height). Masses lumped by area give every
+/// particle the same drag per unit mass, so the sheet does not cup (with equal masses the
+/// edges, carrying half and a quarter of the interior's area, sagged and it fell 2–3 % fast).
+/// (Later, a falling plate starts to tumble — a real instability — so the check stops at 1 s.)
 #[test]
 fn falling_flat_cloth_reaches_terminal_velocity() {
     let terminal = (2.0f32 * 0.2 * 9.81 / 1.225).sqrt();
-    for (kind, substeps) in [(IntegratorKind::BackwardEuler, 4), (IntegratorKind::Xpbd, 16), (IntegratorKind::SymplecticEuler, 100)] {
+    for (kind, substeps) in
+        [(IntegratorKind::BackwardEuler, 4), (IntegratorKind::Bdf2, 1), (IntegratorKind::Xpbd, 16), (IntegratorKind::SymplecticEuler, 100)]
+    {
         let mut sim = sim_of(grid(16, Plane::Xz, Vec3::new(0.0, 20.0, 0.0)), PinSpec::None, kind);
         sim.model.environment.ground.enabled = false;
         sim.model.environment.sphere.enabled = false;
@@ -103,7 +106,10 @@ fn falling_flat_cloth_reaches_terminal_velocity() {
             let t = sim.time() as f32;
             let expected = terminal * (9.81 * t / terminal).tanh();
             let speed = -sim.diagnostics().momentum.y / sim.model.total_mass();
-            assert!((speed / expected - 1.0).abs() < 0.03, "{kind}: {speed} m/s at {t} s, expected {expected}");
+            assert!((speed / expected - 1.0).abs() < 0.02, "{kind}: {speed} m/s at {t} s, expected {expected}");
+            let mean = sim.state.positions.iter().map(|p| p.y).sum::<f32>() / sim.state.positions.len() as f32;
+            let spread = sim.state.positions.iter().map(|p| (p.y - mean).abs()).fold(0.0f32, f32::max);
+            assert!(spread < 0.01, "{kind}: the sheet cupped by {spread} m at {t} s");
         }
     }
 }

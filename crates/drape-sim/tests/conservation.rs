@@ -8,7 +8,9 @@ use drape_sim::{IntegratorKind, Material, Materials, PinSpec, Plane, SimError};
 
 /// With gravity, air and contacts off and nothing pinned, spring forces are internal: they sum
 /// to zero and total momentum stays at its initial value (to 1e-4 of Σ m |v|; backward Euler's
-/// error is bounded by its CG residual, run here at 1e-6; XPBD's by f32 rounding of positions
+/// error is bounded by its CG residual, run here at 1e-6, and BDF2's by its Newton tolerance,
+/// run here at a strain error of 1e-6 (the unbalanced force a step leaves is what changes the
+/// momentum, and the tolerance bounds it); XPBD's by f32 rounding of positions
 /// amplified by 1/h, so the unconditionally stable methods run without substeps while the
 /// explicit ones need 16 for stability).
 #[test]
@@ -19,6 +21,8 @@ fn internal_forces_conserve_momentum() {
         sim.model.materials = Materials::uniform(Material { stiffness: 50.0, damping: 0.05 });
         sim.params.substeps = if kind.unconditionally_stable() { 1 } else { 16 };
         sim.params.cg_tolerance = 1e-6;
+        sim.params.tolerance = 1e-6;
+        sim.params.max_iterations = 100;
         let mut rng = Lcg(7);
         for v in &mut sim.state.velocities {
             *v = rng.vec3() * 0.5;

@@ -59,6 +59,9 @@ fn build(case: &Case, kind: IntegratorKind) -> Simulation {
     sim.control.wind.enabled = case.wind > 0.0;
     sim.control.wind.speed = case.wind;
     sim.params.substeps = if kind == IntegratorKind::Xpbd { 8 } else { 1 };
+    // The explicit methods at the one substep the case gives (their automatic substeps have a
+    // property of their own).
+    sim.params.auto_substeps = false;
     sim.params.tethers = case.tethers;
     sim
 }
@@ -89,12 +92,13 @@ proptest! {
         ..ProptestConfig::default()
     })]
 
-    /// Backward Euler and XPBD never produce NaN/inf nor leave a particle inside a collider,
-    /// and pins hold, over stiffness from 10 to 10⁵ N/m and steps up to 1/30 s. (A fault may
-    /// still stop them — e.g. a cloth torn by a stiff solve — but never with garbage state.)
+    /// Backward Euler, BDF2 and XPBD never produce NaN/inf nor leave a particle inside a
+    /// collider, and pins hold, over stiffness from 10 to 10⁵ N/m and steps up to 1/30 s. (A
+    /// fault may still stop them — e.g. a cloth torn by a stiff solve — but never with garbage
+    /// state.)
     #[test]
     fn unconditionally_stable_methods_stay_finite_and_outside_colliders(case in cases()) {
-        for kind in [IntegratorKind::BackwardEuler, IntegratorKind::Xpbd] {
+        for kind in [IntegratorKind::BackwardEuler, IntegratorKind::Bdf2, IntegratorKind::Xpbd] {
             let mut sim = build(&case, kind);
             let pinned: Vec<(u32, Vec3)> = sim.control.pins.iter().map(|p| (p.particle, p.target)).collect();
             for _ in 0..200 {
@@ -131,6 +135,32 @@ proptest! {
                     }
                     Err(e) => return Err(TestCaseError::fail(e.to_string())),
                 }
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 24,
+        failure_persistence: None,
+        rng_seed: std::env::var("PROPTEST_RNG_SEED").ok().and_then(|s| s.parse().ok()).map_or(RngSeed::Fixed(20261215), RngSeed::Fixed),
+        ..ProptestConfig::default()
+    })]
+
+    /// Symplectic Euler with its automatic substeps (the rigorous bound of
+    /// [`drape_sim::integrators::symplectic_step_bound`]) never blows up: 30 steps of every
+    /// case without a fault of any kind but a cloth that starts inside the sphere and is torn
+    /// by its push-out.
+    #[test]
+    fn symplectic_euler_with_automatic_substeps_never_blows_up(case in cases()) {
+        let mut sim = build(&case, IntegratorKind::SymplecticEuler);
+        sim.params.auto_substeps = true;
+        for _ in 0..30 {
+            match sim.step(case.dt) {
+                Ok(_) => {}
+                Err(SimError::Unstable { fault: drape_sim::Fault::Overstretched { .. }, .. }) => break,
+                Err(e) => return Err(TestCaseError::fail(format!("{e} with {case:?}"))),
             }
         }
     }

@@ -62,7 +62,7 @@ fn normalise(mut share: Vec<f64>, mass: f32) -> Vec<f32> {
     let positive: Vec<f64> = share.iter().copied().filter(|&s| s > 0.0).collect();
     let mean = if positive.is_empty() { 1.0 } else { positive.iter().sum::<f64>() / positive.len() as f64 };
     for s in &mut share {
-        if !(*s > 0.0) {
+        if s.is_nan() || *s <= 0.0 {
             *s = mean;
         }
     }

@@ -30,8 +30,13 @@
 //!   `cg_tolerance` (relative to the larger of ‖b‖ and the cloth's weight h² ‖M g‖).
 //! - **BDF2** iterates from the inertial prediction plus the last substep's acceleration along
 //!   gravity, with up to [`LINEAR_ITERATIONS`] CG iterations per Newton iteration (an inexact
-//!   Newton method), until the last iteration changed no structural spring's strain l / L0 by
-//!   more than `tolerance`, or `max_iterations` are spent. A resting cloth's first guess is
+//!   Newton method), until the error the iterate is estimated to carry is at most `tolerance`
+//!   in both of two measures, or `max_iterations` are spent: the strain of every structural
+//!   spring (l / L0), and every particle's position relative to how far the cloth moved in the
+//!   substep (at least its free fall, h_e² g), which may be [`MOTION_FACTOR`] times larger —
+//!   the second catches the slow, nearly rigid motions (a swing) that change no strain. Each is estimated from the last two iterations'
+//!   changes as for a linearly converging iteration ([`remaining_error`]); what the f32
+//!   positions cannot resolve is left out. A resting cloth's first guess is
 //!   exact (its equilibrium is a fixed point of every iteration), so a cloth at rest hangs at
 //!   the material's own stretch however few iterations a step takes. A substep that spends
 //!   `max_iterations` without reaching the tolerance makes the next steps take twice as many
@@ -58,6 +63,13 @@ pub const LINEAR_ITERATIONS: u32 = 2;
 /// Relative residual at which a Newton iteration's linear solve stops (an inexact Newton
 /// method's forcing term, Eisenstat & Walker 1996): the outer iterations correct the rest.
 const FORCING: f32 = 0.25;
+
+/// How much larger than the strain tolerance the position error may be, relative to the
+/// substep's motion: with the default tolerance, 3 % of how far the cloth moved. Measured on
+/// a hanging cloth's swing (N = 12): 10 keeps its period within 0.3 % of the converged
+/// explicit solution's, where the strain measure alone left it 5.7 % slow; 1 and 3 cost two
+/// and one and a half times as many iterations on the benchmark for no gain there.
+const MOTION_FACTOR: f32 = 10.0;
 
 /// Most times the scene's substeps the adaptive rule may take.
 pub const MAX_SUBSTEP_FACTOR: u32 = 64;
@@ -89,9 +101,12 @@ pub struct Implicit {
     /// The state at the start of the substep.
     xn: Soa,
     vn: Soa,
-    x_hat: Soa,
-    /// x̂ + h_e v̂: the inertial target.
-    inertial: Soa,
+    /// v̂ (fixed particles: their velocity).
+    v_hat: Soa,
+    /// x − (x̂ + h_e v̂), the iterate's offset from the inertial target, kept apart from x so
+    /// that velocities and inertia are computed from small numbers: (x − x̂) / h_e from f32
+    /// positions would be quantised to ulp(x) / h_e (a few mm/s at 10 m with h = 1 ms).
+    offset: Soa,
     x: Soa,
     v: Soa,
     force: Soa,
@@ -102,6 +117,9 @@ pub struct Implicit {
     /// Each structural spring's length at the last iterate.
     lengths: Vec<f32>,
     pcg: PcgWorkspace,
+    partials: Vec<f64>,
+    /// Rest length of the shortest structural spring.
+    shortest: f32,
 }
 
 /// What one substep did.
@@ -181,6 +199,11 @@ impl Implicit {
             self.hierarchy = Hierarchy::build(model, &operator);
             self.operator = Some(operator);
             self.built = Some((model.layout(), model.fixed.clone()));
+            let structural = model.springs.iter().filter(|s| s.kind == crate::SpringKind::Structural);
+            self.shortest = structural.map(|s| s.rest).fold(f32::INFINITY, f32::min);
+            if !(self.shortest.is_finite() && self.shortest > 0.0) {
+                self.shortest = 1.0;
+            }
             self.previous = None;
             self.lengths.clear();
         }
@@ -192,7 +215,7 @@ impl Implicit {
 
     fn substep(&mut self, model: &Model, control: &Control, params: &IntegrationParameters, h: f32) -> Outcome {
         let n = model.particle_count();
-        for v in [&mut self.x_hat, &mut self.inertial, &mut self.x, &mut self.v, &mut self.dx] {
+        for v in [&mut self.v_hat, &mut self.offset, &mut self.x, &mut self.v, &mut self.dx] {
             v.resize(n);
         }
         let he = self.predict(model, h);
@@ -210,15 +233,21 @@ impl Implicit {
             }
             Method::Bdf2 => {
                 self.strain_change(model);
-                let mut last_change = f32::INFINITY;
+                let (mut last_change, mut last_step) = (f32::INFINITY, f32::INFINITY);
+                let floor = he * he * model.environment.gravity.length();
                 loop {
                     self.velocities(model, he);
                     self.assemble(model, control, scale, he);
                     outcome.linear_iterations += self.solve(model, FORCING, 0.0, LINEAR_ITERATIONS).iterations;
                     outcome.iterations += 1;
-                    let change = self.strain_change(model);
-                    outcome.residual = remaining_error(change, last_change);
-                    last_change = change;
+                    let (step, motion, rounding) = self.correction(model);
+                    // What f32 positions cannot resolve does not count (a tolerance below it
+                    // could never be met).
+                    let change = (self.strain_change(model) - 2.0 * rounding / self.shortest).max(0.0);
+                    let step = (step - rounding).max(0.0);
+                    let moved = remaining_error(step, last_step) / motion.max(floor) / MOTION_FACTOR;
+                    outcome.residual = remaining_error(change, last_change).max(moved);
+                    (last_change, last_step) = (change, step);
                     if outcome.residual <= params.tolerance || outcome.iterations >= params.max_iterations.max(1) {
                         break;
                     }
@@ -233,10 +262,37 @@ impl Implicit {
         previous.2 = h;
         std::mem::swap(&mut self.xn, &mut self.x);
         std::mem::swap(&mut self.vn, &mut self.v);
-        let resting = super::resting_speed(model, h);
-        let (Soa { x, y, z }, Soa { x: vx, y: vy, z: vz }) = (&mut self.xn, &mut self.vn);
-        contact::resolve_run(&model.environment, &model.fixed, [x, y, z], [vx, vy, vz], resting);
+        self.collide(model, h, he);
         outcome
+    }
+
+    /// Contacts of the new state (friction scaled to the substep's time, see
+    /// [`contact::resolve_particle_scaled`]). A contact is an impulse that BDF2's two-step history knows
+    /// nothing of (extrapolating through it would bounce a particle off the ground with the
+    /// sum of its incoming and outgoing speeds), so a particle that a contact moves gets the
+    /// history of a particle that was moving as it now does: x_{n−1} = x_n − h v_n,
+    /// v_{n−1} = v_n.
+    fn collide(&mut self, model: &Model, h: f32, he: f32) {
+        let env = &model.environment;
+        if !(env.ground.enabled || env.sphere.enabled) {
+            return;
+        }
+        let resting = super::resting_speed(model, h);
+        let history = self.previous.as_mut().expect("the history is recorded before contacts");
+        for i in 0..model.particle_count() {
+            let (x, v) = (self.xn.get(i), self.vn.get(i));
+            if model.fixed[i] || (!env.sphere.enabled && x.y >= env.ground.height) {
+                continue;
+            }
+            let (mut after_x, mut after_v) = (x, v);
+            contact::resolve_particle_scaled(env, &mut after_x, &mut after_v, resting, h / he);
+            if (after_x, after_v) != (x, v) {
+                self.xn.set(i, after_x);
+                self.vn.set(i, after_v);
+                history.0.set(i, after_x - after_v * h);
+                history.1.set(i, after_v);
+            }
+        }
     }
 
     /// x̂, x̂ + h_e v̂ and the initial guess for a substep h; returns h_e.
@@ -256,10 +312,9 @@ impl Implicit {
             let (x, v) = (xn.get(i), vn.get(i));
             if model.fixed[i] {
                 // Fixed particles move on with the velocity that brings them to their targets.
-                let end = x + v * h;
-                self.x_hat.set(i, end);
-                self.inertial.set(i, end);
-                self.x.set(i, end);
+                self.v_hat.set(i, v);
+                self.offset.set(i, Vec3::ZERO);
+                self.x.set(i, x + v * h);
                 continue;
             }
             let (x_hat, v_hat, along) = match previous {
@@ -274,22 +329,22 @@ impl Implicit {
                 None if self.scheme == Method::BackwardEuler => (x, v, Vec3::ZERO),
                 None => (x, v, g),
             };
-            let target = x_hat + v_hat * he;
-            self.x_hat.set(i, x_hat);
-            self.inertial.set(i, target);
-            self.x.set(i, target + along * (he * he));
+            let offset = along * (he * he);
+            self.v_hat.set(i, v_hat);
+            self.offset.set(i, offset);
+            self.x.set(i, x_hat + v_hat * he + offset);
         }
         he
     }
 
-    /// v(x) = (x − x̂) / h_e for free particles; fixed ones keep their velocity.
+    /// v(x) = (x − x̂) / h_e = v̂ + offset / h_e for free particles; fixed ones keep v̂.
     fn velocities(&mut self, model: &Model, he: f32) {
-        for (v, (x, (x_hat, vn))) in [
-            (&mut self.v.x, (&self.x.x, (&self.x_hat.x, &self.vn.x))),
-            (&mut self.v.y, (&self.x.y, (&self.x_hat.y, &self.vn.y))),
-            (&mut self.v.z, (&self.x.z, (&self.x_hat.z, &self.vn.z))),
+        for (v, (offset, v_hat)) in [
+            (&mut self.v.x, (&self.offset.x, &self.v_hat.x)),
+            (&mut self.v.y, (&self.offset.y, &self.v_hat.y)),
+            (&mut self.v.z, (&self.offset.z, &self.v_hat.z)),
         ] {
-            parallel::for_each_mut(v, |i, v| *v = if model.fixed[i] { vn[i] } else { (x[i] - x_hat[i]) / he });
+            parallel::for_each_mut(v, |i, v| *v = if model.fixed[i] { v_hat[i] } else { v_hat[i] + offset[i] / he });
         }
     }
 
@@ -310,7 +365,7 @@ impl Implicit {
         }
         let env = &model.environment;
         self.rhs.resize(model.particle_count());
-        let (x, v, inertial, force, triangles) = (&self.x, &self.v, &self.inertial, &self.force, &self.drag);
+        let (x, v, offset, force, triangles) = (&self.x, &self.v, &self.offset, &self.force, &self.drag);
         for i in 0..model.particle_count() {
             if model.fixed[i] {
                 self.rhs.set(i, Vec3::ZERO);
@@ -324,7 +379,7 @@ impl Implicit {
             if let Some(g) = grab.filter(|g| g.particle as usize == i) {
                 f += grab_force(&g, x.get(i), v.get(i));
             }
-            self.rhs.set(i, f * (he * he) - (x.get(i) - inertial.get(i)) * m);
+            self.rhs.set(i, f * (he * he) - offset.get(i) * m);
         }
         if let Some(hierarchy) = &mut self.hierarchy {
             hierarchy.assemble(self.operator.as_ref().expect("refresh builds the operator"), scale);
@@ -353,10 +408,31 @@ impl Implicit {
                 pcg::solve(&mut apply, &mut jacobi, &self.rhs, &mut self.dx, tolerance, floor, iterations, &mut self.pcg)
             }
         };
-        for (x, dx) in [(&mut self.x.x, &self.dx.x), (&mut self.x.y, &self.dx.y), (&mut self.x.z, &self.dx.z)] {
+        for (x, (offset, dx)) in [
+            (&mut self.x.x, (&mut self.offset.x, &self.dx.x)),
+            (&mut self.x.y, (&mut self.offset.y, &self.dx.y)),
+            (&mut self.x.z, (&mut self.offset.z, &self.dx.z)),
+        ] {
             parallel::for_each_mut(x, |i, x| *x += dx[i]);
+            parallel::for_each_mut(offset, |i, o| *o += dx[i]);
         }
         result
+    }
+
+    /// The largest Newton correction of a free particle, how far the free particles have
+    /// moved in the substep (both the largest over the particles), and the rounding of the
+    /// positions (4 ulp of the largest coordinate), m.
+    fn correction(&mut self, model: &Model) -> (f32, f32, f32) {
+        let (dx, x, xn) = (&self.dx, &self.x, &self.xn);
+        let step = parallel::max(dx.x.len(), &mut self.partials, |i| if model.fixed[i] { 0.0 } else { dx.get(i).length_squared() as f64 });
+        let moved =
+            parallel::max(
+                x.x.len(),
+                &mut self.partials,
+                |i| if model.fixed[i] { 0.0 } else { (x.get(i) - xn.get(i)).length_squared() as f64 },
+            );
+        let largest = parallel::max(x.x.len(), &mut self.partials, |i| x.get(i).abs().max_element() as f64);
+        (step.sqrt() as f32, moved.sqrt() as f32, 4.0 * f32::EPSILON * largest as f32)
     }
 
     /// The largest change of a structural spring's strain since the last call.
@@ -381,10 +457,10 @@ impl Implicit {
     }
 }
 
-/// The strain error left after an iteration that changed the strain by `change`, the one
-/// before by `last`: for an iteration converging linearly with rate ρ = change / last, the
-/// rest of the geometric series, change · ρ / (1 − ρ) (Aitken's estimate), with ρ at most
-/// [`MAX_RATE`]; the change itself after the first iteration or while the changes grow.
+/// The error left after an iteration that changed its measure by `change`, the one before by
+/// `last`: for an iteration converging linearly with rate ρ = change / last, the rest of the
+/// geometric series, change · ρ / (1 − ρ) (Aitken's estimate), with ρ at most [`MAX_RATE`];
+/// at least the change itself (after the first iteration, or while the changes grow).
 fn remaining_error(change: f32, last: f32) -> f32 {
     let rate = change / last;
     if !(rate.is_finite() && rate < 1.0) {

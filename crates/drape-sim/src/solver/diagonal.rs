@@ -91,7 +91,7 @@ impl Diagonal {
         let free = &self.free;
         pieces(free.len(), |start, end| {
             // SAFETY: each piece holds its own particles.
-            let (d, inv) = unsafe { (d.range(start, end - start), inv.range(start, end - start)) };
+            let (mut d, inv) = unsafe { (d.range(start, end - start), inv.range(start, end - start)) };
             for (k, i) in (start..end).enumerate() {
                 if free[i] == 0.0 {
                     for (c, value) in [1.0, 1.0, 1.0, 0.0, 0.0, 0.0].into_iter().enumerate() {
@@ -101,8 +101,8 @@ impl Diagonal {
                     continue;
                 }
                 let m = inertia(i);
-                for c in 0..3 {
-                    d[c][k] += m;
+                for row in d.iter_mut().take(3) {
+                    row[k] += m;
                 }
                 let inverse = symmetric_inverse(std::array::from_fn(|c| d[c][k]));
                 for c in 0..6 {

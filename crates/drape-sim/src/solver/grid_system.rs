@@ -353,11 +353,12 @@ impl GridSystem {
                     #[inline(always)]
                     || {
                         let mut worst = 0.0f32;
-                        for i in a0..a0 + len {
+                        for (k, last) in lengths[a0..a0 + len].iter_mut().enumerate() {
+                            let i = a0 + k;
                             let d = [x.x[i + o] - x.x[i], x.y[i + o] - x.y[i], x.z[i + o] - x.z[i]];
                             let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-                            worst = worst.max(((l - lengths[i]) / family.rest[i]).abs());
-                            lengths[i] = l;
+                            worst = worst.max(((l - *last) / family.rest[i]).abs());
+                            *last = l;
                         }
                         worst
                     },

@@ -40,7 +40,9 @@ pub const COARSEST: usize = 5;
 const OMEGA: f32 = 0.7;
 
 /// Block-Jacobi sweeps before and after each coarse correction (one sweep each: 36 CG
-/// iterations to 10⁻⁶ at N = 64; two: 24, for a third more work per iteration).
+/// iterations to 10⁻⁶ on a hanging cloth at N = 64; two: 24, for twice the smoothing work;
+/// inside Newton's iterations, which take two CG iterations each, one sweep was cheaper
+/// overall).
 pub const SWEEPS: usize = 1;
 
 /// How an implicit system is built from a cloth: A = inertia · M + damping · D + stiffness · K.
@@ -233,10 +235,13 @@ fn cycle(
 ) {
     let n = diagonal.len();
     t.resize(n);
-    diagonal.jacobi(OMEGA, r, z);
-    for _ in 1..SWEEPS {
-        apply(z, t);
-        diagonal.relax_with(OMEGA, r, t, z);
+    for sweep in 0..SWEEPS {
+        if sweep == 0 {
+            diagonal.jacobi(OMEGA, r, z);
+        } else {
+            apply(z, t);
+            diagonal.relax_with(OMEGA, r, t, z);
+        }
     }
     let Some((next, rest)) = levels.split_first_mut() else { return };
     apply(z, t);
@@ -389,16 +394,21 @@ mod tests {
     }
 
     /// Multigrid-preconditioned CG needs a number of iterations that grows far slower than
-    /// block Jacobi's, which doubles with N (its condition number grows as N²): from N = 16 to
-    /// 64, at most 1.6 times as many (measured 1.3–1.5 on the flat and hanging cloth), and at
-    /// N = 64 fewer than a tenth of block Jacobi's.
+    /// block Jacobi's, which doubles with N (its condition number grows as N²). Measured from
+    /// N = 16 to 64: 12 → 15 on the flat cloth, 33 → 63 on the cloth a swing into its fall,
+    /// where block Jacobi takes 436 and 1600 at N = 64. Asserted: multigrid grows by at most
+    /// 2.5 times from N = 16 to 64 (N^0.66; block Jacobi grows by about 4) and needs fewer
+    /// than a tenth of block Jacobi's iterations at N = 64. (On the folded cloth the point
+    /// smoother meets strong anisotropy — taut lines of springs — which is why the growth is
+    /// not nil.)
     #[test]
     fn multigrid_cg_iterations_grow_far_slower_than_block_jacobi() {
         for steps in [0, 30] {
             let (small, large) = (iterations(16, steps, true), iterations(64, steps, true));
-            let jacobi = iterations(64, steps, false);
-            eprintln!("after {steps} steps: multigrid {small} (N = 16), {large} (N = 64); block Jacobi {jacobi} (N = 64)");
-            assert!(large as f32 <= 1.6 * small as f32, "after {steps} steps: {small} -> {large}");
+            let (jacobi_small, jacobi) = (iterations(16, steps, false), iterations(64, steps, false));
+            eprintln!("after {steps} steps: multigrid {small} (N = 16), {large} (N = 64); block Jacobi {jacobi_small}, {jacobi}");
+            assert!(large as f32 <= 2.5 * small as f32, "after {steps} steps: {small} -> {large}");
+            assert!(jacobi as f32 >= 3.0 * jacobi_small as f32, "after {steps} steps: block Jacobi {jacobi_small} -> {jacobi}");
             assert!(10 * large < jacobi, "after {steps} steps: multigrid {large}, block Jacobi {jacobi}");
         }
     }

@@ -40,6 +40,7 @@ fn axpy(alpha: f32, x: &Soa, y: &mut Soa) {
 /// definite; both zero on constrained rows) by `precondition`. `floor` sets the scale below
 /// which a residual no longer matters (for an implicit step, the cloth's weight), so that a
 /// nearly balanced system — tiny b — is not solved to a tolerance relative to noise.
+#[allow(clippy::too_many_arguments)]
 pub fn solve(
     apply: &mut dyn FnMut(&Soa, &mut Soa),
     precondition: &mut dyn FnMut(&Soa, &mut Soa),

@@ -90,7 +90,7 @@ impl SpringSystem {
         let ys = SharedSoa::new(y);
         let (blocks, free, incidence, springs) = (&self.blocks, &self.diagonal.free, model.spring_incidence(), &model.springs);
         pieces(model.particle_count(), |start, end| {
-            for i in start..end {
+            for (i, &free) in free.iter().enumerate().take(end).skip(start) {
                 let mut sum = glam::Vec3::ZERO;
                 for e in incidence.of(i) {
                     let s = springs[e.element as usize];
@@ -98,7 +98,7 @@ impl SpringSystem {
                     sum += glam::Vec3::from_array(blocks[e.element as usize].times(x.get(other).to_array()));
                 }
                 // SAFETY: each piece writes its own particles.
-                unsafe { ys.set(i, ys.get(i) - sum * free[i]) };
+                unsafe { ys.set(i, ys.get(i) - sum * free) };
             }
         });
     }

@@ -23,8 +23,13 @@ pub fn no_air_no_colliders(sim: &mut Simulation) {
     env.sphere.enabled = false;
 }
 
+/// A simulation whose substeps are exactly (explicit methods) or at least (the others) the
+/// `params.substeps` the test sets: the explicit methods' automatic substeps are off, so that
+/// tests of a scheme at a given step see that step.
 pub fn sim_of(blueprint: Blueprint, pins: PinSpec, kind: IntegratorKind) -> Simulation {
-    Simulation::new(blueprint, &pins, Vec3::ZERO, kind).expect("valid test scene")
+    let mut sim = Simulation::new(blueprint, &pins, Vec3::ZERO, kind).expect("valid test scene");
+    sim.params.auto_substeps = false;
+    sim
 }
 
 /// A single spring of rest length `rest` from a pinned particle 0 to a free particle 1.
