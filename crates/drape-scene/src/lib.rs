@@ -254,10 +254,11 @@ pub const DEFAULT_MASS: f32 = 0.2;
 /// The spacing of a model's cells, m: a grid's columns and rows, else the mean structural
 /// spring rest length both ways.
 pub fn cell_spacing(model: &drape_sim::Model) -> glam::Vec2 {
-    if let drape_sim::Topology::Grid { columns, rows } = model.topology {
-        if columns > 1 && rows > 1 {
-            return glam::Vec2::new(model.rest[0].distance(model.rest[1]), model.rest[0].distance(model.rest[columns]));
-        }
+    if let drape_sim::Topology::Grid { columns, rows } = model.topology
+        && columns > 1
+        && rows > 1
+    {
+        return glam::Vec2::new(model.rest[0].distance(model.rest[1]), model.rest[0].distance(model.rest[columns]));
     }
     let structural: Vec<f32> = model.springs.iter().filter(|s| s.kind == drape_sim::SpringKind::Structural).map(|s| s.rest).collect();
     glam::Vec2::splat(structural.iter().sum::<f32>() / structural.len().max(1) as f32)

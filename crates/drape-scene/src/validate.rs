@@ -124,10 +124,10 @@ pub(crate) fn validate(scene: &Scene, checker: &mut Checker) {
     if let Some(mass) = c.mass {
         checker.positive("cloth.mass", mass, limits::MASS);
     }
-    if let Some(name) = &c.fabric {
-        if drape_sim::Fabric::named(name).is_none() {
-            checker.fail("cloth.fabric", format!("unknown fabric `{name}`; expected one of {}", drape_sim::Fabric::names().join(", ")));
-        }
+    if let Some(name) = &c.fabric
+        && drape_sim::Fabric::named(name).is_none()
+    {
+        checker.fail("cloth.fabric", format!("unknown fabric `{name}`; expected one of {}", drape_sim::Fabric::names().join(", ")));
     }
     checker.point("cloth.velocity", c.velocity, limits::LENGTH);
     checker.point("gravity", scene.gravity, 1.0e3);

@@ -45,6 +45,9 @@ fn assert_same_equilibrium(what: &str, got: (f32, Vec3, f32), reference: (f32, V
     assert!((low - rlow).abs() < 0.005, "{what}: lowest point {low}, reference {rlow}");
 }
 
+/// Builds a test cloth.
+type Maker = Box<dyn Fn() -> Simulation>;
+
 /// Settled under air damping (3 /s: 5 s leave e⁻¹⁵ of the motion), a stiff cloth hung from
 /// its upper edge, a stiff cloth hung from two corners and a rope hung from its ends reach the
 /// equilibrium of the converged explicit solution with BDF2 at its default tolerance and
@@ -52,7 +55,7 @@ fn assert_same_equilibrium(what: &str, got: (f32, Vec3, f32), reference: (f32, V
 /// however few iterations a step takes.
 #[test]
 fn bdf2_settles_at_the_equilibrium_of_the_converged_explicit_solution() {
-    let cloths: [(&str, Box<dyn Fn() -> Simulation>); 3] = [
+    let cloths: [(&str, Maker); 3] = [
         (
             "upper edge",
             Box::new(|| {

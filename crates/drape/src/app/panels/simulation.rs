@@ -53,7 +53,7 @@ pub fn ui(ui: &mut Ui, session: &mut Session, stats: FrameStats) {
                 ui.checkbox(&mut params.auto_substeps, "Auto")
                     .on_hover_text("Take the substeps the stability bound asks for (at least the count)");
             }
-            let label = ui.label(if explicit && params.auto_substeps || !explicit { "Substeps (least)" } else { "Substeps" });
+            let label = ui.label(if params.auto_substeps || !explicit { "Substeps (least)" } else { "Substeps" });
             ui.add(egui::DragValue::new(&mut params.substeps).range(1..=10_000))
                 .labelled_by(label.id)
                 .on_hover_text("Substeps per step: 1 to 10000");
