@@ -33,7 +33,14 @@ fn every_preset_parses_builds_and_steps() {
 
 #[test]
 fn built_in_scene_has_the_documented_defaults() {
-    assert_eq!(SceneFile::built_in().scene, Scene::default());
+    // The file states the mass and springs a scene that leaves them out gets.
+    let mut stated = SceneFile::built_in().scene;
+    assert_eq!(stated.cloth.mass, Some(drape_scene::DEFAULT_MASS));
+    let model = SceneFile::built_in().simulation().unwrap().model;
+    assert_eq!(stated.materials(&model), Scene::default().materials(&model));
+    stated.cloth.mass = None;
+    stated.springs = Scene::default().springs;
+    assert_eq!(stated, Scene::default());
     let sim = SceneFile::built_in().simulation().unwrap();
     assert_eq!(sim.model.particle_count(), 1024);
     // structural 2·32·31 + shear 2·31² + bending 2·32·30
