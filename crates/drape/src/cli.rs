@@ -134,6 +134,11 @@ pub struct BenchArgs {
     /// Also write the results as JSON to this file.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+    /// Also run the converged reference at each size (symplectic Euler at a quarter of its
+    /// stability bound, without tethers) and report each method's stretch and swing reach
+    /// against it. Slow: about a minute at N = 64 and ten at N = 128 on two cores.
+    #[arg(long)]
+    pub reference: bool,
 }
 
 /// `drape app`.

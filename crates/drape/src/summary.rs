@@ -51,9 +51,10 @@ pub struct Summary {
     pub linear_iterations: u64,
     /// Worst relative CG residual of any step (backward Euler; 0 for the other methods).
     pub worst_cg_residual: f32,
-    /// BDF2's accuracy: the tolerance asked for (`solver.tolerance`), the worst strain error
-    /// any step was left with, and how many steps ended above the tolerance (at their
-    /// `max_iterations`); the other methods report `null`.
+    /// BDF2's accuracy: the tolerance asked for (`solver.tolerance`), the worst error any step
+    /// was estimated to be left with (the README's definition of the tolerance), and how many
+    /// steps ended above the tolerance (at their `max_iterations`); the other methods report
+    /// `null`.
     pub accuracy: Option<Accuracy>,
     /// Mean substeps per step over the run.
     pub mean_substeps: f64,
@@ -64,9 +65,9 @@ pub struct Summary {
 /// How close a BDF2 run came to its tolerance.
 #[derive(Debug, Serialize)]
 pub struct Accuracy {
-    /// `solver.tolerance`: the strain error a step may leave.
+    /// `solver.tolerance`: the error a step may leave.
     pub tolerance: f32,
-    /// The worst strain error any step was left with.
+    /// The worst error any step was estimated to be left with.
     pub worst_residual: f32,
     /// Steps that ended above the tolerance.
     pub unconverged_steps: u64,

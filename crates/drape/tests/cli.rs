@@ -335,6 +335,30 @@ fn bench_prints_a_table_and_writes_json() {
 }
 
 #[test]
+fn bench_compares_with_the_converged_reference() {
+    let dir = tempfile::tempdir().unwrap();
+    let json_path = dir.path().join("bench.json");
+    let args = ["bench", "--sizes", "8", "--integrators", "symplectic-euler,bdf2,xpbd", "--duration", "0.5", "--reference", "-q", "--json"];
+    let result = drape(&[&args[..], &[json_path.to_str().unwrap()]].concat());
+    assert!(result.status.success(), "{}", text(&result.stderr));
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json_path).unwrap()).unwrap();
+    let rows = json["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4, "three methods and the reference");
+    let reference = rows.iter().find(|r| r["integrator"].as_str().unwrap().starts_with("reference")).unwrap();
+    assert!(reference["versus_reference"].is_null());
+    let row = |name: &str| rows.iter().find(|r| r["integrator"] == name).unwrap();
+    // Symplectic Euler at its own bound converges on the reference as h → 0: its reach
+    // differs by O(h) (the fidelity tests bound it), far less than a centimetre.
+    let symplectic = &row("symplectic-euler")["versus_reference"];
+    assert!(symplectic["reach_error"].as_f64().unwrap().abs() < 0.01, "{symplectic}");
+    let ratio = symplectic["final_ratio"].as_f64().unwrap();
+    assert!(ratio > 0.0 && ratio.is_finite(), "{symplectic}");
+    // BDF2 reports the error it estimates; XPBD has no such measure.
+    assert!(row("bdf2")["residual"].as_f64().unwrap() >= 0.0);
+    assert!(row("xpbd")["residual"].is_null());
+}
+
+#[test]
 fn writing_the_summary_to_dev_null_leaves_dev_null_a_device() {
     let result = drape(&["run", "--duration", "0.02", "--resolution", "4", "--summary", "/dev/null"]);
     assert!(result.status.success(), "{}", text(&result.stderr));

@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use anyhow::{Result, bail};
 use drape_scene::SceneFile;
-use drape_sim::integrators::explicit_step_bound;
+use drape_sim::integrators::{explicit_step_bound, symplectic_step_bound};
 use drape_sim::{IntegratorKind, Simulation};
 use serde::Serialize;
 
@@ -46,11 +46,43 @@ pub struct Row {
     pub peak_stretch: f32,
     /// Lowest z of the centre of mass (an undamped swing reaches −0.99).
     pub swing_reach: f32,
+    /// The worst error a step was left with: BDF2's estimated error (`solver.tolerance`'s
+    /// measure), backward Euler's relative CG residual; `null` for the methods that have none.
+    pub residual: Option<f32>,
+    /// Against the converged reference (with `--reference`; `null` for the reference itself).
+    pub versus_reference: Option<Versus>,
     /// Finished without instability.
     pub stable: bool,
     /// Stopped at --max-seconds before the end.
     pub partial: bool,
 }
+
+/// A run against the converged reference of the same size.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Versus {
+    /// Final structural stretch over the reference's.
+    pub final_ratio: f32,
+    /// Peak structural stretch over the reference's.
+    pub peak_ratio: f32,
+    /// Swing reach minus the reference's, m.
+    pub reach_error: f32,
+}
+
+impl Versus {
+    fn of(row: &Row, reference: &Row) -> Self {
+        Versus {
+            final_ratio: row.final_stretch / reference.final_stretch,
+            peak_ratio: row.peak_stretch / reference.peak_stretch,
+            reach_error: row.swing_reach - reference.swing_reach,
+        }
+    }
+}
+
+/// The reference's substeps per step: this many times what symplectic Euler's stability bound
+/// asks for. On the benchmark at N = 32 doubling it again moves the swing reach by 2e-4 m;
+/// the stretch of this undamped, ringing cloth moves by up to 20 % (its waves never settle),
+/// so compare stretch ratios to that spread.
+pub const REFERENCE_REFINEMENT: u32 = 4;
 
 /// The whole report.
 #[derive(Debug, Serialize)]
@@ -92,16 +124,25 @@ pub fn bench(args: &BenchArgs, verbosity: Verbosity) -> Result<Report> {
         println!("{}", header());
     }
     for &n in &args.sizes {
+        let reference = if args.reference { Some(run_reference(n, args, verbosity)?) } else { None };
+        if let Some(r) = &reference
+            && verbosity != Verbosity::Quiet
+        {
+            println!("{}", format_row(r));
+        }
         for &kind in &kinds {
             if crate::commands::driver::interrupted() {
                 break;
             }
-            let row = run_one(n, kind, args, verbosity)?;
+            let (sim, dt) = setup(n, kind, args.substeps)?;
+            let mut row = run_one(n, sim, dt, kind.to_string(), args, verbosity)?;
+            row.versus_reference = reference.as_ref().filter(|r| !r.partial && r.stable).map(|r| Versus::of(&row, r));
             if verbosity != Verbosity::Quiet {
                 println!("{}", format_row(&row));
             }
             rows.push(row);
         }
+        rows.extend(reference);
     }
     let report = Report { cpu, threads, vectors, duration: args.duration, rows };
     if let Some(path) = &args.json {
@@ -141,18 +182,35 @@ pub fn setup(n: u64, kind: IntegratorKind, substeps: Option<u32>) -> Result<(Sim
     Ok((sim, dt))
 }
 
-fn run_one(n: u64, kind: IntegratorKind, args: &BenchArgs, verbosity: Verbosity) -> Result<Row> {
-    let (mut sim, dt) = setup(n, kind, args.substeps)?;
+/// The converged reference at N × N: symplectic Euler at [`REFERENCE_REFINEMENT`] times the
+/// substeps its stability bound asks for (the material alone: no tethers).
+fn run_reference(n: u64, args: &BenchArgs, verbosity: Verbosity) -> Result<Row> {
+    let (mut sim, dt) = setup(n, IntegratorKind::SymplecticEuler, Some(1))?;
+    let bound = symplectic_step_bound(&sim.model, &sim.control);
+    sim.params.substeps = ((dt as f32 / bound).ceil() as u32 * REFERENCE_REFINEMENT).clamp(1, 1_000_000);
+    sim.params.max_substeps = sim.params.substeps;
+    sim.params.auto_substeps = false;
+    run_one(n, sim, dt, format!("reference ({REFERENCE_REFINEMENT}x bound)"), args, verbosity)
+}
+
+fn run_one(n: u64, mut sim: Simulation, dt: f64, name: String, args: &BenchArgs, verbosity: Verbosity) -> Result<Row> {
     let steps = (args.duration / dt).round() as u64;
-    let mut progress = Progress::new(steps, &format!("steps of {kind} at N = {n}"), verbosity);
+    let mut progress = Progress::new(steps, &format!("steps of {name} at N = {n}"), verbosity);
     let (mut peak, mut reach) = (0.0f32, f32::INFINITY);
     let (mut wall, mut substeps_done) = (0.0f64, 0u64);
+    let mut residual = None::<f32>;
     let mut stable = true;
     let started = Instant::now();
+    let kind = sim.integrator();
     for _ in 0..steps {
         let t0 = Instant::now();
         match sim.step(dt as f32) {
-            Ok(stats) => substeps_done += stats.substeps as u64,
+            Ok(stats) => {
+                substeps_done += stats.substeps as u64;
+                if matches!(kind, IntegratorKind::Bdf2 | IntegratorKind::BackwardEuler) {
+                    residual = Some(residual.unwrap_or(0.0).max(stats.residual));
+                }
+            }
             Err(_) => {
                 stable = false;
                 break;
@@ -172,7 +230,7 @@ fn run_one(n: u64, kind: IntegratorKind, args: &BenchArgs, verbosity: Verbosity)
     let particles = sim.model.particle_count();
     Ok(Row {
         n,
-        integrator: kind.to_string(),
+        integrator: name,
         particles,
         springs: sim.model.springs.len(),
         dt,
@@ -183,6 +241,8 @@ fn run_one(n: u64, kind: IntegratorKind, args: &BenchArgs, verbosity: Verbosity)
         final_stretch: sim.diagnostics().max_stretch,
         peak_stretch: peak,
         swing_reach: reach,
+        residual,
+        versus_reference: None,
         stable,
         partial: stable && sim_seconds < args.duration - 1e-6,
     })
@@ -190,8 +250,22 @@ fn run_one(n: u64, kind: IntegratorKind, args: &BenchArgs, verbosity: Verbosity)
 
 fn header() -> String {
     format!(
-        "{:>5} {:>8} {:>8} {:<17} {:>8} {:>11} {:>12} {:>8} {:>8} {:>7} {:>7}",
-        "N", "particles", "springs", "integrator", "substeps", "wall/sim s", "Mpart-sub/s", "final %", "peak %", "reach", "stable"
+        "{:>5} {:>8} {:>8} {:<21} {:>8} {:>11} {:>12} {:>8} {:>8} {:>7} {:>8} {:>7} {:>7} {:>8} {:>7}",
+        "N",
+        "particles",
+        "springs",
+        "integrator",
+        "substeps",
+        "wall/sim s",
+        "Mpart-sub/s",
+        "final %",
+        "peak %",
+        "reach",
+        "residual",
+        "final x",
+        "peak x",
+        "reach d",
+        "stable"
     )
 }
 
@@ -201,8 +275,13 @@ fn format_row(r: &Row) -> String {
         (true, true) => format!("({:.2}s)", r.sim_seconds),
         (true, false) => "yes".to_string(),
     };
+    let residual = r.residual.map_or("-".to_string(), |e| format!("{e:.1e}"));
+    let (final_ratio, peak_ratio, reach_error) = match r.versus_reference {
+        Some(v) => (format!("{:.2}", v.final_ratio), format!("{:.2}", v.peak_ratio), format!("{:+.4}", v.reach_error)),
+        None => ("-".into(), "-".into(), "-".into()),
+    };
     format!(
-        "{:>5} {:>8} {:>8} {:<17} {:>8} {:>11.4} {:>12.1} {:>8.2} {:>8.2} {:>7.3} {:>7}",
+        "{:>5} {:>8} {:>8} {:<21} {:>8} {:>11.4} {:>12.1} {:>8.2} {:>8.2} {:>7.3} {:>8} {:>7} {:>7} {:>8} {:>7}",
         r.n,
         r.particles,
         r.springs,
@@ -213,6 +292,10 @@ fn format_row(r: &Row) -> String {
         100.0 * r.final_stretch,
         100.0 * r.peak_stretch,
         r.swing_reach,
+        residual,
+        final_ratio,
+        peak_ratio,
+        reach_error,
         stable
     )
 }

@@ -176,15 +176,30 @@ pub fn drive(
         progress.set(outcome.frames);
     }
     progress.finish();
+    warn_of_inaccuracy(sim, &outcome, outcome.frames * timeline.steps_per_frame as u64, verbosity);
+    Ok(outcome)
+}
+
+/// Tells the user when the implicit solve fell short of what the scene asked for.
+fn warn_of_inaccuracy(sim: &Simulation, outcome: &Outcome, steps: u64, verbosity: Verbosity) {
+    if verbosity == Verbosity::Quiet {
+        return;
+    }
+    if sim.integrator() == drape_sim::IntegratorKind::Bdf2 && outcome.unconverged_steps > 0 {
+        eprintln!(
+            "warning: {} of {} steps ended above solver.tolerance = {:.1e} (worst estimated error {:.1e}) at the \
+             most substeps BDF2 may take; raise solver.max_iterations or the scene's substeps",
+            outcome.unconverged_steps, steps, sim.params.tolerance, outcome.worst_residual
+        );
+    }
     let tolerance = sim.params.cg_tolerance;
-    if verbosity != Verbosity::Quiet && outcome.worst_residual > 10.0 * tolerance {
+    if sim.integrator() == drape_sim::IntegratorKind::BackwardEuler && outcome.worst_residual > 10.0 * tolerance {
         eprintln!(
             "warning: conjugate gradients stopped at their limit of {} iterations with a residual of {:.1e} (tolerance {tolerance:.0e}); \
              the implicit solve is inaccurate: raise solver.cg_max_iterations or shorten the step",
             sim.params.cg_max_iterations, outcome.worst_residual
         );
     }
-    Ok(outcome)
 }
 
 #[cfg(test)]
