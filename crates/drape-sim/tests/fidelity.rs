@@ -1,4 +1,4 @@
-//! The fast method against the material: BDF2 at its default settings gives the cloth that
+//! The faithful method against the material: BDF2 at its default settings gives the cloth that
 //! the converged explicit solution gives — the same equilibrium, the same swing — and a fabric
 //! hangs the same at any resolution.
 //!

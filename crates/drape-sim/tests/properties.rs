@@ -83,14 +83,19 @@ fn check_invariants(sim: &Simulation, pinned: &[(u32, Vec3)]) -> Result<(), Test
     Ok(())
 }
 
-proptest! {
-    // A fixed seed keeps CI reproducible; set PROPTEST_RNG_SEED to explore other cases.
-    #![proptest_config(ProptestConfig {
-        cases: 128,
+/// `cases` cases from a fixed seed, which keeps CI reproducible; set PROPTEST_RNG_SEED to
+/// explore other cases.
+fn config(cases: u32, seed: u64) -> ProptestConfig {
+    ProptestConfig {
+        cases,
         failure_persistence: None,
-        rng_seed: std::env::var("PROPTEST_RNG_SEED").ok().and_then(|s| s.parse().ok()).map_or(RngSeed::Fixed(20261213), RngSeed::Fixed),
+        rng_seed: std::env::var("PROPTEST_RNG_SEED").ok().and_then(|s| s.parse().ok()).map_or(RngSeed::Fixed(seed), RngSeed::Fixed),
         ..ProptestConfig::default()
-    })]
+    }
+}
+
+proptest! {
+    #![proptest_config(config(128, 20261213))]
 
     /// Backward Euler, BDF2 and XPBD never produce NaN/inf nor leave a particle inside a
     /// collider, and pins hold, over stiffness from 10 to 10⁵ N/m and steps up to 1/30 s. (A
@@ -141,12 +146,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig {
-        cases: 24,
-        failure_persistence: None,
-        rng_seed: std::env::var("PROPTEST_RNG_SEED").ok().and_then(|s| s.parse().ok()).map_or(RngSeed::Fixed(20261215), RngSeed::Fixed),
-        ..ProptestConfig::default()
-    })]
+    #![proptest_config(config(24, 20261215))]
 
     /// Symplectic Euler with its automatic substeps (the rigorous bound of
     /// [`drape_sim::integrators::symplectic_step_bound`]) never blows up: 30 steps of every

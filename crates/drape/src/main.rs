@@ -56,9 +56,11 @@ fn main() -> ExitCode {
 /// How close a BDF2 run came to its tolerance, for the closing line.
 fn accuracy_note(summary: &summary::Summary) -> String {
     match &summary.accuracy {
-        Some(a) if a.unconverged_steps == 0 => format!("; strain error at most {:.2e} (tolerance {:.2e})", a.worst_residual, a.tolerance),
+        Some(a) if a.unconverged_steps == 0 => {
+            format!("; estimated error at most {:.2e} (tolerance {:.2e})", a.worst_residual, a.tolerance)
+        }
         Some(a) => format!(
-            "; strain error up to {:.2e}, above the tolerance {:.2e} in {} of {} steps (raise solver.max_iterations or substeps)",
+            "; estimated error up to {:.2e}, above the tolerance {:.2e} in {} of {} steps (raise solver.max_iterations or substeps)",
             a.worst_residual, a.tolerance, a.unconverged_steps, summary.steps
         ),
         None => String::new(),

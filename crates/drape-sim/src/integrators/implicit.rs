@@ -1,5 +1,5 @@
 //! The implicit integrators: backward Euler (one linearised step, Baraff & Witkin 1998) and
-//! BDF2 with Newton iterations (the fast method that gives the material's own cloth), on one
+//! BDF2 with Newton iterations to a tolerance (the method that gives the material's own cloth), on one
 //! loop and one multigrid-preconditioned solver.
 //!
 //! **Time discretisation.** The second-order backward differentiation formula with variable
@@ -25,9 +25,13 @@
 //! elsewhere. Gravity, air drag and wind are evaluated at each iterate; spring damping, air
 //! damping and the grab spring enter the Jacobian.
 //!
-//! - **Backward Euler** takes one Newton iteration from x_n + h v_n per substep — Baraff &
-//!   Witkin's linearised step, with f evaluated at the predicted positions — and solves it to
-//!   `cg_tolerance` (relative to the larger of ‖b‖ and the cloth's weight h² ‖M g‖).
+//! - **Backward Euler** takes one Newton iteration from x_n per substep — Baraff & Witkin's
+//!   linearised step, (M + h D + h² K) Δx = h M v_n + h² f(x_n, 0), the damping at v = 0
+//!   corrected exactly by h D since it is linear in v — and solves it to `cg_tolerance`
+//!   (relative to the larger of ‖b‖ and the cloth's weight h² ‖M g‖). Starting from the
+//!   inertial prediction x_n + h v_n instead damps a swing less (reach −0.91 against −0.72 on
+//!   the benchmark at N = 32) but tears the benchmark at N = 128 in its third step: a
+//!   prediction that stretches the cloth near the pins linearises it where it is stiffest.
 //! - **BDF2** iterates from the inertial prediction plus the last substep's acceleration along
 //!   gravity, with up to [`LINEAR_ITERATIONS`] CG iterations per Newton iteration (an inexact
 //!   Newton method), until the error the iterate is estimated to carry is at most `tolerance`
@@ -329,7 +333,9 @@ impl Implicit {
                 None if self.scheme == Method::BackwardEuler => (x, v, Vec3::ZERO),
                 None => (x, v, g),
             };
-            let offset = along * (he * he);
+            // Backward Euler starts from x_n itself (offset −h v_n): one Newton iteration from
+            // there is Baraff & Witkin's step, with the stiffness of the state it starts from.
+            let offset = if self.scheme == Method::BackwardEuler { -v * he } else { along * (he * he) };
             self.v_hat.set(i, v_hat);
             self.offset.set(i, offset);
             self.x.set(i, x_hat + v_hat * he + offset);
@@ -360,7 +366,10 @@ impl Implicit {
         let drag = forces::drag_on(model);
         if drag {
             self.drag.resize(model.triangles.len(), Vec3::ZERO);
-            let (x, v, wind) = (&self.x, &self.v, control.wind_velocity);
+            // Drag is not in the Jacobian: backward Euler's one iteration takes it at v_n (an
+            // explicit force, as in Baraff & Witkin), BDF2 at each iterate.
+            let v = if self.scheme == Method::BackwardEuler { &self.v_hat } else { &self.v };
+            let (x, wind) = (&self.x, control.wind_velocity);
             parallel::for_each_mut(&mut self.drag, |t, d| *d = forces::drag_share(model, t, wind, |i| x.get(i), |i| v.get(i)));
         }
         let env = &model.environment;

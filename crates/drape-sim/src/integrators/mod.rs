@@ -2,12 +2,12 @@
 //!
 //! | name | method | stability |
 //! |---|---|---|
-//! | `forward-euler` | explicit Euler, fixed substeps | needs h below the stiffness/damping bound |
-//! | `adaptive-euler` | explicit Euler, substeps from that bound | stable where the bound holds |
-//! | `symplectic-euler` | semi-implicit Euler, fixed substeps | h < 2 / ω_max; energy bounded |
-//! | `backward-euler` | linearised implicit Euler (Baraff & Witkin 1998), PCG | unconditionally |
-//! | `xpbd` | extended position-based dynamics, small steps (Macklin et al. 2016, 2019) | unconditionally |
-//! | `bdf2` | BDF2, Newton iterations with multigrid-preconditioned CG (the fast method) | unconditionally |
+//! | `forward-euler` | explicit Euler, substeps from the stability bound unless fixed | damped modes below the bound; undamped ones grow at any h |
+//! | `adaptive-euler` | explicit Euler, substeps from that bound at every step | as forward Euler |
+//! | `symplectic-euler` | semi-implicit Euler, substeps from its own bound unless fixed | h < the bound; energy bounded |
+//! | `backward-euler` | linearised implicit Euler (Baraff & Witkin 1998), multigrid-preconditioned CG | unconditionally |
+//! | `xpbd` | extended position-based dynamics, small steps (Macklin et al. 2016, 2019): the fast method | unconditionally |
+//! | `bdf2` | BDF2, Newton iterations to a tolerance with multigrid-preconditioned CG: the faithful method | unconditionally |
 //!
 //! Every integrator advances free particles under forces, moves fixed particles
 //! kinematically with the velocity set on them by [`crate::Simulation`] (so they reach
@@ -49,15 +49,17 @@ pub struct IntegrationParameters {
     /// Most substeps adaptive Euler may take in one step.
     pub max_substeps: u32,
     /// Forward and symplectic Euler take the substeps their stability bound asks for (at
-    /// least `substeps`); off, they take exactly `substeps`.
+    /// least `substeps`); off, they take exactly `substeps`. (Adaptive Euler always follows
+    /// the bound; BDF2 always adapts its substeps to its tolerance, at least `substeps`.)
     pub auto_substeps: bool,
     /// XPBD: long-range attachments to the pins (see [`crate::tethers`]). Off by default:
     /// they forbid any stretch away from the pins, right for nearly inextensible cloth (a few
     /// percent of stretch) and wrong for an elastic one.
     pub tethers: bool,
-    /// BDF2: relative force residual at which a step's Newton iterations stop — the force
-    /// left unbalanced, ‖h² f − M (x − x̂ − h v̂)‖, over the larger of its value at the start
-    /// of the step and the cloth's weight h² ‖M g‖.
+    /// BDF2: the error a substep's Newton iterations may leave, estimated from their last two
+    /// corrections (Aitken) in two measures: the largest structural strain still to change,
+    /// and the largest particle correction still to come over the substep's motion (at least
+    /// h² |g|), which may be 10 times larger. See the `implicit` module and the README.
     pub tolerance: f32,
     /// BDF2: most Newton iterations per substep; past it the next steps take more substeps.
     pub max_iterations: u32,
@@ -89,10 +91,10 @@ pub struct StepStats {
     pub substeps: u32,
     /// Solver iterations summed over substeps (CG iterations or constraint sweeps).
     pub iterations: u32,
-    /// Worst relative residual of the step: backward Euler's CG residual, BDF2's force
-    /// residual ([`IntegrationParameters::tolerance`]); 0 for methods without a solve.
+    /// Worst residual of the step: backward Euler's relative CG residual, BDF2's estimated
+    /// error ([`IntegrationParameters::tolerance`]); 0 for methods without a solve.
     pub residual: f32,
-    /// Linear-solver iterations summed over substeps (BDF2's conjugate gradients).
+    /// Conjugate-gradient iterations summed over substeps (backward Euler and BDF2).
     pub linear_iterations: u32,
 }
 
@@ -119,8 +121,8 @@ pub enum IntegratorKind {
     BackwardEuler,
     /// Small-step XPBD.
     Xpbd,
-    /// BDF2 with Newton iterations and a multigrid-preconditioned linear solve: the fast
-    /// method that keeps the material's stiffness.
+    /// BDF2 with Newton iterations to a tolerance and a multigrid-preconditioned linear solve:
+    /// the method that gives the material's own cloth (not real time at large N).
     Bdf2,
 }
 

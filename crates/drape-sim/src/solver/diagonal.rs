@@ -129,61 +129,47 @@ impl Diagonal {
     /// y = D x on free rows, 0 on constrained ones.
     pub fn times(&self, x: &Soa, y: &mut Soa) {
         y.resize(self.len());
-        let ys = SharedSoa::new(y);
         let (blocks, free) = (&self.blocks, &self.free);
-        pieces(self.len(), |start, end| {
-            // SAFETY: each piece writes its own particles.
-            let [yx, yy, yz] = unsafe { ys.range(start, end - start) };
-            crate::simd::wide(
-                #[inline(always)]
-                || {
-                    for (k, i) in (start..end).enumerate() {
-                        let q = symmetric_times(std::array::from_fn(|c| blocks[c][i]), [x.x[i], x.y[i], x.z[i]]);
-                        (yx[k], yy[k], yz[k]) = (q[0] * free[i], q[1] * free[i], q[2] * free[i]);
-                    }
-                },
-            )
+        update(self.len(), y, |i, _| {
+            let q = symmetric_times(std::array::from_fn(|c| blocks[c][i]), [x.x[i], x.y[i], x.z[i]]);
+            q.map(|q| q * free[i])
         });
     }
 
     /// z = ω D⁻¹ r (zero on constrained rows).
     pub fn jacobi(&self, omega: f32, r: &Soa, z: &mut Soa) {
         z.resize(self.len());
-        self.relax(omega, r, None, z);
+        let inverse = &self.inverse;
+        update(self.len(), z, |i, _| symmetric_times(std::array::from_fn(|c| inverse[c][i]), [r.x[i], r.y[i], r.z[i]]).map(|q| omega * q));
     }
 
     /// z += ω D⁻¹ (r − t), with t = A z computed by the caller: one damped block-Jacobi sweep.
     pub fn relax_with(&self, omega: f32, r: &Soa, t: &Soa, z: &mut Soa) {
-        self.relax(omega, r, Some(t), z);
-    }
-
-    fn relax(&self, omega: f32, r: &Soa, t: Option<&Soa>, z: &mut Soa) {
-        let zs = SharedSoa::new(z);
         let inverse = &self.inverse;
-        pieces(self.len(), |start, end| {
-            // SAFETY: each piece writes its own particles.
-            let [zx, zy, zz] = unsafe { zs.range(start, end - start) };
-            crate::simd::wide(
-                #[inline(always)]
-                || {
-                    for (k, i) in (start..end).enumerate() {
-                        let residual = match t {
-                            Some(t) => [r.x[i] - t.x[i], r.y[i] - t.y[i], r.z[i] - t.z[i]],
-                            None => [r.x[i], r.y[i], r.z[i]],
-                        };
-                        let q = symmetric_times(std::array::from_fn(|c| inverse[c][i]), residual);
-                        if t.is_some() {
-                            zx[k] += omega * q[0];
-                            zy[k] += omega * q[1];
-                            zz[k] += omega * q[2];
-                        } else {
-                            (zx[k], zy[k], zz[k]) = (omega * q[0], omega * q[1], omega * q[2]);
-                        }
-                    }
-                },
-            )
+        update(self.len(), z, |i, zi| {
+            let residual = [r.x[i] - t.x[i], r.y[i] - t.y[i], r.z[i] - t.z[i]];
+            let q = symmetric_times(std::array::from_fn(|c| inverse[c][i]), residual);
+            std::array::from_fn(|c| zi[c] + omega * q[c])
         });
     }
+}
+
+/// out_i = f(i, out_i) for every particle, in vectorised pieces.
+#[inline(always)]
+fn update(n: usize, out: &mut Soa, f: impl Fn(usize, [f32; 3]) -> [f32; 3] + Sync + Send) {
+    let shared = SharedSoa::new(out);
+    pieces(n, |start, end| {
+        // SAFETY: each piece writes its own particles.
+        let [ox, oy, oz] = unsafe { shared.range(start, end - start) };
+        crate::simd::wide(
+            #[inline(always)]
+            || {
+                for (k, i) in (start..end).enumerate() {
+                    [ox[k], oy[k], oz[k]] = f(i, [ox[k], oy[k], oz[k]]);
+                }
+            },
+        )
+    });
 }
 
 /// A symmetric 3 × 3 matrix (xx, yy, zz, xy, xz, yz) times u.

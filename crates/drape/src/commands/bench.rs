@@ -1,17 +1,17 @@
 //! `drape bench`: throughput of every integrator on the standard benchmark scene.
 //!
-//! Each integrator runs at its fastest setting that is stable on this scene: backward Euler
-//! at the 60 Hz frame step, with CG allowed 25 N iterations so that it converges; XPBD at
-//! 60 Hz with tethers to the pins and substeps growing with the resolution (its Gauss-Seidel
-//! sweeps need more of them to keep a large cloth from stretching at its pins), raised on
-//! fast frames by its CFL rule; forward and symplectic Euler with as many substeps as the
-//! forward-Euler stability bound asks for; adaptive Euler choosing its own.
+//! Each integrator runs at the 60 Hz frame step at its default setting, except XPBD: backward
+//! Euler with one substep and CG allowed 25 N iterations; BDF2 at its tolerance, choosing its
+//! substeps; the explicit methods with the substeps their stability bound asks for; XPBD with
+//! tethers to the pins and substeps growing with the resolution (its Gauss-Seidel sweeps need
+//! more of them to keep a large cloth from stretching at its pins), raised on fast frames by
+//! its CFL rule.
 
 use std::time::Instant;
 
 use anyhow::{Result, bail};
 use drape_scene::SceneFile;
-use drape_sim::integrators::{explicit_step_bound, symplectic_step_bound};
+use drape_sim::integrators::symplectic_step_bound;
 use drape_sim::{IntegratorKind, Simulation};
 use serde::Serialize;
 
@@ -160,18 +160,16 @@ pub fn setup(n: u64, kind: IntegratorKind, substeps: Option<u32>) -> Result<(Sim
     let mut sim = file.simulation().map_err(|e| anyhow::anyhow!("{e}"))?;
     let dt = 1.0 / 60.0;
     sim.params.substeps = substeps.unwrap_or_else(|| match kind {
-        IntegratorKind::BackwardEuler | IntegratorKind::AdaptiveEuler | IntegratorKind::Bdf2 => 1,
         // With tethers, the sweep along columns in row order and the CFL rule, 3 N / 32
         // substeps keep the final stretch near 5 % and the peak under 11 % over 2.5 s (mean of
         // the final stretch at 1.5–2.5 s, N = 64, 128, 256: 4.1, 4.4, 5.4 %; peaks 8.5, 10.5,
         // 10.9 %); 20 substeps at N = 256 (5 N / 64) let its peak reach 19 %.
         IntegratorKind::Xpbd => (3 * n as u32).div_ceil(32).max(4),
-        IntegratorKind::ForwardEuler | IntegratorKind::SymplecticEuler => {
-            let bound = explicit_step_bound(&sim.model, &sim.control);
-            // The same 0.8 of the Gershgorin bound that adaptive Euler uses (0.9 is unstable at N = 64).
-            ((dt as f32 / (0.8 * bound)).ceil() as u32).clamp(1, 100_000)
-        }
+        // The explicit methods take what their stability bound asks for, BDF2 what its
+        // tolerance does, backward Euler one.
+        _ => 1,
     });
+    sim.params.auto_substeps = substeps.is_none();
     sim.params.max_substeps = 100_000;
     if kind == IntegratorKind::BackwardEuler {
         // CG needs more iterations as N grows (the system's condition number grows like N²):

@@ -30,6 +30,20 @@ pub fn check(scenes: &[PathBuf], verbosity: Verbosity) -> usize {
                         s.dt,
                         s.substeps
                     );
+                    let k = &m.materials;
+                    let fabric = file.scene.cloth.fabric.as_deref().map_or(String::new(), |f| format!("fabric {f}: "));
+                    println!(
+                        "  {fabric}{:.4} kg; springs ks structural {:.4e}, shear {:.4e}, bending {:.4e} N/m{}",
+                        m.mass.iter().sum::<f32>(),
+                        k.structural.stiffness,
+                        k.shear.stiffness,
+                        k.bending.stiffness,
+                        if s.integrator == drape_sim::IntegratorKind::Bdf2 {
+                            format!("; tolerance {}, at most {} iterations", s.tolerance, s.max_iterations)
+                        } else {
+                            String::new()
+                        }
+                    );
                 }
             }
             Err(errors) => {

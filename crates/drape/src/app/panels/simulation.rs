@@ -75,7 +75,9 @@ pub fn ui(ui: &mut Ui, session: &mut Session, stats: FrameStats) {
             let label = ui.label("Tolerance");
             ui.add(egui::DragValue::new(&mut params.tolerance).speed(0.0001).range(1e-5..=0.1).max_decimals(5))
                 .labelled_by(label.id)
-                .on_hover_text("Largest strain error a step may leave (0.00001 to 0.1)");
+                .on_hover_text(
+                    "Error a step may leave: strain, and position relative to the step's motion ×10 (0.00001 to 0.1; see the README)",
+                );
             let label = ui.label("Max iterations");
             ui.add(egui::DragValue::new(&mut params.max_iterations).range(1..=100))
                 .labelled_by(label.id)
@@ -87,7 +89,7 @@ pub fn ui(ui: &mut Ui, session: &mut Session, stats: FrameStats) {
         IntegratorKind::Bdf2 => {
             let met = last.residual <= session.sim.params.tolerance;
             let text = format!(
-                "Last step: {} substeps, {} Newton / {} CG iterations, strain error {:.1e}{}",
+                "Last step: {} substeps, {} Newton / {} CG iterations, estimated error {:.1e}{}",
                 last.substeps,
                 last.iterations,
                 last.linear_iterations,
