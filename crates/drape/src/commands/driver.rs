@@ -176,7 +176,7 @@ pub fn drive(
         progress.set(outcome.frames);
     }
     progress.finish();
-    warn_of_inaccuracy(sim, &outcome, outcome.frames * timeline.steps_per_frame as u64, verbosity);
+    warn_of_inaccuracy(sim, &outcome, outcome.frames * timeline.steps_per_frame, verbosity);
     Ok(outcome)
 }
 
