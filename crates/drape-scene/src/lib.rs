@@ -197,7 +197,10 @@ impl Scene {
         let v = &self.solver;
         sim.params = IntegrationParameters {
             substeps: v.substeps.count() as u32,
-            auto_substeps: v.substeps == schema::Substeps::Auto,
+            // A scene's count is the least: the explicit methods take more where their
+            // stability bound asks for them (a preset's substeps chosen for XPBD would make
+            // them blow up), BDF2 where its tolerance does.
+            auto_substeps: true,
             iterations: v.iterations as u32,
             cg_tolerance: v.cg_tolerance,
             cg_max_iterations: v.cg_max_iterations as u32,

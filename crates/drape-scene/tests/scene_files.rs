@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use drape_scene::{Scene, SceneErrors, SceneFile};
+use drape_sim::IntegratorKind;
 
 fn scenes_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes")
@@ -27,6 +28,24 @@ fn every_preset_parses_builds_and_steps() {
         let mut sim = file.simulation().unwrap_or_else(|e| panic!("{e}"));
         for _ in 0..5 {
             sim.step(file.scene.solver.dt).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        }
+    }
+}
+
+/// Switching any preset to an explicit method (as the panel's menu or `--integrator` does)
+/// does not blow it up: the scene's substeps, chosen for its own method, are only the least
+/// the explicit methods take.
+#[test]
+fn every_preset_steps_under_the_explicit_methods() {
+    for path in presets() {
+        for kind in [IntegratorKind::ForwardEuler, IntegratorKind::SymplecticEuler] {
+            let mut file = SceneFile::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            file.scene.solver.integrator = kind;
+            let mut sim = file.simulation().unwrap_or_else(|e| panic!("{e}"));
+            for step in 0..3 {
+                let stats = sim.step(file.scene.solver.dt).unwrap_or_else(|e| panic!("{}, {kind}, step {step}: {e}", path.display()));
+                assert!(stats.substeps >= file.scene.solver.substeps.count() as u32);
+            }
         }
     }
 }

@@ -81,9 +81,21 @@ fn run_without_a_scene_uses_the_built_in_default_and_resolution_overrides() {
 fn unstable_run_writes_its_summary_and_exits_non_zero() {
     let dir = tempfile::tempdir().unwrap();
     let summary = dir.path().join("s.json");
-    // One fixed substep (without `--substeps` forward Euler takes what its stability bound asks for).
-    let result =
-        drape(&["run", "--integrator", "forward-euler", "--substeps", "1", "--duration", "1", "--summary", summary.to_str().unwrap()]);
+    // A dropped cloth passes 1 m/s after 0.1 s of its fall: with `max_speed = 1` that counts
+    // as a blow-up. (Forward Euler takes the substeps its stability bound asks for, so it
+    // does not blow up by itself.)
+    let scene = dir.path().join("falling.toml");
+    std::fs::write(&scene, "[cloth]\nplane = \"xz\"\npin = \"none\"\n[solver]\nmax_speed = 1.0\n").unwrap();
+    let result = drape(&[
+        "run",
+        scene.to_str().unwrap(),
+        "--integrator",
+        "forward-euler",
+        "--duration",
+        "1",
+        "--summary",
+        summary.to_str().unwrap(),
+    ]);
     assert_eq!(result.status.code(), Some(1), "{}", text(&result.stderr));
     assert!(text(&result.stderr).contains("unstable at t ="), "{}", text(&result.stderr));
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
