@@ -2,7 +2,6 @@
 
 mod common;
 
-use common::*;
 use drape_sim::glam::{Vec2, Vec3};
 use drape_sim::{GridSpec, IntegratorKind, Material, Materials, PinSpec, Plane, SimError, Simulation};
 use proptest::prelude::*;
@@ -97,22 +96,33 @@ fn config(cases: u32, seed: u64) -> ProptestConfig {
 proptest! {
     #![proptest_config(config(128, 20261213))]
 
-    /// Backward Euler, BDF2 and XPBD never produce NaN/inf nor leave a particle inside a
-    /// collider, and pins hold, over stiffness from 10 to 10⁵ N/m and steps up to 1/30 s. (A
-    /// fault may still stop them — e.g. a cloth torn by a stiff solve — but never with garbage
-    /// state.)
+    /// Backward Euler, BDF2 and XPBD never blow up — no NaN/inf, no runaway speed, no
+    /// particle flung away — nor leave a particle inside a collider, and pins hold, over
+    /// stiffness from 10 to 10⁵ N/m and steps up to 1/30 s. The one failure allowed is a tear
+    /// reported as such, with the finite state before the step kept: at the first step only
+    /// where the physics tears the cloth (one that starts inside the sphere, whose push-out
+    /// tears it, or one whose springs are too weak for its load: wind pressure ½ ρ c_d v² A
+    /// plus its weight above a tenth of ks, the force that stretches a row of springs in
+    /// parallel to the limit, concentrated at two pins); later also where one linearised step
+    /// of a stiff cloth meeting a collider at 1/30 s over-stretches it (backward Euler).
     #[test]
     fn unconditionally_stable_methods_stay_finite_and_outside_colliders(case in cases()) {
         for kind in [IntegratorKind::BackwardEuler, IntegratorKind::Bdf2, IntegratorKind::Xpbd] {
             let mut sim = build(&case, kind);
             let pinned: Vec<(u32, Vec3)> = sim.control.pins.iter().map(|p| (p.particle, p.target)).collect();
+            let sphere = &sim.model.environment.sphere;
+            let starts_inside = sim.state.positions.iter().any(|p| p.distance(sphere.center) < sphere.radius);
+            let air = sim.model.environment.air;
+            let load = 0.5 * air.density * air.drag * case.wind * case.wind + case.mass * 9.81;
+            let may_tear = starts_inside || load > 0.1 * case.stiffness;
             for _ in 0..200 {
                 match sim.step(case.dt) {
                     Ok(_) => check_invariants(&sim, &pinned)?,
-                    Err(SimError::Unstable { fault, .. }) => {
-                        // E.g. a cloth that starts inside the sphere is torn by the push-out; the
-                        // state kept is the one before the step, and it is finite.
-                        prop_assert!(!matches!(fault, drape_sim::Fault::NonFinite { .. }), "{kind}: NaN with {case:?}");
+                    Err(SimError::Unstable { fault, step, .. }) => {
+                        prop_assert!(
+                            matches!(fault, drape_sim::Fault::Overstretched { .. }) && (may_tear || step > 0),
+                            "{kind} failed at step {step} with {fault:?} on {case:?}"
+                        );
                         prop_assert!(sim.state.positions.iter().all(|p| p.is_finite()));
                         break;
                     }
@@ -166,9 +176,46 @@ proptest! {
     }
 }
 
-/// A safe number of substeps exists for every case: the adaptive integrator finds it.
+/// A light, soft cloth in a strong wind (10 mg on 10 N/m springs in 8 m/s, and 11 m/s at
+/// 1/30 s): drag damps its velocity at over a thousand per second, so drag applied
+/// explicitly reverses the flow through it each step and diverges (found by the property
+/// above: backward Euler ran away at 900 m/s, XPBD went to NaN). The implicit methods carry
+/// the drag's damping in their system and XPBD takes substeps below the drag's rate: each
+/// runs 200 steps, and may only be stopped by a tear (the wind pulls 40–80 N on springs
+/// that hold 10).
 #[test]
-fn adaptive_euler_is_stable_on_a_stiff_random_case() {
+fn a_light_cloth_in_a_strong_wind_does_not_blow_up() {
+    for (wind, dt, n) in [(8.0, 1.0 / 240.0, 5), (11.2, 1.0 / 30.0, 6)] {
+        let case = Case {
+            n,
+            mass: 0.01,
+            stiffness: 10.0,
+            damping: 0.0,
+            dt,
+            wind,
+            sphere: Vec3::new(0.0, 0.2, 0.0),
+            plane: Plane::Xy,
+            pins: 0,
+            tethers: false,
+        };
+        for kind in [IntegratorKind::BackwardEuler, IntegratorKind::Bdf2, IntegratorKind::Xpbd] {
+            let mut sim = build(&case, kind);
+            for step in 0..200 {
+                match sim.step(case.dt) {
+                    Ok(_) => {}
+                    Err(SimError::Unstable { fault: drape_sim::Fault::Overstretched { .. }, .. }) if step > 0 => break,
+                    Err(e) => panic!("{kind} in {wind} m/s at {dt} s, step {step}: {e}"),
+                }
+            }
+        }
+    }
+}
+
+/// Adaptive Euler finds a safe number of substeps on its own for a stiff case (20 kN/m on
+/// 1.4 g particles at 1/60 s, in wind, on the sphere): 60 steps without a fault, taking
+/// many substeps per step. (One case; the property test above covers the others.)
+#[test]
+fn adaptive_euler_is_stable_on_a_stiff_case() {
     let case = Case {
         n: 6,
         mass: 0.05,
@@ -182,6 +229,11 @@ fn adaptive_euler_is_stable_on_a_stiff_random_case() {
         tethers: false,
     };
     let mut sim = build(&case, IntegratorKind::AdaptiveEuler);
-    let _ = safe_substeps(&sim, case.dt);
-    run(&mut sim, case.dt, 60);
+    let start = sim.state.positions.clone();
+    for step in 0..60 {
+        let stats = sim.step(case.dt).unwrap_or_else(|e| panic!("step {step}: {e}"));
+        assert!(stats.substeps > 10, "step {step}: {} substeps cannot be stable at 20 kN/m", stats.substeps);
+    }
+    let moved = start.iter().zip(&sim.state.positions).map(|(a, b)| a.distance(*b)).fold(0.0f32, f32::max);
+    assert!(moved > 0.05, "the cloth fell onto the sphere: largest motion {moved} m");
 }

@@ -45,12 +45,15 @@ fn implicit_and_fast_methods_stay_stable_where_forward_euler_explodes() {
 #[test]
 fn failure_keeps_last_good_state_until_reset() {
     let mut sim = stiff_cloth(IntegratorKind::SymplecticEuler);
-    let before = loop {
-        let snapshot = sim.state.clone();
-        if sim.step(1.0 / 30.0).is_err() {
-            break snapshot;
-        }
-    };
+    // Symplectic Euler at 1/30 s on this cloth is far past its stability bound: it fails
+    // within a few steps (bounded, so that a method that never fails fails the test instead
+    // of hanging it).
+    let before = (0..1000)
+        .find_map(|_| {
+            let snapshot = sim.state.clone();
+            sim.step(1.0 / 30.0).is_err().then_some(snapshot)
+        })
+        .expect("symplectic Euler at 1/30 s on a stiff cloth fails within 1000 steps");
     assert_eq!(sim.state.positions, before.positions);
     let again = sim.step(1.0 / 30.0).unwrap_err();
     assert_eq!(Some(&again), sim.failure());

@@ -21,6 +21,21 @@ pub fn triangle_drag(x: [Vec3; 3], v: [Vec3; 3], wind: Vec3, air: Air) -> Vec3 {
     -0.25 * air.density * air.drag * twice_area * u.length() * u.dot(n) * n
 }
 
+/// The triangle's unit normal n and a damping coefficient c (N s/m) such that c n nᵀ bounds
+/// the drag's Jacobian -∂f/∂u in the normal direction: from f = -1/2 rho c_d area |u| (u·n) n,
+/// ∂f/∂u = -1/2 rho c_d area (|u| n nᵀ + (u·n) n ûᵀ), whose normal-normal part is at most
+/// rho c_d area |u| (reached for u along n). `None` for a degenerate triangle.
+#[inline]
+pub fn triangle_drag_damping(x: [Vec3; 3], v: [Vec3; 3], wind: Vec3, air: Air) -> Option<(Vec3, f32)> {
+    let cross = (x[1] - x[0]).cross(x[2] - x[0]);
+    let twice_area = cross.length();
+    if twice_area == 0.0 {
+        return None;
+    }
+    let u = (v[0] + v[1] + v[2]) / 3.0 - wind;
+    Some((cross / twice_area, 0.5 * air.density * air.drag * twice_area * u.length()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -35,5 +50,18 @@ mod tests {
         assert!((f - Vec3::new(0.0, 1.2, 0.0)).length() < 1e-5, "{f}");
         let edge_on = triangle_drag(x, [Vec3::new(3.0, 0.0, 0.0); 3], Vec3::ZERO, air);
         assert!(edge_on.length() < 1e-6);
+    }
+
+    #[test]
+    fn drag_damping_is_the_normal_derivative_of_the_drag() {
+        let air = Air { density: 1.2, drag: 1.0, damping: 0.0 };
+        let x = [Vec3::ZERO, Vec3::X, Vec3::Z];
+        let v = [Vec3::new(0.0, -2.0, 0.0); 3];
+        let (n, c) = triangle_drag_damping(x, v, Vec3::ZERO, air).unwrap();
+        // -∂(f·n)/∂(u·n) by central differences, u = s n at s = 2 (n = -y here).
+        let e = 1e-3;
+        let f = |s: f32| triangle_drag(x, [n * s; 3], Vec3::ZERO, air).dot(n);
+        let derivative = -(f(2.0 + e) - f(2.0 - e)) / (2.0 * e);
+        assert!((c - derivative).abs() < 1e-2 * c, "{c} against {derivative}");
     }
 }

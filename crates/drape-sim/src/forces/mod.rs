@@ -152,6 +152,29 @@ pub fn drag_share(model: &Model, t: usize, wind: Vec3, x: impl Fn(usize) -> Vec3
     drag::triangle_drag([x(a), x(b), x(c)], [v(a), v(b), v(c)], wind, model.environment.air) / 3.0
 }
 
+/// The fastest rate at which drag damps a free particle's velocity, 1/s: the largest
+/// (Σ c_t / 3) / m over the particles, c_t each of its triangles' normal drag damping
+/// ([`drag::triangle_drag_damping`]). A method that applies drag explicitly overshoots
+/// (reverses the flow through the cloth) with a step above 1 / rate and diverges above 2 / rate.
+/// `damping` is scratch space.
+pub fn drag_rate(model: &Model, positions: &[Vec3], velocities: &[Vec3], wind: Vec3, damping: &mut Vec<f32>) -> f32 {
+    if !drag_on(model) {
+        return 0.0;
+    }
+    damping.clear();
+    damping.resize(model.particle_count(), 0.0);
+    for t in &model.triangles {
+        let corners = t.map(|i| i as usize);
+        let air = model.environment.air;
+        if let Some((_, c)) = drag::triangle_drag_damping(corners.map(|i| positions[i]), corners.map(|i| velocities[i]), wind, air) {
+            for i in corners {
+                damping[i] += c / 3.0;
+            }
+        }
+    }
+    damping.iter().zip(&model.inv_mass).zip(&model.fixed).filter(|(_, fixed)| !**fixed).map(|((c, w), _)| c * w).fold(0.0, f32::max)
+}
+
 /// True when the air's aerodynamic drag is on.
 pub fn drag_on(model: &Model) -> bool {
     model.environment.air.density > 0.0 && model.environment.air.drag > 0.0

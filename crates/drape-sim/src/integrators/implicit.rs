@@ -57,6 +57,7 @@ use crate::model::{Layout, Model};
 use crate::parallel;
 use crate::soa::Soa;
 use crate::solver::Operator;
+use crate::solver::diagonal::symmetric_times;
 use crate::solver::multigrid::{Hierarchy, SystemScale};
 use crate::solver::pcg::{self, PcgResult, PcgWorkspace};
 use crate::state::State;
@@ -120,6 +121,8 @@ pub struct Implicit {
     drag: Vec<Vec3>,
     /// Each structural spring's length at the last iterate.
     lengths: Vec<f32>,
+    /// Each particle's share of the drag's damping blocks, times h_e (xx, yy, zz, xy, xz, yz).
+    drag_damping: Vec<[f32; 6]>,
     pcg: PcgWorkspace,
     partials: Vec<f64>,
     /// Rest length of the shortest structural spring.
@@ -358,12 +361,40 @@ impl Implicit {
     fn assemble(&mut self, model: &Model, control: &Control, scale: SystemScale, he: f32) {
         let operator = self.operator.as_mut().expect("refresh builds the operator");
         operator.assemble(model, &self.x, Some(&self.v), scale, Some(&mut self.force));
+        let drag = forces::drag_on(model);
+        if drag {
+            // Drag's damping in the normal direction, lumped onto each corner (a third of the
+            // triangle's), so that a light cloth in a strong wind is as stable as the springs
+            // are: explicit drag needs h below 2 m / (rho c_d A |u|).
+            let v = if self.scheme == Method::BackwardEuler { &self.v_hat } else { &self.v };
+            let diagonal = operator.diagonal_mut();
+            self.drag_damping.clear();
+            self.drag_damping.resize(model.particle_count(), [0.0; 6]);
+            for t in &model.triangles {
+                let corners = t.map(|i| i as usize);
+                let damping = forces::drag::triangle_drag_damping(
+                    corners.map(|i| self.x.get(i)),
+                    corners.map(|i| v.get(i)),
+                    control.wind_velocity,
+                    model.environment.air,
+                );
+                if let Some((n, c)) = damping {
+                    let c = he * c / 3.0;
+                    let block = [n.x * n.x, n.y * n.y, n.z * n.z, n.x * n.y, n.x * n.z, n.y * n.z].map(|e| c * e);
+                    for i in corners {
+                        diagonal.accumulate(i, block);
+                        for (total, b) in self.drag_damping[i].iter_mut().zip(block) {
+                            *total += b;
+                        }
+                    }
+                }
+            }
+        }
         operator.diagonal_mut().finish(|i| model.mass[i] * scale.inertia);
         let grab = control.grab.filter(|g| !model.fixed[g.particle as usize]);
         if let Some(grab) = grab {
             operator.diagonal_mut().add(grab.particle as usize, he * grab.damping + he * he * grab.stiffness);
         }
-        let drag = forces::drag_on(model);
         if drag {
             self.drag.resize(model.triangles.len(), Vec3::ZERO);
             // Drag is not in the Jacobian: backward Euler's one iteration takes it at v_n (an
@@ -384,6 +415,11 @@ impl Implicit {
             let mut f = force.get(i) + env.gravity * m - env.air.damping * m * v.get(i);
             if drag {
                 f += forces::gather_triangles(model, triangles, i);
+            }
+            if drag && self.scheme == Method::BackwardEuler {
+                // Drag linearised about v_n, where it was evaluated: f(v_n) − D (v − v_n) at
+                // v = v(x_n) = 0 adds D v_n (h_e D is already in the matrix, per unit h_e).
+                f += Vec3::from(symmetric_times(self.drag_damping[i], self.v_hat.get(i).to_array())) / he;
             }
             if let Some(g) = grab.filter(|g| g.particle as usize == i) {
                 f += grab_force(&g, x.get(i), v.get(i));

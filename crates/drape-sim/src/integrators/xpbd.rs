@@ -43,6 +43,8 @@ pub struct Xpbd {
     /// + part; see [`GridSweep::pass_after`]).
     chains: Vec<Option<usize>>,
     lambda: Vec<f32>,
+    /// Scratch for [`forces::drag_rate`].
+    drag_damping: Vec<f32>,
     /// The springs as this step's constraints, in the model's (colour-sorted) order.
     constraints: Vec<Constraint>,
     /// The vectorised sweep, when the model is a regular grid (see [`GridSweep`]).
@@ -67,7 +69,11 @@ impl Integrator for Xpbd {
 
     fn step(&mut self, model: &Model, state: &mut State, control: &Control, params: &IntegrationParameters, dt: f32) -> StepStats {
         self.refresh(model);
-        let substeps = params.substeps.max(1).max(self.speed_substeps(model, state, dt)).min(params.max_substeps.max(1));
+        // Drag is applied explicitly: a light cloth in a strong wind takes the substeps that
+        // keep each one from reversing the flow through it (h ≤ 1 / drag rate).
+        let drag_rate = forces::drag_rate(model, &state.positions, &state.velocities, control.wind_velocity, &mut self.drag_damping);
+        let drag_substeps = (dt * drag_rate).ceil().min(u32::MAX as f32) as u32;
+        let substeps = params.substeps.max(1).max(self.speed_substeps(model, state, dt)).max(drag_substeps).min(params.max_substeps.max(1));
         let iterations = params.iterations.max(1);
         let h = dt / substeps as f32;
         self.prepare(model, h);

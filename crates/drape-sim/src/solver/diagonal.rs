@@ -112,6 +112,14 @@ impl Diagonal {
         });
     }
 
+    /// Adds the symmetric block `m` (xx, yy, zz, xy, xz, yz) to particle `i`'s, before
+    /// [`Diagonal::finish`] inverts them.
+    pub fn accumulate(&mut self, i: usize, m: [f32; 6]) {
+        for (k, value) in m.into_iter().enumerate() {
+            self.blocks[k][i] += value;
+        }
+    }
+
     /// Adds `extra` I to the block of particle `i` (if free) and inverts it again.
     pub fn add(&mut self, i: usize, extra: f32) {
         if self.free[i] == 0.0 {
