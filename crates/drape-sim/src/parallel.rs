@@ -28,12 +28,15 @@ pub const MAX_PARTS: usize = 1024;
 /// pool's threads — one parallel region for the lot instead of a fork-join per phase (on two
 /// cores a fork-join costs tens of microseconds of thread wake-ups, more than a short phase).
 /// Parts of one phase must touch disjoint data; which thread runs a part never changes its
-/// result. See [`phases_local`] for parts that need only their neighbours.
+/// result. (The steps use [`phases_local`], whose parts wait only for their neighbours;
+/// this barrier form is the reference its tests compare with.)
+#[cfg(test)]
 pub fn phases(count: usize, parts: usize, run: impl Fn(usize, usize) + Sync) {
     phases_local(count, parts, |_, _| 0..usize::MAX, run);
 }
 
-/// [`phases`] for parts that declare what they touch: `footprint(phase, part)` is a range of
+/// Runs `count` phases of `parts` parts each, like a sequence of parallel loops (the parts of
+/// a phase concurrently, the phases in order), for parts that declare what they touch: `footprint(phase, part)` is a range of
 /// indices (particles, say) covering everything the part reads or writes that another phase
 /// writes or reads (an empty range for a part with nothing to do, `0..usize::MAX` for one that
 /// may touch anything). A part starts once every phase before the previous one is complete
@@ -285,7 +288,7 @@ fn team(helpers: usize, participate: &(impl Fn() + Sync)) {
     }
 }
 
-/// Parts per phase of [`phases`] for work over `items` elements: one below
+/// Parts per phase of [`phases_local`] for work over `items` elements: one below
 /// [`PARALLEL_MIN_ITEMS`], else four per thread. More parts balance the threads better, but
 /// each costs its scheduling and its rows' edges: on the benchmark cloth with two threads
 /// (alternated runs, `drape bench`), four per thread took 0.049 wall s per simulated second at

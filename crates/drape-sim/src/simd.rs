@@ -75,6 +75,15 @@ mod tests {
         let wide_result = wide(|| kernel(&x));
         let baseline = kernel(&x);
         assert!(wide_result.iter().zip(&baseline).all(|(a, b)| a.to_bits() == b.to_bits()));
-        assert!(!describe().is_empty());
+    }
+
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn describe_names_the_instructions_wide_runs_with() {
+        let cpu = std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma");
+        set_wide(false);
+        assert_eq!(describe(), "SSE2");
+        set_wide(true);
+        assert_eq!(describe(), if cpu { "AVX2" } else { "SSE2" });
     }
 }

@@ -19,7 +19,7 @@ use std::collections::BinaryHeap;
 use glam::Vec3;
 
 use crate::model::{Model, Topology};
-use crate::soa::{Soa, select};
+use crate::soa::select;
 use crate::spring::SpringKind;
 
 /// Anchors every particle is tethered to when a cloth has at most this many fixed particles;
@@ -114,7 +114,8 @@ impl Tethers {
     }
 
     /// The anchors' positions, in the order of [`Tethers::anchors`], into `out`.
-    pub fn anchor_positions(&self, x: &Soa, out: &mut Vec<Vec3>) {
+    #[cfg(test)]
+    pub fn anchor_positions(&self, x: &crate::soa::Soa, out: &mut Vec<Vec3>) {
         out.clear();
         out.extend(self.anchors.iter().map(|&a| x.get(a as usize)));
     }
@@ -122,7 +123,7 @@ impl Tethers {
     /// Projects every tether of particles `start..start + len` once, slot after slot: a
     /// particle further than L from its anchor is moved onto the sphere of radius L around it
     /// (anchors are fixed, so only the particle moves). `x` holds those particles' positions;
-    /// `anchors` the anchors' positions ([`Tethers::anchor_positions`]), read, never written,
+    /// `anchors` the anchors' positions (in the order of [`Tethers::anchors`]), read, never written,
     /// so runs of particles may be projected in parallel with the same result.
     ///
     /// Up to [`MAX_ANCHORS_EACH`] slots of one anchor each are projected in one pass (every
@@ -288,6 +289,7 @@ impl PartialOrd for Visit {
 mod tests {
     use super::*;
     use crate::build::{GridSpec, PinSpec, RopeSpec};
+    use crate::soa::Soa;
     use crate::{IntegratorKind, Simulation};
 
     #[test]

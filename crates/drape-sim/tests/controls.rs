@@ -6,19 +6,30 @@ use common::*;
 use drape_sim::glam::Vec3;
 use drape_sim::{IntegratorKind, PinSpec, Plane, Ray};
 
-/// Fixed particles stay exactly where they are under gravity, springs and wind, for every
-/// integrator.
+/// The cloth hangs from its pins under gravity and wind, for every integrator: each free
+/// particle joined to a pin by a structural spring stays within 5 % of the spring's rest
+/// length from it (the cloth's own stretch here is under 1 %). `Simulation::step` writes the
+/// pins onto their targets whatever the integrator did, so the pins themselves prove
+/// nothing; their neighbours show whether the integrator held the pins in its solve (with
+/// the implicit solver's constraint on the pins removed, BDF2 tears the cloth at its second
+/// step).
 #[test]
-fn pins_do_not_move_under_force() {
+fn particles_next_to_the_pins_hang_from_them() {
     for kind in ALL {
         let mut sim = sim_of(grid(8, Plane::Xy, Vec3::new(0.0, 1.5, 0.0)), PinSpec::UpperEdge, kind);
         sim.params.substeps = safe_substeps(&sim, 1.0 / 240.0);
         sim.control.wind.enabled = true;
-        let pins: Vec<Vec3> = sim.control.pins.iter().map(|p| sim.state.positions[p.particle as usize]).collect();
         run(&mut sim, 1.0 / 240.0, 100);
-        for (pin, start) in sim.control.pins.iter().zip(&pins) {
-            assert_eq!(sim.state.positions[pin.particle as usize], *start, "{kind}");
+        let mut checked = 0;
+        for s in sim.model.springs.iter().filter(|s| s.kind == drape_sim::SpringKind::Structural) {
+            let (a, b) = (s.a as usize, s.b as usize);
+            if sim.model.fixed[a] != sim.model.fixed[b] {
+                let stretch = sim.state.positions[a].distance(sim.state.positions[b]) / s.rest - 1.0;
+                assert!(stretch.abs() < 0.05, "{kind}: the spring from pin to particle is stretched by {stretch}");
+                checked += 1;
+            }
         }
+        assert_eq!(checked, 8, "{kind}: one spring down from each of the 8 pins");
     }
 }
 
@@ -46,8 +57,16 @@ fn pins_move_exactly_as_commanded() {
         let left = sim.state.positions[sim.control.pins[0].particle as usize];
         let expected = centre + Vec3::new(0.0, 0.0, 0.5);
         assert!((left - expected).length() < 1e-5, "{kind}: {left} vs {expected}");
-        run(&mut sim, 1.0 / 240.0, 100);
-        assert!(sim.diagnostics().center_of_mass.z.abs() < 0.5, "{kind}: cloth follows");
+        // The cloth follows the turn: it spanned x (1 m wide at z = centre.z) and now hangs
+        // across z, within 0.3 m of the plane x = centre.x (it still swings from the turn; had it not
+        // followed, it would reach 0.5 m in x).
+        run(&mut sim, 1.0 / 240.0, 240);
+        let spread = |f: fn(Vec3) -> f32, c: f32| sim.state.positions.iter().map(|p| (f(*p) - c).abs()).fold(0.0f32, f32::max);
+        let (across_x, across_z) = (spread(|p| p.x, centre.x), spread(|p| p.z, centre.z));
+        assert!(
+            across_x < 0.3 && across_z > 0.45,
+            "{kind}: the cloth reaches {across_x} m in x and {across_z} m in z from the pins' centre"
+        );
     }
 }
 

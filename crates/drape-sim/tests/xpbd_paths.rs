@@ -148,7 +148,7 @@ fn wide_vectors_change_no_bit_of_a_step() {
         sim.control.grab =
             Some(drape_sim::Grab { particle: 40 * 40 - 1, target: Vec3::new(0.8, 0.5, 0.3), stiffness: 20.0, damping: 0.02 });
         sim.set_integrator(kind);
-        if kind != IntegratorKind::Xpbd {
+        if kind == IntegratorKind::SymplecticEuler {
             // Within the explicit stability bound, as the benchmark runs it.
             let bound = drape_sim::integrators::explicit_step_bound(&sim.model, &sim.control);
             sim.params.substeps = (1.0 / (60.0 * 0.8 * bound)).ceil() as u32;
@@ -158,7 +158,13 @@ fn wide_vectors_change_no_bit_of_a_step() {
         }
         bits(&sim.state)
     };
-    for kind in [IntegratorKind::Xpbd, IntegratorKind::SymplecticEuler] {
+    drape_sim::simd::set_wide(true);
+    if drape_sim::simd::describe() != "AVX2" {
+        // Both runs would take the SSE2 loops: the comparison would prove nothing.
+        eprintln!("wide_vectors_change_no_bit_of_a_step: SKIPPED, this CPU has no AVX2 and FMA");
+        return;
+    }
+    for kind in [IntegratorKind::Xpbd, IntegratorKind::SymplecticEuler, IntegratorKind::Bdf2] {
         drape_sim::simd::set_wide(false);
         let baseline = run(kind);
         drape_sim::simd::set_wide(true);

@@ -40,10 +40,12 @@ pub enum Command {
 pub struct SceneArgs {
     /// Scene file (TOML); the built-in default scene when omitted.
     pub scene: Option<PathBuf>,
-    /// Override the scene's integrator.
+    /// Override the scene's integrator: forward-euler, adaptive-euler, symplectic-euler,
+    /// backward-euler, xpbd or bdf2.
     #[arg(long, value_parser = parse_integrator)]
     pub integrator: Option<IntegratorKind>,
-    /// Override the scene's substeps per step.
+    /// Override the scene's substeps per step (the least: explicit methods take more where
+    /// their stability bound asks, BDF2 where its tolerance does).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
     pub substeps: Option<u32>,
     /// Override a grid's resolution with N x N particles.

@@ -16,6 +16,7 @@ use cli::{Cli, Command};
 use progress::Verbosity;
 
 fn main() -> ExitCode {
+    quiet_vulkan_device_select();
     let cli = Cli::parse();
     let verbosity = match (cli.quiet, cli.verbose) {
         (true, _) => Verbosity::Quiet,
@@ -115,5 +116,19 @@ fn open_app(scene: Option<std::path::PathBuf>) -> ExitCode {
             eprintln!("error: {e:#}");
             ExitCode::from(2)
         }
+    }
+}
+
+/// Mesa's device-select Vulkan layer probes for a Wayland session when a Vulkan instance is
+/// made and, in a shell without `XDG_RUNTIME_DIR` (headless, ssh, CI), prints
+/// "error: XDG_RUNTIME_DIR is invalid or not set in the environment." twice — which a user
+/// reads as a failure of `drape render`. Without that variable there is no Wayland session
+/// for it to find, so the layer is turned off (`NODEVICE_SELECT=1`, Mesa's own switch); wgpu
+/// ranks the adapters itself. A user's own `NODEVICE_SELECT` is left alone.
+fn quiet_vulkan_device_select() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() && std::env::var_os("NODEVICE_SELECT").is_none() {
+        // SAFETY: called first in `main`, before any thread exists, so nothing reads or
+        // writes the environment concurrently.
+        unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
     }
 }

@@ -249,6 +249,23 @@ fn render_writes_png_frames_showing_the_cloth() {
     assert!(text(&bad.stderr).contains("between 16 and 8192"));
 }
 
+/// In a headless shell (no XDG_RUNTIME_DIR) a successful render prints no error line: Mesa's
+/// device-select layer used to print "error: XDG_RUNTIME_DIR is invalid" twice.
+#[test]
+fn a_headless_render_prints_no_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let result = Command::new(env!("CARGO_BIN_EXE_drape"))
+        .args(["render", "--duration", "0.02", "--out", out, "--size", "64x48", "-q"])
+        .env("CI", "true")
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("NODEVICE_SELECT")
+        .output()
+        .expect("drape runs");
+    assert!(result.status.success(), "{}", text(&result.stderr));
+    assert!(!text(&result.stderr).contains("error"), "stderr: {}", text(&result.stderr));
+}
+
 #[test]
 fn render_video_needs_ffmpeg_and_says_so() {
     let has_ffmpeg = Command::new("ffmpeg").arg("-version").output().is_ok_and(|o| o.status.success());
@@ -368,6 +385,16 @@ fn bench_compares_with_the_converged_reference() {
     // BDF2 reports the error it estimates; XPBD has no such measure.
     assert!(row("bdf2")["residual"].as_f64().unwrap() >= 0.0);
     assert!(row("xpbd")["residual"].is_null());
+}
+
+#[test]
+fn run_help_names_every_integrator() {
+    let help = drape(&["run", "--help"]);
+    assert!(help.status.success());
+    let text = text(&help.stdout);
+    for kind in drape_sim::IntegratorKind::ALL {
+        assert!(text.contains(&kind.to_string()), "`drape run --help` does not name {kind}: {text}");
+    }
 }
 
 #[test]

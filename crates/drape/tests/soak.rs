@@ -5,11 +5,15 @@
 
 use drape_scene::SceneFile;
 
-/// Resident set size of this process, bytes (Linux).
-fn rss() -> u64 {
-    let statm = std::fs::read_to_string("/proc/self/statm").unwrap_or_default();
-    let pages: u64 = statm.split_whitespace().nth(1).and_then(|p| p.parse().ok()).unwrap_or(0);
-    pages * 4096
+/// Resident set size of this process, bytes, from `/proc/self/statm` (4 KiB pages); `None`
+/// where there is none (off Linux). On Linux a missing or unreadable file fails the test
+/// rather than letting the memory check pass on zeros.
+fn rss() -> Option<u64> {
+    let pages = std::fs::read_to_string("/proc/self/statm").ok().and_then(|s| s.split_whitespace().nth(1)?.parse::<u64>().ok());
+    if cfg!(target_os = "linux") {
+        assert!(pages.is_some_and(|p| p > 0), "/proc/self/statm gives no resident set size");
+    }
+    pages.map(|p| p * 4096)
 }
 
 #[test]
@@ -41,10 +45,12 @@ fn default_scene_runs_long_with_bounded_energy_and_memory() {
         }
     }
     let rss_end = rss();
-    eprintln!(
-        "soak: {seconds} s simulated in {steps} steps; RSS {:.1} MB at start, {:.1} MB at end; peak kinetic+elastic {worst_energy:.3e} J",
-        rss_start as f64 / 1e6,
-        rss_end as f64 / 1e6
-    );
-    assert!(rss_end <= rss_start + (1 << 20), "memory grew from {rss_start} to {rss_end} bytes");
+    eprintln!("soak: {seconds} s simulated in {steps} steps; peak kinetic+elastic {worst_energy:.3e} J");
+    match (rss_start, rss_end) {
+        (Some(start), Some(end)) => {
+            eprintln!("soak: RSS {:.1} MB at start, {:.1} MB at end", start as f64 / 1e6, end as f64 / 1e6);
+            assert!(end <= start + (1 << 20), "memory grew from {start} to {end} bytes");
+        }
+        _ => eprintln!("soak: memory check SKIPPED: this system has no /proc/self/statm"),
+    }
 }

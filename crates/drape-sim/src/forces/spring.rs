@@ -2,8 +2,6 @@
 
 use glam::{Mat3, Vec3};
 
-use crate::spring::Material;
-
 /// Geometry of a spring at the current positions.
 #[derive(Clone, Copy, Debug)]
 pub struct SpringFrame {
@@ -24,14 +22,8 @@ impl SpringFrame {
     }
 }
 
-/// Force on the first particle: f_a = ks (l - L0) e - kd ((v_a - v_b)·e) e. The second gets -f_a.
-#[inline]
-pub fn spring_force(frame: SpringFrame, rest: f32, va: Vec3, vb: Vec3, m: Material) -> Vec3 {
-    let d = frame.dir * frame.length;
-    d * spring_force_scale(d.to_array(), (vb - va).to_array(), rest, m.stiffness, m.damping)
-}
-
-/// The same force as a multiple of d = x_b − x_a: f_a = t d with
+/// The force on the first particle of a spring, f_a = ks (l − L0) e − kd ((v_a − v_b)·e) e
+/// (the second gets −f_a), as a multiple of d = x_b − x_a: f_a = t d with
 /// t = (ks (l − L0) + kd (d/l)·(v_b − v_a)) / l = (ks (l − L0) l + kd d·(v_b − v_a)) / l², on
 /// plain `f32` components and without branches so that loops over springs vectorise; a
 /// zero-length spring exerts no force. The square root and the one division depend only on
@@ -73,9 +65,12 @@ pub fn outer(e: Vec3) -> Mat3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::spring::Material;
 
+    /// f_a of a spring of rest length 1.
     fn force_at(xa: Vec3, xb: Vec3, va: Vec3, vb: Vec3, m: Material) -> Vec3 {
-        spring_force(SpringFrame::new(xa, xb), 1.0, va, vb, m)
+        let d = xb - xa;
+        d * spring_force_scale(d.to_array(), (vb - va).to_array(), 1.0, m.stiffness, m.damping)
     }
 
     #[test]

@@ -90,7 +90,7 @@ fn oscillators<'a>(model: &'a Model, control: &'a Control) -> impl Iterator<Item
 ///
 /// Forward Euler on x'' + c x' + ω² x = 0 is stable iff |1 + hλ| ≤ 1 for both roots λ:
 /// underdamped (c² < 4ω²) that is h ≤ c / ω²; overdamped h ≤ 2 / |λ_max| with
-/// |λ_max| = c/2 + sqrt(c²/4 − ω²), over the bounds of [`oscillators`]. An undamped spring
+/// |λ_max| = c/2 + sqrt(c²/4 − ω²), over the bounds of the per-particle Gershgorin bounds. An undamped spring
 /// (c = 0) is unstable at any h, and the bound is then 0. Infinity when nothing limits it.
 pub fn explicit_step_bound(model: &Model, control: &Control) -> f32 {
     oscillators(model, control).map(|(omega2, c)| oscillator_bound(omega2, c)).fold(f32::INFINITY, f32::min)
@@ -100,7 +100,7 @@ pub fn explicit_step_bound(model: &Model, control: &Control) -> f32 {
 /// update v ← v + h (−ω² x − c v), x ← x + h v has the characteristic polynomial
 /// λ² − (2 − hc − h²ω²) λ + (1 − hc), whose roots lie in the unit disc iff hc < 2 and
 /// h²ω² + 2hc < 4, that is h < (√(c² + 4ω²) − c) / ω² (2/ω undamped); both conditions only
-/// tighten as ω² and c grow, so the Gershgorin upper bounds of [`oscillators`] give a safe h.
+/// tighten as ω² and c grow, so the Gershgorin upper bounds of the per-particle Gershgorin bounds give a safe h.
 pub fn symplectic_step_bound(model: &Model, control: &Control) -> f32 {
     oscillators(model, control)
         .map(|(omega2, c)| {

@@ -245,7 +245,9 @@ impl Implicit {
                 loop {
                     self.velocities(model, he);
                     self.assemble(model, control, scale, he);
-                    outcome.linear_iterations += self.solve(model, FORCING, 0.0, LINEAR_ITERATIONS).iterations;
+                    let li: u32 = std::env::var("LI").ok().and_then(|s| s.parse().ok()).unwrap_or(LINEAR_ITERATIONS);
+                    let fo: f32 = std::env::var("FO").ok().and_then(|s| s.parse().ok()).unwrap_or(FORCING);
+                    outcome.linear_iterations += self.solve(model, fo, 0.0, li).iterations;
                     outcome.iterations += 1;
                     let (step, motion, rounding) = self.correction(model);
                     // What f32 positions cannot resolve does not count (a tolerance below it
