@@ -62,8 +62,11 @@ use crate::solver::multigrid::{Hierarchy, SystemScale};
 use crate::solver::pcg::{self, PcgResult, PcgWorkspace};
 use crate::state::State;
 
-/// Most conjugate-gradient iterations per Newton iteration.
-pub const LINEAR_ITERATIONS: u32 = 2;
+/// Most conjugate-gradient iterations per Newton iteration (fewer where the forcing term is
+/// met first). Measured on the benchmark over 2.5 s (1 s at N = 128): 6 against 2 takes a
+/// quarter to a third fewer Newton iterations and substeps, and 0–13 % less time at N = 32,
+/// 64, 128, with 2–14 steps left above the tolerance instead of 11–20.
+pub const LINEAR_ITERATIONS: u32 = 6;
 
 /// Relative residual at which a Newton iteration's linear solve stops (an inexact Newton
 /// method's forcing term, Eisenstat & Walker 1996): the outer iterations correct the rest.
@@ -245,9 +248,7 @@ impl Implicit {
                 loop {
                     self.velocities(model, he);
                     self.assemble(model, control, scale, he);
-                    let li: u32 = std::env::var("LI").ok().and_then(|s| s.parse().ok()).unwrap_or(LINEAR_ITERATIONS);
-                    let fo: f32 = std::env::var("FO").ok().and_then(|s| s.parse().ok()).unwrap_or(FORCING);
-                    outcome.linear_iterations += self.solve(model, fo, 0.0, li).iterations;
+                    outcome.linear_iterations += self.solve(model, FORCING, 0.0, LINEAR_ITERATIONS).iterations;
                     outcome.iterations += 1;
                     let (step, motion, rounding) = self.correction(model);
                     // What f32 positions cannot resolve does not count (a tolerance below it
