@@ -1,4 +1,5 @@
-//! Collision response against the ground plane and the sphere (step 3 of the brief's loop).
+//! Collision response against the ground plane and the sphere: the collide step of every
+//! integrator's loop (compute forces, integrate, collide, apply constraints).
 //!
 //! A penetrating particle is moved to the nearest surface point. If it was approaching the
 //! surface, its normal velocity leaves at -e times the approach speed (restitution), and its

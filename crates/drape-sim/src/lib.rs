@@ -11,8 +11,10 @@
 //! stepping (masses, connectivity, materials, environment), [`State`] what a step changes
 //! (positions, velocities as struct-of-arrays), [`Control`] what the user steers (wind, pin
 //! targets, the grab). Springs and triangles refer to particles by index. Forces are computed
-//! per element and gathered per particle, so no step allocates or uses atomics, and results
-//! are bit-identical whatever the thread count.
+//! per element and gathered per particle, so no step allocates or adds into shared sums with
+//! atomics, and results are bit-identical whatever the thread count. (The phase scheduler in
+//! [`parallel`] does use atomics, for its tickets and stamps: which part runs when, never what
+//! it computes.)
 //!
 //! ```
 //! use drape_sim::{GridSpec, IntegratorKind, PinSpec, Simulation};

@@ -1,4 +1,4 @@
-//! The loop the explicit integrators share: forces, integrate, collide (the brief's loop).
+//! The loop the explicit integrators share: compute forces, integrate, collide.
 //!
 //! Positions and velocities are copied into struct-of-arrays once per step and out once; a
 //! substep is the spring-force passes (a grid's vectorised families, or one pass over the

@@ -52,7 +52,7 @@ pub fn run(sim: &mut Simulation, dt: f32, steps: usize) {
     }
 }
 
-/// Integrators and the substeps each needs for the tests' stiff-ish settings.
+/// Every integrator (the tests that run them all choose their substeps with [`safe_substeps`]).
 pub const ALL: [IntegratorKind; 6] = IntegratorKind::ALL;
 
 /// Deterministic pseudo-random numbers in [-1, 1).
