@@ -387,6 +387,23 @@ fn bench_compares_with_the_converged_reference() {
     assert!(row("xpbd")["residual"].is_null());
 }
 
+/// A glTF export that would hold more frames, or more memory, than it may is refused before
+/// anything is simulated or written, naming what it would need.
+#[test]
+fn an_oversized_gltf_export_is_refused_up_front() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("frames");
+    let out = out.to_str().unwrap();
+    let many = drape(&["run", "--duration", "40", "--out", out, "--format", "gltf", "--resolution", "4"]);
+    assert_eq!(many.status.code(), Some(2), "{}", text(&many.stderr));
+    assert!(text(&many.stderr).contains("limited to 2000 frames"), "{}", text(&many.stderr));
+    // 512 x 512 particles: 6.3 MB a frame, 1201 frames: 7.6 GB.
+    let large = drape(&["run", "--duration", "20", "--out", out, "--format", "gltf", "--resolution", "512"]);
+    assert_eq!(large.status.code(), Some(2), "{}", text(&large.stderr));
+    assert!(text(&large.stderr).contains("7.6 GB"), "{}", text(&large.stderr));
+    assert!(!std::path::Path::new(out).join("animation.glb").exists());
+}
+
 #[test]
 fn run_help_names_every_integrator() {
     let help = drape(&["run", "--help"]);

@@ -18,7 +18,7 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<Summary> {
     let timeline = Timeline::new(args.time.duration, args.time.fps, scene.solver.dt as f64);
     timeline.note_adjusted(scene.solver.dt, args.time.fps, verbosity);
     let mut exporter = match &args.out {
-        Some(dir) => Some(Exporter::new(dir, &args.format, timeline.frames + 1, &scene.name)?),
+        Some(dir) => Some(Exporter::new(dir, &args.format, timeline.frames + 1, sim.model.particle_count(), &scene.name)?),
         None => None,
     };
     let outcome = driver::drive(&mut sim, &timeline, verbosity, |sim, frame| match &mut exporter {

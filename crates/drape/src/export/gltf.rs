@@ -15,6 +15,15 @@ use json::validation::{Checked::Valid, USize64};
 /// Most frames a glTF export holds (its animation stores frames² weights).
 pub const MAX_FRAMES: u64 = 2000;
 
+/// Most memory the recorded frames may take, bytes (the `.glb` built from them takes as much
+/// again at the end).
+pub const MAX_RECORDED_BYTES: u64 = 2 << 30;
+
+/// Memory `frames` recorded frames of `particles` particles take: positions and normals.
+pub fn recorded_bytes(frames: u64, particles: usize) -> u64 {
+    frames.saturating_mul(particles as u64).saturating_mul(2 * std::mem::size_of::<Vec3>() as u64)
+}
+
 /// Collects frames, then writes them as one `.glb`.
 #[derive(Default)]
 pub struct GltfRecorder {

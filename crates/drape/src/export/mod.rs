@@ -30,14 +30,24 @@ pub struct Exporter {
 }
 
 impl Exporter {
-    /// Exports into `dir` (created if missing); refuses glTF runs of more than
-    /// [`gltf::MAX_FRAMES`] frames before simulating anything.
-    pub fn new(dir: &Path, formats: &[Format], frames: u64, name: &str) -> Result<Self> {
+    /// Exports `frames` frames of a cloth of `particles` particles into `dir` (created if
+    /// missing); refuses, before simulating anything, glTF runs of more than
+    /// [`gltf::MAX_FRAMES`] frames or whose frames would need more than
+    /// [`gltf::MAX_RECORDED_BYTES`] of memory (the recorder holds them all until the end).
+    pub fn new(dir: &Path, formats: &[Format], frames: u64, particles: usize, name: &str) -> Result<Self> {
         let gltf = formats.contains(&Format::Gltf);
         if gltf && frames > gltf::MAX_FRAMES {
             bail!(
                 "glTF export holds every frame as a morph target and is limited to {} frames; this run has {frames} (lower --duration or --fps, or use --format obj,ply)",
                 gltf::MAX_FRAMES
+            );
+        }
+        let needed = gltf::recorded_bytes(frames, particles);
+        if gltf && needed > gltf::MAX_RECORDED_BYTES {
+            bail!(
+                "glTF export holds every frame in memory until the end: {frames} frames of {particles} particles need {:.1} GB, more than the {:.1} GB it may use (lower --duration, --fps or --resolution, or use --format obj,ply)",
+                needed as f64 / 1e9,
+                gltf::MAX_RECORDED_BYTES as f64 / 1e9
             );
         }
         std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("cannot create output folder {}: {e}", dir.display()))?;
