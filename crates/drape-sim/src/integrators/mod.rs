@@ -84,6 +84,28 @@ impl Default for IntegrationParameters {
     }
 }
 
+impl IntegrationParameters {
+    /// The setting `drape bench` runs `kind` at on its N × N benchmark cloth (at 1/60 s):
+    /// each method at its default — the explicit methods at the substeps their stability
+    /// bound asks for, BDF2 at its tolerance, backward Euler at one substep — except XPBD,
+    /// which takes substeps growing with N (its Gauss–Seidel sweeps need them to keep a large
+    /// cloth from stretching at its pins): with tethers, the sweep along columns in row order
+    /// and the CFL rule, 3 N / 32 keep the final stretch near 5 % and the peak under 11 % over
+    /// 2.5 s at N = 64–256, where 5 N / 64 let the peak reach 19 % at N = 256. Backward
+    /// Euler's CG may take 25 N iterations (it stops at its tolerance, so small N pay nothing).
+    pub fn for_benchmark(&mut self, kind: IntegratorKind, n: usize) {
+        self.substeps = match kind {
+            IntegratorKind::Xpbd => (3 * n as u32).div_ceil(32).max(4),
+            _ => 1,
+        };
+        self.auto_substeps = true;
+        self.max_substeps = 100_000;
+        if kind == IntegratorKind::BackwardEuler {
+            self.cg_max_iterations = self.cg_max_iterations.max(25 * n as u32);
+        }
+    }
+}
+
 /// What one step did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct StepStats {

@@ -159,23 +159,11 @@ pub fn setup(n: u64, kind: IntegratorKind, substeps: Option<u32>) -> Result<(Sim
     file.scene.solver.integrator = kind;
     let mut sim = file.simulation().map_err(|e| anyhow::anyhow!("{e}"))?;
     let dt = 1.0 / 60.0;
-    sim.params.substeps = substeps.unwrap_or_else(|| match kind {
-        // With tethers, the sweep along columns in row order and the CFL rule, 3 N / 32
-        // substeps keep the final stretch near 5 % and the peak under 11 % over 2.5 s (mean of
-        // the final stretch at 1.5–2.5 s, N = 64, 128, 256: 4.1, 4.4, 5.4 %; peaks 8.5, 10.5,
-        // 10.9 %); 20 substeps at N = 256 (5 N / 64) let its peak reach 19 %.
-        IntegratorKind::Xpbd => (3 * n as u32).div_ceil(32).max(4),
-        // The explicit methods take what their stability bound asks for, BDF2 what its
-        // tolerance does, backward Euler one.
-        _ => 1,
-    });
-    sim.params.auto_substeps = substeps.is_none();
-    sim.params.max_substeps = 100_000;
-    if kind == IntegratorKind::BackwardEuler {
-        // CG needs more iterations as N grows (the system's condition number grows like N²):
-        // the default 200 leave it unconverged from N = 128 on, which tears the cloth. With
-        // 25 N it reaches the tolerance at every size (it stops there, so small N pay nothing).
-        sim.params.cg_max_iterations = sim.params.cg_max_iterations.max(25 * n as u32);
+    sim.params.for_benchmark(kind, n as usize);
+    if let Some(substeps) = substeps {
+        // Exactly what the user asked for.
+        sim.params.substeps = substeps;
+        sim.params.auto_substeps = false;
     }
     Ok((sim, dt))
 }
