@@ -26,6 +26,7 @@
 //! assert!(sim.diagnostics().max_stretch < 0.1);
 //! ```
 
+pub mod alloc_count;
 pub mod build;
 pub mod colouring;
 pub mod contact;

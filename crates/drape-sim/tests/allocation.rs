@@ -2,38 +2,14 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use common::*;
 use drape_sim::glam::Vec3;
 use drape_sim::{PinSpec, Plane, Ray};
 
-/// Counts allocations made by the current thread.
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator; the counter is thread-local and never allocates.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|a| a.set(a.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: drape_sim::alloc_count::Counting = drape_sim::alloc_count::Counting;
 
-fn allocations() -> u64 {
-    ALLOCATIONS.with(|a| a.get())
-}
+use drape_sim::alloc_count::allocations;
 
 /// Every integrator, with wind, contacts and a grab active: after two warm-up steps, further
 /// steps make no allocation on the stepping thread (small cloths run on it entirely).

@@ -178,26 +178,8 @@ fn saved_scene_reopens_with_the_same_settings() {
 }
 
 /// Counts allocations made by the current thread (the other tests run on other threads).
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator; the counter is thread-local and never allocates.
-unsafe impl std::alloc::GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
-        ALLOCATIONS.with(|a| a.set(a.get() + 1));
-        unsafe { std::alloc::System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
-        unsafe { std::alloc::System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: drape_sim::alloc_count::Counting = drape_sim::alloc_count::Counting;
 
 #[test]
 fn the_physics_part_of_a_frame_allocates_nothing_in_steady_state() {
@@ -207,11 +189,11 @@ fn the_physics_part_of_a_frame_allocates_nothing_in_steady_state() {
     for _ in 0..30 {
         session.advance(1.0 / 60.0); // fills the energy history to its capacity
     }
-    let before = ALLOCATIONS.with(|a| a.get());
+    let before = drape_sim::alloc_count::allocations();
     for _ in 0..60 {
         session.advance(1.0 / 60.0);
     }
-    let made = ALLOCATIONS.with(|a| a.get()) - before;
+    let made = drape_sim::alloc_count::allocations() - before;
     assert_eq!(made, 0, "{made} allocations in 60 frames of physics");
     assert!(session.sim.failure().is_none());
 }
