@@ -62,11 +62,20 @@ pub struct IntegrationParameters {
     /// h² |g|), which may be 10 times larger. See the `implicit` module and the README.
     pub tolerance: f32,
     /// BDF2: most Newton iterations per substep; past it the next steps take more substeps.
+    /// Default [`DEFAULT_MAX_ITERATIONS`].
     pub max_iterations: u32,
 }
 
 /// Default [`IntegrationParameters::tolerance`].
 pub const DEFAULT_TOLERANCE: f32 = 0.003;
+
+/// Default [`IntegrationParameters::max_iterations`]. Measured on the benchmark over 2.5 s:
+/// against 8, 16 takes 5–44 % fewer Newton and CG iterations at N = 32, 64, 128, because
+/// doubling the substeps costs more than a few more iterations (mean substeps per frame
+/// 1.0–1.15 instead of 1.0–4.1); larger budgets change nothing more. The price: the shorter
+/// substeps of the old budget damped the stretch waves of this undamped cloth less (peak
+/// stretch at N = 128 5.2 % against 6.8 %, the converged reference's 9.5 %).
+pub const DEFAULT_MAX_ITERATIONS: u32 = 16;
 
 impl Default for IntegrationParameters {
     fn default() -> Self {
@@ -79,7 +88,7 @@ impl Default for IntegrationParameters {
             auto_substeps: true,
             tethers: false,
             tolerance: DEFAULT_TOLERANCE,
-            max_iterations: 8,
+            max_iterations: DEFAULT_MAX_ITERATIONS,
         }
     }
 }
