@@ -4,6 +4,36 @@ use glam::Vec3;
 
 use crate::environment::Air;
 
+/// One triangle's drag and its damping, from one evaluation of its geometry.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TriangleDrag {
+    /// The force on the whole triangle ([`triangle_drag`]); a third goes to each corner.
+    pub force: Vec3,
+    /// The unit normal n.
+    pub normal: Vec3,
+    /// The damping coefficient c of [`triangle_drag_damping`], N s/m.
+    pub damping: f32,
+}
+
+/// Drag and damping of one triangle with corners `x` moving with corner velocities `v`
+/// through air moving at `wind` (see [`triangle_drag`] and [`triangle_drag_damping`]);
+/// `None` for a degenerate triangle.
+#[inline]
+pub fn triangle_drag_terms(x: [Vec3; 3], v: [Vec3; 3], wind: Vec3, air: Air) -> Option<TriangleDrag> {
+    let cross = (x[1] - x[0]).cross(x[2] - x[0]);
+    let twice_area = cross.length();
+    if twice_area == 0.0 {
+        return None;
+    }
+    let normal = cross / twice_area;
+    let u = (v[0] + v[1] + v[2]) / 3.0 - wind;
+    Some(TriangleDrag {
+        force: -0.25 * air.density * air.drag * twice_area * u.length() * u.dot(normal) * normal,
+        normal,
+        damping: 0.5 * air.density * air.drag * twice_area * u.length(),
+    })
+}
+
 /// Drag on one triangle with corners `x` moving with corner velocities `v` through air moving
 /// at `wind`: f = -1/2 rho |u|² c_d a n, with u = mean(v) - wind, n the unit normal and
 /// a = area (û·n) the area facing the flow; so f = -1/2 rho c_d area |u| (u·n) n.
@@ -11,14 +41,7 @@ use crate::environment::Air;
 /// Returns the force on the whole triangle; a third goes to each corner.
 #[inline]
 pub fn triangle_drag(x: [Vec3; 3], v: [Vec3; 3], wind: Vec3, air: Air) -> Vec3 {
-    let cross = (x[1] - x[0]).cross(x[2] - x[0]);
-    let twice_area = cross.length();
-    if twice_area == 0.0 {
-        return Vec3::ZERO;
-    }
-    let n = cross / twice_area;
-    let u = (v[0] + v[1] + v[2]) / 3.0 - wind;
-    -0.25 * air.density * air.drag * twice_area * u.length() * u.dot(n) * n
+    triangle_drag_terms(x, v, wind, air).map_or(Vec3::ZERO, |t| t.force)
 }
 
 /// The triangle's unit normal n and a damping coefficient c (N s/m) such that c n nᵀ bounds
@@ -27,13 +50,7 @@ pub fn triangle_drag(x: [Vec3; 3], v: [Vec3; 3], wind: Vec3, air: Air) -> Vec3 {
 /// rho c_d area |u| (reached for u along n). `None` for a degenerate triangle.
 #[inline]
 pub fn triangle_drag_damping(x: [Vec3; 3], v: [Vec3; 3], wind: Vec3, air: Air) -> Option<(Vec3, f32)> {
-    let cross = (x[1] - x[0]).cross(x[2] - x[0]);
-    let twice_area = cross.length();
-    if twice_area == 0.0 {
-        return None;
-    }
-    let u = (v[0] + v[1] + v[2]) / 3.0 - wind;
-    Some((cross / twice_area, 0.5 * air.density * air.drag * twice_area * u.length()))
+    triangle_drag_terms(x, v, wind, air).map(|t| (t.normal, t.damping))
 }
 
 #[cfg(test)]

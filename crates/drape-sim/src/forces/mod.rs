@@ -152,6 +152,14 @@ pub fn drag_share(model: &Model, t: usize, wind: Vec3, x: impl Fn(usize) -> Vec3
     drag::triangle_drag([x(a), x(b), x(c)], [v(a), v(b), v(c)], wind, model.environment.air) / 3.0
 }
 
+/// Triangle `t`'s drag terms ([`drag::triangle_drag_terms`]), with positions and velocities
+/// read through `x` and `v`.
+#[inline]
+pub fn drag_terms(model: &Model, t: usize, wind: Vec3, x: impl Fn(usize) -> Vec3, v: impl Fn(usize) -> Vec3) -> Option<drag::TriangleDrag> {
+    let [a, b, c] = model.triangles[t].map(|i| i as usize);
+    drag::triangle_drag_terms([x(a), x(b), x(c)], [v(a), v(b), v(c)], wind, model.environment.air)
+}
+
 /// The fastest rate at which drag damps a free particle's velocity, 1/s: the largest
 /// (Σ c_t / 3) / m over the particles, c_t each of its triangles' normal drag damping
 /// ([`drag::triangle_drag_damping`]). A method that applies drag explicitly overshoots

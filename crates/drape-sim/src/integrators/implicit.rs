@@ -57,7 +57,6 @@ use crate::model::{Layout, Model};
 use crate::parallel;
 use crate::soa::Soa;
 use crate::solver::Operator;
-use crate::solver::diagonal::symmetric_times;
 use crate::solver::multigrid::{Hierarchy, SystemScale};
 use crate::solver::pcg::{self, PcgResult, PcgWorkspace};
 use crate::state::State;
@@ -120,12 +119,13 @@ pub struct Implicit {
     force: Soa,
     rhs: Soa,
     dx: Soa,
-    /// A third of each triangle's drag.
-    drag: Vec<Vec3>,
+    /// Each triangle's drag and its damping.
+    drag: Vec<forces::drag::TriangleDrag>,
     /// Each structural spring's length at the last iterate.
     lengths: Vec<f32>,
-    /// Each particle's share of the drag's damping blocks, times h_e (xx, yy, zz, xy, xz, yz).
-    drag_damping: Vec<[f32; 6]>,
+    /// Each particle's drag (backward Euler: plus D v_n, its share of the drag's damping
+    /// times v_n).
+    drag_force: Vec<Vec3>,
     pcg: PcgWorkspace,
     partials: Vec<f64>,
     /// Rest length of the shortest structural spring.
@@ -366,29 +366,30 @@ impl Implicit {
         operator.assemble(model, &self.x, Some(&self.v), scale, Some(&mut self.force));
         let drag = forces::drag_on(model);
         if drag {
-            // Drag's damping in the normal direction, lumped onto each corner (a third of the
-            // triangle's), so that a light cloth in a strong wind is as stable as the springs
-            // are: explicit drag needs h below 2 m / (rho c_d A |u|).
+            // Drag is not in the forces of the operator: backward Euler's one iteration takes
+            // it at v_n (an explicit force, as in Baraff & Witkin), BDF2 at each iterate.
             let v = if self.scheme == Method::BackwardEuler { &self.v_hat } else { &self.v };
+            let (x, wind) = (&self.x, control.wind_velocity);
+            self.drag.resize(model.triangles.len(), Default::default());
+            parallel::for_each_mut(&mut self.drag, |t, d| {
+                *d = forces::drag_terms(model, t, wind, |i| x.get(i), |i| v.get(i)).unwrap_or_default()
+            });
+            // A third of each triangle's force and of its damping in the normal direction to
+            // each corner; the damping goes into the system, so that a light cloth in a strong
+            // wind is as stable as the springs are (explicit drag needs h below
+            // 2 m / (rho c_d A |u|)). Backward Euler also linearises the drag about v_n, where
+            // it was evaluated: f(v_n) − D (v − v_n) at v = v(x_n) = 0 adds D v_n.
             let diagonal = operator.diagonal_mut();
-            self.drag_damping.clear();
-            self.drag_damping.resize(model.particle_count(), [0.0; 6]);
-            for t in &model.triangles {
-                let corners = t.map(|i| i as usize);
-                let damping = forces::drag::triangle_drag_damping(
-                    corners.map(|i| self.x.get(i)),
-                    corners.map(|i| v.get(i)),
-                    control.wind_velocity,
-                    model.environment.air,
-                );
-                if let Some((n, c)) = damping {
-                    let c = he * c / 3.0;
-                    let block = [n.x * n.x, n.y * n.y, n.z * n.z, n.x * n.y, n.x * n.z, n.y * n.z].map(|e| c * e);
-                    for i in corners {
-                        diagonal.accumulate(i, block);
-                        for (total, b) in self.drag_damping[i].iter_mut().zip(block) {
-                            *total += b;
-                        }
+            self.drag_force.clear();
+            self.drag_force.resize(model.particle_count(), Vec3::ZERO);
+            for (t, terms) in model.triangles.iter().zip(&self.drag) {
+                let (n, c) = (terms.normal, terms.damping / 3.0);
+                let block = [n.x * n.x, n.y * n.y, n.z * n.z, n.x * n.y, n.x * n.z, n.y * n.z].map(|e| he * c * e);
+                for i in t.map(|i| i as usize) {
+                    diagonal.accumulate(i, block);
+                    self.drag_force[i] += terms.force / 3.0;
+                    if self.scheme == Method::BackwardEuler {
+                        self.drag_force[i] += c * n.dot(self.v_hat.get(i)) * n;
                     }
                 }
             }
@@ -398,17 +399,9 @@ impl Implicit {
         if let Some(grab) = grab {
             operator.diagonal_mut().add(grab.particle as usize, he * grab.damping + he * he * grab.stiffness);
         }
-        if drag {
-            self.drag.resize(model.triangles.len(), Vec3::ZERO);
-            // Drag is not in the Jacobian: backward Euler's one iteration takes it at v_n (an
-            // explicit force, as in Baraff & Witkin), BDF2 at each iterate.
-            let v = if self.scheme == Method::BackwardEuler { &self.v_hat } else { &self.v };
-            let (x, wind) = (&self.x, control.wind_velocity);
-            parallel::for_each_mut(&mut self.drag, |t, d| *d = forces::drag_share(model, t, wind, |i| x.get(i), |i| v.get(i)));
-        }
         let env = &model.environment;
         self.rhs.resize(model.particle_count());
-        let (x, v, offset, force, triangles) = (&self.x, &self.v, &self.offset, &self.force, &self.drag);
+        let (x, v, offset, force) = (&self.x, &self.v, &self.offset, &self.force);
         for i in 0..model.particle_count() {
             if model.fixed[i] {
                 self.rhs.set(i, Vec3::ZERO);
@@ -417,12 +410,7 @@ impl Implicit {
             let m = model.mass[i];
             let mut f = force.get(i) + env.gravity * m - env.air.damping * m * v.get(i);
             if drag {
-                f += forces::gather_triangles(model, triangles, i);
-            }
-            if drag && self.scheme == Method::BackwardEuler {
-                // Drag linearised about v_n, where it was evaluated: f(v_n) − D (v − v_n) at
-                // v = v(x_n) = 0 adds D v_n (h_e D is already in the matrix, per unit h_e).
-                f += Vec3::from(symmetric_times(self.drag_damping[i], self.v_hat.get(i).to_array())) / he;
+                f += self.drag_force[i];
             }
             if let Some(g) = grab.filter(|g| g.particle as usize == i) {
                 f += grab_force(&g, x.get(i), v.get(i));
