@@ -1,9 +1,9 @@
-//! Per-frame CPU geometry built from the simulation: cloth mesh, lines, billboards, sphere.
+//! Per-frame CPU geometry built from the simulation: cloth mesh, lines, billboards, solids.
 //! Vectors are reused frame to frame, so steady-state frames allocate nothing.
 
 use bytemuck::{Pod, Zeroable};
-use drape_sim::{Simulation, SpringKind};
-use glam::Vec3;
+use drape_sim::{ColliderShape, Simulation, SpringKind};
+use glam::{Quat, Vec3};
 
 use crate::view::{DrawMode, SpringColoring, ViewSettings};
 
@@ -67,9 +67,11 @@ pub(crate) struct Geometry {
     pub indices: Vec<u32>,
     pub lines: Vec<LineVertex>,
     pub points: Vec<PointInstance>,
-    pub sphere: Vec<MeshVertex>,
-    pub sphere_indices: Vec<u32>,
+    /// The sphere and every collider, one lit mesh.
+    pub solids: Vec<MeshVertex>,
+    pub solid_indices: Vec<u32>,
     unit_sphere: Vec<Vec3>,
+    unit_sphere_indices: Vec<u32>,
 }
 
 impl Geometry {
@@ -110,7 +112,7 @@ impl Geometry {
             self.line(particle, target, GRAB_COLOR);
             self.points.push(PointInstance { position: target.to_array(), color: GRAB_COLOR, size: 1.8 });
         }
-        self.sphere_mesh(sim);
+        self.solids_mesh(sim);
     }
 
     fn spring_lines(&mut self, sim: &Simulation, coloring: SpringColoring, structural_only: bool) {
@@ -156,33 +158,95 @@ impl Geometry {
         self.lines.push(LineVertex { position: b.to_array(), color });
     }
 
-    fn sphere_mesh(&mut self, sim: &Simulation) {
-        const RINGS: u32 = 24;
-        const SEGMENTS: u32 = 48;
+    /// The sphere and the colliders: balls and capsules from one unit sphere (a capsule's
+    /// upper hemisphere at its end, the lower at its start), boxes by their faces, meshes
+    /// flat-shaded triangle by triangle.
+    fn solids_mesh(&mut self, sim: &Simulation) {
         if self.unit_sphere.is_empty() {
-            for r in 0..=RINGS {
-                let phi = std::f32::consts::PI * r as f32 / RINGS as f32;
-                for s in 0..=SEGMENTS {
-                    let theta = std::f32::consts::TAU * s as f32 / SEGMENTS as f32;
-                    self.unit_sphere.push(Vec3::new(phi.sin() * theta.cos(), phi.cos(), phi.sin() * theta.sin()));
-                }
-            }
-            for r in 0..RINGS {
-                for s in 0..SEGMENTS {
-                    let a = r * (SEGMENTS + 1) + s;
-                    let b = a + SEGMENTS + 1;
-                    self.sphere_indices.extend([a, a + 1, b, a + 1, b + 1, b]);
+            self.make_unit_sphere();
+        }
+        self.solids.clear();
+        self.solid_indices.clear();
+        let env = &sim.model.environment;
+        if env.sphere.enabled {
+            self.ball(env.sphere.center, env.sphere.center, env.sphere.radius);
+        }
+        for collider in &env.colliders {
+            match &collider.shape {
+                ColliderShape::Sphere { center, radius } => self.ball(*center, *center, *radius),
+                ColliderShape::Capsule { start, end, radius } => self.ball(*start, *end, *radius),
+                ColliderShape::Box { center, half_extents, rotation } => self.cuboid(*center, *half_extents, *rotation),
+                ColliderShape::Mesh(mesh) => {
+                    let (vertices, triangles) = mesh.triangles();
+                    for t in triangles {
+                        let [a, b, c] = t.map(|i| vertices[i as usize]);
+                        let normal = (b - a).cross(c - a).normalize_or_zero();
+                        self.face(&[a, b, c], normal, &[0, 1, 2]);
+                    }
                 }
             }
         }
-        let sphere = &sim.model.environment.sphere;
-        self.sphere.clear();
-        if sphere.enabled {
-            self.sphere.extend(self.unit_sphere.iter().map(|n| MeshVertex {
-                position: (sphere.center + *n * sphere.radius).to_array(),
-                normal: n.to_array(),
-                uv: [0.0, 0.0],
-            }));
+    }
+
+    fn make_unit_sphere(&mut self) {
+        const RINGS: u32 = 24;
+        const SEGMENTS: u32 = 48;
+        for r in 0..=RINGS {
+            let phi = std::f32::consts::PI * r as f32 / RINGS as f32;
+            for s in 0..=SEGMENTS {
+                let theta = std::f32::consts::TAU * s as f32 / SEGMENTS as f32;
+                self.unit_sphere.push(Vec3::new(phi.sin() * theta.cos(), phi.cos(), phi.sin() * theta.sin()));
+            }
+        }
+        for r in 0..RINGS {
+            for s in 0..SEGMENTS {
+                let a = r * (SEGMENTS + 1) + s;
+                let b = a + SEGMENTS + 1;
+                self.unit_sphere_indices.extend([a, a + 1, b, a + 1, b + 1, b]);
+            }
+        }
+    }
+
+    /// A ball (start = end) or a capsule from `start` to `end`.
+    fn ball(&mut self, start: Vec3, end: Vec3, radius: f32) {
+        let axis = end - start;
+        let turn = if axis.length_squared() > 0.0 { Quat::from_rotation_arc(Vec3::Y, axis.normalize()) } else { Quat::IDENTITY };
+        let base = self.solids.len() as u32;
+        self.solids.extend(self.unit_sphere.iter().map(|n| {
+            let normal = turn * *n;
+            let centre = if n.y > 0.0 { end } else { start };
+            MeshVertex { position: (centre + normal * radius).to_array(), normal: normal.to_array(), uv: [0.0, 0.0] }
+        }));
+        self.solid_indices.extend(self.unit_sphere_indices.iter().map(|i| base + i));
+    }
+
+    /// A box turned about +y.
+    fn cuboid(&mut self, center: Vec3, half: Vec3, rotation: f32) {
+        let turn = Quat::from_rotation_y(rotation);
+        for axis in 0..3 {
+            for sign in [-1.0f32, 1.0] {
+                let mut normal = Vec3::ZERO;
+                normal[axis] = sign;
+                let (u, v) = (Vec3::new(normal.y, normal.z, normal.x), Vec3::new(normal.z, normal.x, normal.y));
+                let corner = |a: f32, b: f32| center + turn * ((normal + u * a + v * b) * half);
+                let corners = [corner(-1.0, -1.0), corner(1.0, -1.0), corner(1.0, 1.0), corner(-1.0, 1.0)];
+                self.face(&corners, turn * normal, &[0, 1, 2, 0, 2, 3]);
+            }
+        }
+    }
+
+    /// A flat polygon: `corners` with one normal, triangles by `order`, each wound to face
+    /// along the normal.
+    fn face(&mut self, corners: &[Vec3], normal: Vec3, order: &[u32]) {
+        let base = self.solids.len() as u32;
+        self.solids.extend(corners.iter().map(|p| MeshVertex { position: p.to_array(), normal: normal.to_array(), uv: [0.0, 0.0] }));
+        for t in order.chunks_exact(3) {
+            let [a, b, c] = [t[0], t[1], t[2]].map(|i| corners[i as usize]);
+            if (b - a).cross(c - a).dot(normal) >= 0.0 {
+                self.solid_indices.extend([base + t[0], base + t[1], base + t[2]]);
+            } else {
+                self.solid_indices.extend([base + t[0], base + t[2], base + t[1]]);
+            }
         }
     }
 }

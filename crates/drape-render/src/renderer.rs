@@ -45,8 +45,8 @@ pub struct Renderer {
     indices: GrowBuffer,
     lines: GrowBuffer,
     points: GrowBuffer,
-    sphere: GrowBuffer,
-    sphere_indices: GrowBuffer,
+    solids: GrowBuffer,
+    solid_indices: GrowBuffer,
     geometry: Geometry,
     uploaded_indices: usize,
     ground_visible: bool,
@@ -129,8 +129,8 @@ impl Renderer {
             indices: GrowBuffer::new(device, "drape cloth indices", index),
             lines: GrowBuffer::new(device, "drape lines", vertex),
             points: GrowBuffer::new(device, "drape points", vertex),
-            sphere: GrowBuffer::new(device, "drape sphere vertices", vertex),
-            sphere_indices: GrowBuffer::new(device, "drape sphere indices", index),
+            solids: GrowBuffer::new(device, "drape solid vertices", vertex),
+            solid_indices: GrowBuffer::new(device, "drape solid indices", index),
             geometry: Geometry::default(),
             uploaded_indices: usize::MAX,
             ground_visible: true,
@@ -162,10 +162,8 @@ impl Renderer {
         }
         self.lines.upload(device, queue, &g.lines);
         self.points.upload(device, queue, &g.points);
-        self.sphere.upload(device, queue, &g.sphere);
-        if self.sphere_indices.count as usize != g.sphere_indices.len() {
-            self.sphere_indices.upload(device, queue, &g.sphere_indices);
-        }
+        self.solids.upload(device, queue, &g.solids);
+        self.solid_indices.upload(device, queue, &g.solid_indices);
         let ground = &sim.model.environment.ground;
         self.ground_visible = ground.enabled;
         let [r, gr, b] = view.background.map(|c| srgb_encode(c) as f64);
@@ -205,11 +203,11 @@ impl Renderer {
         });
         pass.set_bind_group(0, &self.globals_group, &[]);
         pass.set_bind_group(1, &self.texture_group, &[]);
-        if self.sphere.count > 0 {
+        if self.solids.count > 0 {
             pass.set_pipeline(&self.pipelines.solid);
-            pass.set_vertex_buffer(0, self.sphere.slice());
-            pass.set_index_buffer(self.sphere_indices.slice(), wgpu::IndexFormat::Uint32);
-            pass.draw_indexed(0..self.sphere_indices.count, 0, 0..1);
+            pass.set_vertex_buffer(0, self.solids.slice());
+            pass.set_index_buffer(self.solid_indices.slice(), wgpu::IndexFormat::Uint32);
+            pass.draw_indexed(0..self.solid_indices.count, 0, 0..1);
         }
         if self.cloth.count > 0 && self.indices.count > 0 {
             pass.set_pipeline(&self.pipelines.cloth);

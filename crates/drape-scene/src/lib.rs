@@ -5,6 +5,7 @@
 //! every value, reporting each problem with the file, line, column, key and allowed range;
 //! [`Scene::simulation`] builds a ready [`drape_sim::Simulation`].
 
+mod colliders;
 pub mod error;
 mod locate;
 pub mod mesh_file;
@@ -14,7 +15,7 @@ mod validate;
 use std::path::{Path, PathBuf};
 
 pub use error::SceneError;
-pub use schema::{MaterialKeys, Pin, Scene, Shape, Springs, Substeps};
+pub use schema::{ColliderKeys, ColliderKind, Collision, MaterialKeys, Pin, Scene, Shape, Springs, Substeps};
 pub use validate::limits;
 
 use drape_sim::{ContactMaterial, Fabric, GridSpec, IntegrationParameters, Materials, RopeSpec, SafetyLimits, Simulation};
@@ -176,6 +177,16 @@ impl Scene {
         let mut sim =
             Simulation::new(blueprint, &pins, c.velocity, self.solver.integrator).map_err(|e| fail("cloth.pin", e.to_string()))?;
         self.apply_settings(&mut sim);
+        let centre = drape_sim::diagnostics::center_of_mass(&sim.model, &sim.state.positions);
+        let mut colliders = Vec::with_capacity(self.colliders.len());
+        for (i, keys) in self.colliders.iter().enumerate() {
+            let mut collider = colliders::build(keys, base_dir).map_err(|e| fail(&format!("collider[{i}].path"), e))?;
+            if let drape_sim::ColliderShape::Mesh(mesh) = &mut collider.shape {
+                mesh.orient_towards(centre);
+            }
+            colliders.push(collider);
+        }
+        sim.model.environment.colliders = colliders;
         Ok(sim)
     }
 
@@ -193,7 +204,13 @@ impl Scene {
         env.sphere.center = self.sphere.center;
         env.sphere.radius = self.sphere.radius;
         env.sphere.contact = ContactMaterial { friction: self.sphere.friction, restitution: self.sphere.restitution };
+        env.collision = drape_sim::Collision {
+            thickness: self.collision.thickness,
+            self_collision: self.collision.self_collision,
+            self_friction: self.collision.friction,
+        };
         sim.control.wind = self.wind;
+        sim.control.turn_rate = self.cloth.pin_turn_rate.to_radians();
         let v = &self.solver;
         sim.params = IntegrationParameters {
             substeps: v.substeps.count() as u32,
@@ -235,7 +252,11 @@ impl Scene {
             friction: env.sphere.contact.friction,
             restitution: env.sphere.contact.restitution,
         };
+        let c = env.collision;
+        self.collision = schema::Collision { thickness: c.thickness, self_collision: c.self_collision, friction: c.self_friction };
+        colliders::capture(&mut self.colliders, &env.colliders);
         self.wind = sim.control.wind;
+        self.cloth.pin_turn_rate = sim.control.turn_rate.to_degrees();
         let p = sim.params;
         self.solver.integrator = sim.integrator();
         self.solver.substeps =

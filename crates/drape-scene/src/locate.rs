@@ -17,14 +17,24 @@ impl<'a> Locator<'a> {
         Locator { source, root }
     }
 
-    /// Span of the key at dotted `path` (e.g. `cloth.mass`), if present in the file.
+    /// Span of the key at dotted `path` (e.g. `cloth.mass`, or `collider[1].radius` for the
+    /// second table of an array), if present in the file.
     pub fn key_span(&self, path: &str) -> Option<Range<usize>> {
         let mut table = self.root.as_ref()?;
         let mut parts = path.split('.').peekable();
         while let Some(part) = parts.next() {
-            let (key, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == part)?;
+            let (name, index) = match part.split_once('[') {
+                Some((name, rest)) => (name, rest.strip_suffix(']')?.parse::<usize>().ok()),
+                None => (part, None),
+            };
+            let (key, value) = table.iter().find(|(k, _)| k.get_ref().as_ref() == name)?;
+            let value = match (index, value.get_ref()) {
+                (Some(i), DeValue::Array(items)) => items.get(i)?,
+                (Some(_), _) => return None,
+                (None, _) => value,
+            };
             if parts.peek().is_none() {
-                return Some(key.span());
+                return Some(if index.is_some() { value.span() } else { key.span() });
             }
             match value.get_ref() {
                 DeValue::Table(t) => table = t,
@@ -54,7 +64,8 @@ impl<'a> Locator<'a> {
     }
 }
 
-/// Depth-first search for the key/value pair spanning `offset`, filling `path`.
+/// Depth-first search for the key/value pair spanning `offset`, filling `path` (tables in
+/// arrays named `key[i]`).
 fn find_key(table: &DeTable, offset: usize, path: &mut Vec<String>) -> bool {
     for (key, value) in table.iter() {
         path.push(key.get_ref().to_string());
@@ -62,6 +73,19 @@ fn find_key(table: &DeTable, offset: usize, path: &mut Vec<String>) -> bool {
             && find_key(inner, offset, path)
         {
             return true;
+        }
+        if let DeValue::Array(items) = value.get_ref() {
+            for (i, item) in items.iter().enumerate() {
+                if let DeValue::Table(inner) = item.get_ref() {
+                    let name = path.pop().unwrap_or_default();
+                    path.push(format!("{}[{i}]", key.get_ref()));
+                    if find_key(inner, offset, path) || item.span().contains(&offset) {
+                        return true;
+                    }
+                    path.pop();
+                    path.push(name);
+                }
+            }
         }
         let (ks, vs) = (key.span(), value.span());
         if !matches!(value.get_ref(), DeValue::Table(_)) && (ks.contains(&offset) || (ks.start..vs.end).contains(&offset)) {

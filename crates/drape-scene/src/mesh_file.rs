@@ -52,3 +52,77 @@ pub fn parse_obj(bytes: &[u8], name: &str) -> Result<MeshSpec, String> {
     }
     Ok(mesh)
 }
+
+/// Reads an OBJ at `path` as a collider: its coordinates scaled by `scale`, turned by
+/// `rotation` (radians about +y) and moved by `position`. Refuses, naming the file and line,
+/// a file that is missing, over [`limits::MESH_BYTES`], has no faces, a coordinate that is
+/// not a finite number, a face with a vertex that does not exist, or an edge shared by more
+/// than two faces (not manifold).
+pub fn load_collider(path: &Path, scale: f32, rotation: f32, position: Vec3) -> Result<drape_sim::MeshCollider, String> {
+    let name = path.display().to_string();
+    let size = std::fs::metadata(path).map_err(|e| format!("cannot read collider mesh {name}: {e}"))?.len();
+    if size > limits::MESH_BYTES {
+        return Err(format!("collider mesh {name} is {size} bytes, over the limit of {} bytes", limits::MESH_BYTES));
+    }
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read collider mesh {name}: {e}"))?;
+    let text = String::from_utf8_lossy(&bytes);
+    if let Some(line) = first_bad_vertex_line(&text) {
+        return Err(format!("collider mesh {name}:{line}: a vertex coordinate is not a finite number"));
+    }
+    let (positions, triangles) = parse_positions(&bytes, &name)?;
+    let turn = glam::Quat::from_rotation_y(rotation);
+    let vertices = positions.iter().map(|&p| position + turn * (p * scale)).collect();
+    let collider = drape_sim::MeshCollider::new(vertices, triangles).map_err(|e| match e.triangle().and_then(|t| face_line(&text, t)) {
+        Some(line) => format!("collider mesh {name}:{line}: {e}"),
+        None => format!("collider mesh {name} {e}"),
+    })?;
+    Ok(collider.placed_at(position))
+}
+
+/// Positions and triangles of every object of an OBJ, indexed by position alone (texture
+/// seams do not split a collider's surface).
+fn parse_positions(bytes: &[u8], name: &str) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), String> {
+    let options = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
+    let no_materials = |_: &Path| Err(tobj::LoadError::OpenFileFailed);
+    let (models, _) = tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &options, no_materials)
+        .map_err(|e| format!("cannot load collider mesh {name}: {e}"))?;
+    let (mut positions, mut triangles) = (Vec::new(), Vec::new());
+    for model in &models {
+        let m = &model.mesh;
+        let base = positions.len() as u32;
+        let count = m.positions.len() / 3;
+        if let Some(bad) = m.indices.iter().find(|&&i| i as usize >= count) {
+            return Err(format!("collider mesh {name}: a face refers to vertex {} of {count}", bad + 1));
+        }
+        positions.extend(m.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
+        triangles.extend(m.indices.chunks_exact(3).map(|t| [base + t[0], base + t[1], base + t[2]]));
+    }
+    if triangles.is_empty() {
+        return Err(format!("collider mesh {name} has no faces"));
+    }
+    Ok((positions, triangles))
+}
+
+/// Line (1-based) of the first `v` line with a coordinate that is not a finite number.
+fn first_bad_vertex_line(text: &str) -> Option<usize> {
+    text.lines().enumerate().find_map(|(i, line)| {
+        let mut words = line.split_whitespace();
+        (words.next() == Some("v") && words.take(3).any(|w| w.parse::<f32>().map_or(true, |x| !x.is_finite()))).then_some(i + 1)
+    })
+}
+
+/// Line (1-based) of the `f` line that triangle `triangle` (fan-triangulated, in file order)
+/// came from.
+fn face_line(text: &str, triangle: usize) -> Option<usize> {
+    let mut seen = 0;
+    for (i, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        if words.next() == Some("f") {
+            seen += words.count().saturating_sub(2);
+            if seen > triangle {
+                return Some(i + 1);
+            }
+        }
+    }
+    None
+}

@@ -30,6 +30,11 @@ pub struct Scene {
     pub ground: Ground,
     /// The sphere obstacle.
     pub sphere: Sphere,
+    /// `[collision]`: thickness and self-collision.
+    pub collision: Collision,
+    /// `[[collider]]`: more solids (any number).
+    #[serde(rename = "collider", skip_serializing_if = "Vec::is_empty")]
+    pub colliders: Vec<ColliderKeys>,
     /// How the scene is shown (app and offscreen renders).
     pub view: View,
 }
@@ -46,6 +51,8 @@ impl Default for Scene {
             wind: Wind::default(),
             ground: Ground::default(),
             sphere: Sphere::default(),
+            collision: Collision::default(),
+            colliders: Vec::new(),
             view: View::default(),
         }
     }
@@ -174,6 +181,9 @@ pub struct Cloth {
     pub pin: Pin,
     /// Initial velocity of every free particle, m/s.
     pub velocity: Vec3,
+    /// Rate the pins turn at about the vertical through their centre, degrees per second
+    /// (counter-clockwise seen from above; what holding Z does, hands-free).
+    pub pin_turn_rate: f32,
     /// Rope: first end, m.
     pub start: Vec3,
     /// Rope: last end, m.
@@ -200,6 +210,7 @@ impl Default for Cloth {
             plane: drape_sim::Plane::Xy,
             pin: Pin::Named("upper-edge".into()),
             velocity: Vec3::ZERO,
+            pin_turn_rate: 0.0,
             start: Vec3::new(-0.5, 1.5, 0.0),
             end: Vec3::new(0.5, 1.5, 0.0),
             segments: 32,
@@ -416,5 +427,126 @@ impl Default for Sphere {
     fn default() -> Self {
         let s = drape_sim::Sphere::default();
         Sphere { enabled: s.enabled, center: s.center, radius: s.radius, friction: s.contact.friction, restitution: s.contact.restitution }
+    }
+}
+
+/// `[collision]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Collision {
+    /// The cloth's thickness, m: kept from colliders and between non-neighbouring parts of
+    /// the cloth.
+    pub thickness: f32,
+    /// Self-collision on or off.
+    #[serde(rename = "self")]
+    pub self_collision: bool,
+    /// Coulomb friction between layers of the cloth.
+    pub friction: f32,
+}
+
+impl Default for Collision {
+    fn default() -> Self {
+        let c = drape_sim::Collision::default();
+        Collision { thickness: c.thickness, self_collision: c.self_collision, friction: c.self_friction }
+    }
+}
+
+/// A `[[collider]]`'s shape.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ColliderKind {
+    /// `center`, `radius`.
+    Sphere,
+    /// `start`, `end`, `radius`.
+    Capsule,
+    /// `center`, `half_extents`, `rotation`.
+    Box,
+    /// `path`, `position`, `scale`, `rotation`.
+    Mesh,
+}
+
+impl ColliderKind {
+    /// Scene-file name.
+    pub fn name(self) -> &'static str {
+        match self {
+            ColliderKind::Sphere => "sphere",
+            ColliderKind::Capsule => "capsule",
+            ColliderKind::Box => "box",
+            ColliderKind::Mesh => "mesh",
+        }
+    }
+}
+
+/// One `[[collider]]` as the file gives it: which keys apply depends on `shape`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ColliderKeys {
+    /// "sphere", "capsule", "box" or "mesh".
+    pub shape: ColliderKind,
+    /// Sphere and box: centre, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub center: Option<Vec3>,
+    /// Sphere and capsule: radius, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f32>,
+    /// Capsule: one end of its axis, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<Vec3>,
+    /// Capsule: the other end, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub end: Option<Vec3>,
+    /// Box: half its size along each of its axes, m.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub half_extents: Option<Vec3>,
+    /// Box and mesh: turn about +y, degrees (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation: Option<f32>,
+    /// Mesh: OBJ file, relative to the scene file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<String>,
+    /// Mesh: where the file's origin goes, m (default [0, 0, 0]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position: Option<Vec3>,
+    /// Mesh: uniform scale of the file's coordinates (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<f32>,
+    /// Coulomb coefficient (default 0.5).
+    #[serde(default = "default_collider_friction")]
+    pub friction: f32,
+    /// 0 = no bounce (default), 1 = elastic.
+    #[serde(default)]
+    pub restitution: f32,
+}
+
+fn default_collider_friction() -> f32 {
+    0.5
+}
+
+impl ColliderKeys {
+    /// The keys each shape takes (besides `shape`, `friction`, `restitution`), and which of
+    /// them are required.
+    pub fn keys_of(kind: ColliderKind) -> &'static [(&'static str, bool)] {
+        match kind {
+            ColliderKind::Sphere => &[("center", true), ("radius", true)],
+            ColliderKind::Capsule => &[("start", true), ("end", true), ("radius", true)],
+            ColliderKind::Box => &[("center", true), ("half_extents", true), ("rotation", false)],
+            ColliderKind::Mesh => &[("path", true), ("position", false), ("scale", false), ("rotation", false)],
+        }
+    }
+
+    /// The shape-dependent keys this collider gives.
+    pub fn given(&self) -> Vec<&'static str> {
+        let present = [
+            ("center", self.center.is_some()),
+            ("radius", self.radius.is_some()),
+            ("start", self.start.is_some()),
+            ("end", self.end.is_some()),
+            ("half_extents", self.half_extents.is_some()),
+            ("rotation", self.rotation.is_some()),
+            ("path", self.path.is_some()),
+            ("position", self.position.is_some()),
+            ("scale", self.scale.is_some()),
+        ];
+        present.into_iter().filter(|(_, given)| *given).map(|(key, _)| key).collect()
     }
 }

@@ -4,7 +4,7 @@ use glam::Vec3;
 
 use crate::error::SceneError;
 use crate::locate::Locator;
-use crate::schema::{Pin, Scene, Shape};
+use crate::schema::{ColliderKeys, Pin, Scene, Shape};
 use drape_sim::PinSpec;
 use drape_sim::build::MAX_PARTICLES;
 
@@ -130,6 +130,7 @@ pub(crate) fn validate(scene: &Scene, checker: &mut Checker) {
         checker.fail("cloth.fabric", format!("unknown fabric `{name}`; expected one of {}", drape_sim::Fabric::names().join(", ")));
     }
     checker.point("cloth.velocity", c.velocity, limits::LENGTH);
+    checker.number("cloth.pin_turn_rate", c.pin_turn_rate, -3600.0, 3600.0);
     checker.point("gravity", scene.gravity, 1.0e3);
     for (key, shapes) in SHAPE_KEYS {
         checker.only_for(c.shape, &format!("cloth.{key}"), shapes);
@@ -201,6 +202,7 @@ pub(crate) fn validate(scene: &Scene, checker: &mut Checker) {
     checker.positive("sphere.radius", scene.sphere.radius, limits::LENGTH);
     checker.number("sphere.friction", scene.sphere.friction, 0.0, 10.0);
     checker.number("sphere.restitution", scene.sphere.restitution, 0.0, 1.0);
+    validate_contact(scene, checker);
     let v = &scene.view;
     if v.texture.trim().is_empty() {
         checker.fail("view.texture", "must name a built-in texture or an image file");
@@ -225,6 +227,54 @@ pub(crate) fn particle_count(scene: &Scene) -> Option<u64> {
         Shape::Grid => Some(c.resolution[0].saturating_mul(c.resolution[1])),
         Shape::Rope => Some(c.segments.saturating_add(1)),
         Shape::Mesh => None,
+    }
+}
+
+/// Largest accepted thickness, m.
+pub const MAX_THICKNESS: f32 = 0.1;
+
+/// `[collision]` and every `[[collider]]`: ranges, and keys that belong to the shape.
+fn validate_contact(scene: &Scene, checker: &mut Checker) {
+    checker.number("collision.thickness", scene.collision.thickness, 0.0, MAX_THICKNESS);
+    checker.number("collision.friction", scene.collision.friction, 0.0, 10.0);
+    for (i, c) in scene.colliders.iter().enumerate() {
+        let key = |name: &str| format!("collider[{i}].{name}");
+        let keys = ColliderKeys::keys_of(c.shape);
+        for given in c.given() {
+            if !keys.iter().any(|(k, _)| *k == given) {
+                let takes: Vec<&str> = keys.iter().map(|(k, _)| *k).collect();
+                checker.fail(&key(given), format!("does not apply to shape = {:?}, which takes {}", c.shape.name(), takes.join(", ")));
+            }
+        }
+        for (name, required) in keys {
+            if *required && !c.given().contains(name) {
+                checker.fail(&format!("collider[{i}]"), format!("shape = {:?} needs `{name}`", c.shape.name()));
+            }
+        }
+        for (name, point) in [("center", c.center), ("start", c.start), ("end", c.end), ("position", c.position)] {
+            if let Some(point) = point {
+                checker.point(&key(name), point, limits::LENGTH);
+            }
+        }
+        if let Some(radius) = c.radius {
+            checker.positive(&key("radius"), radius, limits::LENGTH);
+        }
+        if let Some(half) = c.half_extents {
+            checker.positive(&key("half_extents"), half.min_element(), limits::LENGTH);
+        }
+        if let Some(scale) = c.scale {
+            checker.positive(&key("scale"), scale, 1.0e4);
+        }
+        if let Some(rotation) = c.rotation {
+            checker.number(&key("rotation"), rotation, -360.0, 360.0);
+        }
+        if let Some(path) = &c.path
+            && path.trim().is_empty()
+        {
+            checker.fail(&key("path"), "must name an OBJ file relative to the scene file");
+        }
+        checker.number(&key("friction"), c.friction, 0.0, 10.0);
+        checker.number(&key("restitution"), c.restitution, 0.0, 1.0);
     }
 }
 

@@ -1,12 +1,14 @@
-//! Collision response against the ground plane and the sphere: the collide step of every
-//! integrator's loop (compute forces, integrate, collide, apply constraints).
+//! Collision response against the ground plane, the sphere and the colliders: the collide
+//! step of every integrator's loop (compute forces, integrate, collide, apply constraints).
 //!
-//! A penetrating particle is moved to the nearest surface point. If it was approaching the
-//! surface, its normal velocity leaves at -e times the approach speed (restitution), and its
-//! tangential velocity is reduced by Coulomb friction: the tangential impulse is at most mu
-//! times the normal impulse that stops the approach, and sticking when that suffices.
-//! Approach speeds below `resting_speed` (what gravity adds over about two steps) are treated
-//! as resting contact, with no bounce, so that a sliding particle decelerates at exactly mu g.
+//! The cloth has a thickness h ([`crate::Collision::thickness`]): a particle closer than h to
+//! a surface (or inside it) is moved along the surface normal to distance h. If it was
+//! approaching the surface (relative to the surface's own velocity), its normal velocity
+//! leaves at -e times the approach speed (restitution), and its tangential velocity is reduced
+//! by Coulomb friction: the tangential impulse is at most mu times the normal impulse that
+//! stops the approach, and sticking when that suffices. Approach speeds below `resting_speed`
+//! (what gravity adds over about two steps) are treated as resting contact, with no bounce, so
+//! that a sliding particle decelerates at exactly mu g.
 
 use glam::Vec3;
 
@@ -17,7 +19,7 @@ use crate::parallel;
 ///
 /// `resting_speed`: approach speeds below it are not bounced (pass 2 |g| h for a step h).
 pub fn resolve(env: &Environment, fixed: &[bool], x: &mut [Vec3], v: &mut [Vec3], resting_speed: f32) {
-    if !env.ground.enabled && !env.sphere.enabled {
+    if !env.ground.enabled && !env.has_solids() {
         return;
     }
     parallel::for_each_mut2(x, v, |i, x, v| {
@@ -27,21 +29,28 @@ pub fn resolve(env: &Environment, fixed: &[bool], x: &mut [Vec3], v: &mut [Vec3]
     });
 }
 
+/// Whether a particle at `x` may touch something (a cheap test before [`resolve_particle`]).
+#[inline(always)]
+pub fn may_touch(env: &Environment, x: Vec3) -> bool {
+    env.has_solids() || x.y < env.ground_level()
+}
+
 /// [`resolve`] for a run of particles stored as struct-of-arrays (`fixed`, `x` and `v` of one
 /// length): only particles that may touch a collider are looked at.
 #[inline(always)]
 pub fn resolve_run(env: &Environment, fixed: &[bool], x: [&mut [f32]; 3], v: [&mut [f32]; 3], resting_speed: f32) {
-    let (ground, sphere) = (env.ground.enabled, env.sphere.enabled);
-    if !ground && !sphere {
+    let solids = env.has_solids();
+    if !env.ground.enabled && !solids {
         return;
     }
+    let level = env.ground_level();
     let ([xs, ys, zs], [vx, vy, vz]) = (x, v);
     // Most runs of a cloth touch nothing: the lowest particle says so (a loop that vectorises).
-    if !sphere && ys.iter().fold(f32::INFINITY, |low, &y| low.min(y)) >= env.ground.height {
+    if !solids && ys.iter().fold(f32::INFINITY, |low, &y| low.min(y)) >= level {
         return;
     }
     for i in 0..fixed.len() {
-        if fixed[i] || !(sphere || ys[i] < env.ground.height) {
+        if fixed[i] || !(solids || ys[i] < level) {
             continue;
         }
         let (mut x, mut v) = (Vec3::new(xs[i], ys[i], zs[i]), Vec3::new(vx[i], vy[i], vz[i]));
@@ -50,9 +59,9 @@ pub fn resolve_run(env: &Environment, fixed: &[bool], x: [&mut [f32]; 3], v: [&m
     }
 }
 
-/// Contact response for one particle: sphere, then ground; a particle the ground pushed back
-/// into the sphere (in the crevice where a low sphere meets the ground) leaves it horizontally,
-/// which keeps it above the ground.
+/// Contact response for one particle: sphere, colliders, then ground; a particle the ground
+/// pushed back into the sphere (in the crevice where a low sphere meets the ground) leaves it
+/// horizontally, which keeps it above the ground.
 #[inline]
 pub fn resolve_particle(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_speed: f32) {
     resolve_particle_scaled(env, x, v, resting_speed, 1.0);
@@ -65,18 +74,28 @@ pub fn resolve_particle(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_s
 #[inline]
 pub fn resolve_particle_scaled(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_speed: f32, friction_scale: f32) {
     let sphere = &env.sphere;
-    let ground = &env.ground;
+    let thickness = env.collision.thickness;
     if sphere.enabled {
         let offset = *x - sphere.center;
         let distance = offset.length();
-        if distance < sphere.radius {
+        let reach = sphere.radius + thickness;
+        if distance < reach {
             let normal = if distance > 0.0 { offset / distance } else { Vec3::Y };
-            *x = sphere.center + normal * sphere.radius;
-            respond(x, v, normal, 0.0, scaled(sphere.contact, friction_scale), resting_speed);
+            *x = sphere.center + normal * reach;
+            respond(x, v, normal, 0.0, Vec3::ZERO, scaled(sphere.contact, friction_scale), resting_speed);
         }
     }
-    if ground.enabled && x.y < ground.height {
-        respond(x, v, Vec3::Y, ground.height - x.y, scaled(ground.contact, friction_scale), resting_speed);
+    for collider in &env.colliders {
+        if let Some(surface) = collider.surface(*x, thickness)
+            && surface.distance < thickness
+        {
+            let depth = thickness - surface.distance;
+            respond(x, v, surface.normal, depth, collider.velocity, scaled(collider.contact, friction_scale), resting_speed);
+        }
+    }
+    let level = env.ground_level();
+    if x.y < level {
+        respond(x, v, Vec3::Y, level - x.y, Vec3::ZERO, scaled(env.ground.contact, friction_scale), resting_speed);
         if sphere.enabled {
             leave_sphere_horizontally(env, x, v, resting_speed);
         }
@@ -88,35 +107,39 @@ fn scaled(material: ContactMaterial, friction_scale: f32) -> ContactMaterial {
     ContactMaterial { friction: material.friction * friction_scale, ..material }
 }
 
-/// Moves a particle inside the sphere out along the horizontal radius at its height.
+/// Moves a particle inside the sphere (grown by the thickness) out along the horizontal radius
+/// at its height.
 fn leave_sphere_horizontally(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_speed: f32) {
     let sphere = &env.sphere;
+    let reach = sphere.radius + env.collision.thickness;
     let offset = *x - sphere.center;
-    if offset.length() >= sphere.radius {
+    if offset.length() >= reach {
         return;
     }
-    let ring = (sphere.radius * sphere.radius - offset.y * offset.y).max(0.0).sqrt();
+    let ring = (reach * reach - offset.y * offset.y).max(0.0).sqrt();
     let across = Vec3::new(offset.x, 0.0, offset.z);
     let normal = across.try_normalize().unwrap_or(Vec3::X);
     let target = sphere.center + Vec3::new(0.0, offset.y, 0.0) + normal * ring;
     *x = target;
-    respond(x, v, normal, 0.0, sphere.contact, resting_speed);
+    respond(x, v, normal, 0.0, Vec3::ZERO, sphere.contact, resting_speed);
 }
 
-/// Pushes `x` out by `depth` along `normal` and applies restitution and friction to `v`.
+/// Pushes `x` out by `depth` along `normal` and applies restitution and friction to `v`
+/// relative to `surface_velocity`, the velocity of the surface touched.
 #[inline]
-fn respond(x: &mut Vec3, v: &mut Vec3, normal: Vec3, depth: f32, material: ContactMaterial, resting_speed: f32) {
+fn respond(x: &mut Vec3, v: &mut Vec3, normal: Vec3, depth: f32, surface_velocity: Vec3, material: ContactMaterial, resting_speed: f32) {
     *x += normal * depth;
-    let vn = v.dot(normal);
+    let relative = *v - surface_velocity;
+    let vn = relative.dot(normal);
     if vn >= 0.0 {
         return;
     }
-    let tangential = *v - normal * vn;
+    let tangential = relative - normal * vn;
     let speed_t = tangential.length();
     let approach = -vn;
     let keep = if speed_t > 0.0 { (1.0 - material.friction * approach / speed_t).max(0.0) } else { 0.0 };
     let bounce = if approach > resting_speed { material.restitution * approach } else { 0.0 };
-    *v = tangential * keep + normal * bounce;
+    *v = surface_velocity + tangential * keep + normal * bounce;
 }
 
 #[cfg(test)]
@@ -131,7 +154,7 @@ mod tests {
         let mut x = Vec3::new(0.0, -0.01, 0.0);
         let mut v = Vec3::new(1.0, -2.0, 0.0);
         resolve_particle(&env, &mut x, &mut v, 0.1);
-        assert_eq!(x.y, 0.0);
+        assert!((x.y - env.collision.thickness).abs() < 1e-6, "lifted to the thickness above the ground: {x}");
         assert!((v - Vec3::new(1.0, 1.0, 0.0)).length() < 1e-6);
     }
 
@@ -143,8 +166,26 @@ mod tests {
         let mut x = Vec3::new(0.05, 0.0 - 0.15, 0.0);
         let mut v = Vec3::ZERO;
         resolve_particle(&env, &mut x, &mut v, 0.1);
-        assert!(x.y >= -1e-6, "above ground: {x}");
-        assert!(x.distance(env.sphere.center) >= env.sphere.radius - 1e-5, "outside the sphere: {x}");
+        let h = env.collision.thickness;
+        assert!(x.y >= h - 1e-6, "above ground: {x}");
+        assert!(x.distance(env.sphere.center) >= env.sphere.radius + h - 1e-5, "outside the sphere: {x}");
+    }
+
+    #[test]
+    fn friction_acts_relative_to_a_moving_collider() {
+        use crate::colliders::{Collider, ColliderShape};
+        let mut env = Environment::default();
+        env.sphere.enabled = false;
+        env.ground.enabled = false;
+        let shape = ColliderShape::Box { center: Vec3::new(0.0, -0.5, 0.0), half_extents: Vec3::splat(0.5), rotation: 0.0 };
+        let mut belt = Collider::new(shape, ContactMaterial { friction: 10.0, restitution: 0.0 });
+        belt.velocity = Vec3::new(1.0, 0.0, 0.0);
+        env.colliders.push(belt);
+        let mut x = Vec3::new(0.1, 0.001, 0.0);
+        let mut v = Vec3::new(0.0, -0.5, 0.0);
+        resolve_particle(&env, &mut x, &mut v, 0.1);
+        assert!((x.y - env.collision.thickness).abs() < 1e-6, "{x}");
+        assert!((v - Vec3::X).length() < 1e-6, "sticks to the moving top: {v}");
     }
 
     #[test]
@@ -153,7 +194,7 @@ mod tests {
         let mut x = env.sphere.center + Vec3::new(0.0, 0.1, 0.0);
         let mut v = Vec3::new(0.0, -1.0, 0.0);
         resolve_particle(&env, &mut x, &mut v, 0.1);
-        assert!((x.distance(env.sphere.center) - env.sphere.radius).abs() < 1e-6);
+        assert!((x.distance(env.sphere.center) - env.sphere.radius - env.collision.thickness).abs() < 1e-6);
         assert!(v.y >= 0.0);
     }
 }

@@ -72,6 +72,9 @@ pub struct Control {
     pub pins: Vec<Pin>,
     /// The particle being dragged, if any.
     pub grab: Option<Grab>,
+    /// Rate the pins turn at about the vertical through their centroid, rad/s
+    /// (counter-clockwise seen from above); applied by [`crate::Simulation::step`].
+    pub turn_rate: f32,
 }
 
 impl Control {

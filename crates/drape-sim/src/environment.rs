@@ -3,8 +3,10 @@
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
+use crate::colliders::Collider;
+
 /// Gravity, air and colliders. Changeable between steps.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Environment {
     /// Uniform gravitational acceleration, m/s² (y up).
     pub gravity: Vec3,
@@ -14,11 +16,56 @@ pub struct Environment {
     pub ground: Ground,
     /// A static sphere obstacle.
     pub sphere: Sphere,
+    /// More colliders: spheres, capsules, boxes, meshes.
+    pub colliders: Vec<Collider>,
+    /// Thickness and self-collision.
+    pub collision: Collision,
 }
 
 impl Default for Environment {
     fn default() -> Self {
-        Environment { gravity: Vec3::new(0.0, -9.81, 0.0), air: Air::default(), ground: Ground::default(), sphere: Sphere::default() }
+        Environment {
+            gravity: Vec3::new(0.0, -9.81, 0.0),
+            air: Air::default(),
+            ground: Ground::default(),
+            sphere: Sphere::default(),
+            colliders: Vec::new(),
+            collision: Collision::default(),
+        }
+    }
+}
+
+impl Environment {
+    /// Whether anything but the ground can be touched.
+    pub fn has_solids(&self) -> bool {
+        self.sphere.enabled || !self.colliders.is_empty()
+    }
+
+    /// Height below which a particle touches the ground (its height plus the thickness);
+    /// −∞ without a ground.
+    pub fn ground_level(&self) -> f32 {
+        if self.ground.enabled { self.ground.height + self.collision.thickness } else { f32::NEG_INFINITY }
+    }
+}
+
+/// How the cloth's surface meets solids and itself.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Collision {
+    /// The cloth's thickness h, m: particles are kept at least h from every collider surface,
+    /// and non-neighbouring parts of the cloth at least h apart.
+    pub thickness: f32,
+    /// Whether the cloth collides with itself ([`crate::self_collision`]).
+    pub self_collision: bool,
+    /// Coulomb friction between layers of the cloth.
+    pub self_friction: f32,
+}
+
+/// Default [`Collision::thickness`], m.
+pub const DEFAULT_THICKNESS: f32 = 0.004;
+
+impl Default for Collision {
+    fn default() -> Self {
+        Collision { thickness: DEFAULT_THICKNESS, self_collision: false, self_friction: 0.3 }
     }
 }
 

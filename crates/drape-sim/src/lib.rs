@@ -28,6 +28,8 @@
 
 pub mod alloc_count;
 pub mod build;
+pub mod ccd;
+pub mod colliders;
 pub mod colouring;
 pub mod contact;
 pub mod control;
@@ -44,6 +46,7 @@ pub mod normals;
 pub mod parallel;
 pub mod pick;
 pub mod safety;
+pub mod self_collision;
 pub mod simd;
 pub mod simulation;
 pub mod soa;
@@ -53,9 +56,10 @@ pub mod state;
 pub mod tethers;
 
 pub use build::{Blueprint, BuildError, GridSpec, MeshSpec, PinSpec, Plane, RopeSpec};
+pub use colliders::{Collider, ColliderShape, MeshCollider, MeshError};
 pub use control::{Control, Grab, Pin, Wind};
 pub use diagnostics::Diagnostics;
-pub use environment::{Air, ContactMaterial, Environment, Ground, Sphere};
+pub use environment::{Air, Collision, ContactMaterial, DEFAULT_THICKNESS, Environment, Ground, Sphere};
 pub use error::SimError;
 pub use fabric::{FABRICS, Fabric};
 pub use glam;

@@ -12,6 +12,7 @@ use crate::normals;
 use crate::parallel;
 use crate::pick::{self, Pick, Ray};
 use crate::safety::{self, SafetyLimits};
+use crate::self_collision::SelfCollision;
 use crate::state::State;
 
 /// Stiffness and damping of the mouse grab spring.
@@ -31,9 +32,11 @@ impl Default for GrabSettings {
 
 /// A running cloth simulation.
 ///
-/// Each [`step`](Self::step): fixed particles get the velocity that brings them to their
+/// Each [`step`](Self::step): the pins turn at the control's turn rate and moved colliders
+/// move; fixed particles get the velocity that brings them to their
 /// targets by the end of the step; the wind velocity is resolved; the integrator runs
-/// (forces → integrate → collide, per substep); fixed particles are placed exactly on their
+/// (forces → integrate → collide, per substep); self-collision resolves the step's motion
+/// ([`crate::self_collision`]); fixed particles are placed exactly on their
 /// targets; the state is checked (NaN/inf, runaway speed, escape) and, on failure, restored to
 /// the state before the step and the failure reported — now and on every later step until
 /// [`reset`](Self::reset); finally smooth normals are recomputed.
@@ -60,6 +63,9 @@ pub struct Simulation {
     last_stats: StepStats,
     /// Scratch space of the normals' update: each triangle's cross product.
     faces: Vec<Vec3>,
+    self_collision: SelfCollision,
+    /// Collider moves waiting for the next step ([`Simulation::move_collider`]).
+    collider_moves: Vec<Vec3>,
 }
 
 impl Simulation {
@@ -92,6 +98,8 @@ impl Simulation {
             failure: None,
             last_stats: StepStats::default(),
             faces,
+            self_collision: SelfCollision::default(),
+            collider_moves: Vec::new(),
         })
     }
 
@@ -104,6 +112,10 @@ impl Simulation {
             return Err(SimError::InvalidTimeStep(dt));
         }
         self.backup.copy_from(&self.state);
+        if self.control.turn_rate != 0.0 {
+            self.control.rotate_pins(self.control.turn_rate * dt);
+        }
+        self.move_colliders(dt);
         for pin in &self.control.pins {
             let i = pin.particle as usize;
             self.state.velocities[i] = (pin.target - self.state.positions[i]) / dt;
@@ -115,12 +127,13 @@ impl Simulation {
             self.control.wind_velocity = Vec3::ZERO;
         }
         let (integrator, model, state, control, params) = (&mut self.integrator, &self.model, &mut self.state, &self.control, &self.params);
-        let (limits, faces) = (&self.limits, &mut self.faces);
-        // The integrator's step, the pins, the check and the normals: inside the thread pool
-        // (one hand-over per step), or on the calling thread for small cloths, which never
-        // start a parallel loop.
+        let (limits, faces, start, self_collision) = (&self.limits, &mut self.faces, &self.backup.positions, &mut self.self_collision);
+        // The integrator's step, self-collision, the pins, the check and the normals: inside
+        // the thread pool (one hand-over per step), or on the calling thread for small
+        // cloths, which never start a parallel loop.
         let mut step = || {
             let stats = integrator.step(model, state, control, params, dt);
+            self_collision.resolve(model, start, &mut state.positions, &mut state.velocities, dt);
             for pin in &control.pins {
                 state.positions[pin.particle as usize] = pin.target;
             }
@@ -163,6 +176,33 @@ impl Simulation {
     /// Steps taken since the start or the last reset.
     pub fn steps(&self) -> u64 {
         self.steps
+    }
+
+    /// Moves collider `index` of [`crate::Environment::colliders`] by `delta` over the next
+    /// step: during it the collider moves at delta / dt, which friction and restitution act
+    /// relative to. Ignored for an index out of range.
+    pub fn move_collider(&mut self, index: usize, delta: Vec3) {
+        let count = self.model.environment.colliders.len();
+        if index < count {
+            self.collider_moves.resize(count, Vec3::ZERO);
+            self.collider_moves[index] += delta;
+        }
+    }
+
+    /// Applies the pending collider moves for a step of `dt`; colliders not moved are at rest.
+    fn move_colliders(&mut self, dt: f32) {
+        let colliders = &mut self.model.environment.colliders;
+        self.collider_moves.resize(colliders.len(), Vec3::ZERO);
+        for (collider, delta) in colliders.iter_mut().zip(&mut self.collider_moves) {
+            collider.velocity = *delta / dt;
+            collider.translate(*delta);
+            *delta = Vec3::ZERO;
+        }
+    }
+
+    /// Self-contacts (vertex–face and edge–edge pairs) the last step resolved.
+    pub fn self_contacts(&self) -> usize {
+        self.self_collision.last_contacts
     }
 
     /// What the last successful step did.

@@ -114,7 +114,8 @@ fn falling_flat_cloth_reaches_terminal_velocity() {
     }
 }
 
-/// A body dropped onto the ground with restitution e rises to e² of its drop height (±2 %).
+/// A body dropped onto the ground with restitution e rises to e² of its drop height (±2 %),
+/// heights measured from where it touches: the cloth's thickness above the ground.
 #[test]
 fn bounce_rises_to_e_squared_of_drop_height() {
     let e = 0.5f32;
@@ -124,17 +125,19 @@ fn bounce_rises_to_e_squared_of_drop_height() {
         sim.model.environment.air.density = 0.0;
         sim.model.environment.sphere.enabled = false;
         sim.model.environment.ground.contact = ContactMaterial { friction: 0.0, restitution: e };
+        let touch = sim.model.environment.ground_level();
+        let drop = 1.0 - touch;
         let mut bounced = false;
         let mut apex = 0.0f32;
         for _ in 0..8000 {
             sim.step(1.0 / 4000.0).unwrap();
-            let (y, vy) = (sim.state.positions[0].y, sim.state.velocities[0].y);
+            let (y, vy) = (sim.state.positions[0].y - touch, sim.state.velocities[0].y);
             bounced |= y <= 1e-6;
             if bounced && vy > 0.0 {
                 apex = apex.max(y);
             }
         }
-        assert!((apex / (e * e) - 1.0).abs() < 0.02, "{kind}: apex {apex}, expected {}", e * e);
+        assert!((apex / (e * e * drop) - 1.0).abs() < 0.02, "{kind}: apex {apex}, expected {}", e * e * drop);
     }
 }
 

@@ -10,7 +10,7 @@
 //!   v_{n+1} = (x_{n+1} − x̂) / h_e,   M (v_{n+1} − v̂) = h_e f(x_{n+1}, v_{n+1}).
 //!
 //! ω = 0 is backward Euler: always for [`Method::BackwardEuler`], and for BDF2's first step
-//! and whenever the state was changed from outside (a reset). BDF2 damps the stiff stretching
+//! and for particles the state was changed for from outside (a reset, self-collision). BDF2 damps the stiff stretching
 //! modes as backward Euler does, but its error in the slow ones — the swing of the whole
 //! cloth — is of second order, so a swinging cloth keeps its energy at the frame step where
 //! backward Euler loses much of it.
@@ -217,9 +217,22 @@ impl Implicit {
             self.previous = None;
             self.lengths.clear();
         }
-        let same = |a: &[Vec3], b: &[Vec3]| a.len() == b.len() && a.iter().zip(b).zip(&model.fixed).all(|((p, q), &f)| f || p == q);
-        if !(same(&state.positions, &self.handed.0) && same(&state.velocities, &self.handed.1)) {
+        let n = model.particle_count();
+        if self.handed.0.len() != n || self.handed.1.len() != n {
             self.previous = None;
+            return;
+        }
+        // A particle moved from outside since the last step (by self-collision, a reset or the
+        // user) gets the history of a particle that was moving as it now does, as after a
+        // contact: x_{n−1} = x_n − h v_n, v_{n−1} = v_n.
+        if let Some((xp, vp, h)) = self.previous.as_mut() {
+            for i in 0..n {
+                let (x, v) = (state.positions[i], state.velocities[i]);
+                if !model.fixed[i] && (x != self.handed.0[i] || v != self.handed.1[i]) {
+                    xp.set(i, x - v * *h);
+                    vp.set(i, v);
+                }
+            }
         }
     }
 
@@ -284,14 +297,14 @@ impl Implicit {
     /// v_{n−1} = v_n.
     fn collide(&mut self, model: &Model, h: f32, he: f32) {
         let env = &model.environment;
-        if !(env.ground.enabled || env.sphere.enabled) {
+        if !(env.ground.enabled || env.has_solids()) {
             return;
         }
         let resting = super::resting_speed(model, h);
         let history = self.previous.as_mut().expect("the history is recorded before contacts");
         for i in 0..model.particle_count() {
             let (x, v) = (self.xn.get(i), self.vn.get(i));
-            if model.fixed[i] || (!env.sphere.enabled && x.y >= env.ground.height) {
+            if model.fixed[i] || !contact::may_touch(env, x) {
                 continue;
             }
             let (mut after_x, mut after_v) = (x, v);

@@ -1,6 +1,8 @@
 //! Shared set-up for the physics tests.
 #![allow(dead_code)]
 
+pub mod crossings;
+
 use drape_sim::glam::{Vec2, Vec3};
 use drape_sim::{Blueprint, GridSpec, IntegratorKind, Material, Materials, PinSpec, Plane, RopeSpec, Simulation};
 

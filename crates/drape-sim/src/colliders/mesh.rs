@@ -1,0 +1,281 @@
+//! Triangle-mesh colliders: closest-point queries on a bounding-volume hierarchy (`parry3d`'s
+//! `TriMesh`), inside and outside told by angle-weighted pseudo-normals (Bærentzen & Aanæs
+//! 2005), which give the sign of the distance exactly for a closed, consistently wound mesh.
+//!
+//! A closed mesh is a solid. An open one (a sheet with boundary edges) is solid on the side
+//! facing away from the cloth's start ([`MeshCollider::orient_towards`]), and only within a
+//! band of its surface, so that the space behind a sheet's edge is not solid.
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use glam::Vec3;
+use parry3d::math::Vector;
+use parry3d::query::PointQueryWithLocation;
+use parry3d::shape::{TriMesh, TriMeshFlags};
+
+use super::Surface;
+
+/// Most triangles in one collider mesh.
+pub const MAX_TRIANGLES: usize = 2_000_000;
+
+/// A triangle mesh a collider is made of. Cheap to clone (the mesh is shared).
+#[derive(Clone)]
+pub struct MeshCollider {
+    mesh: Arc<TriMesh>,
+    /// Translation since the mesh was built, m.
+    offset: Vec3,
+    /// Centre of the mesh's bounds when built.
+    origin: Vec3,
+    /// Where the scene placed the file's origin when built (kept for saving the scene).
+    placed_at: Vec3,
+    /// Whether some edge has one triangle only.
+    open: bool,
+    /// Open meshes: the solid side is in front of the pseudo-normals instead of behind.
+    flipped: bool,
+}
+
+impl std::fmt::Debug for MeshCollider {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MeshCollider")
+            .field("triangles", &self.mesh.indices().len())
+            .field("offset", &self.offset)
+            .field("open", &self.open)
+            .field("flipped", &self.flipped)
+            .finish()
+    }
+}
+
+impl PartialEq for MeshCollider {
+    fn eq(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.mesh, &other.mesh) && self.offset == other.offset && self.flipped == other.flipped
+    }
+}
+
+/// What is wrong with a collider mesh; `triangle` and `vertex` are 0-based.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum MeshError {
+    /// No triangles.
+    #[error("has no triangles")]
+    Empty,
+    /// More triangles than [`MAX_TRIANGLES`].
+    #[error("has {0} triangles, over the limit of {MAX_TRIANGLES}")]
+    TooLarge(usize),
+    /// A coordinate is NaN or infinite.
+    #[error("vertex {0} has a coordinate that is not a finite number")]
+    NotFinite(usize),
+    /// A triangle names a vertex that does not exist.
+    #[error("triangle {triangle} refers to vertex {vertex}, but there are {count} vertices")]
+    BadIndex {
+        /// Which triangle.
+        triangle: usize,
+        /// The index it gives.
+        vertex: u32,
+        /// How many vertices there are.
+        count: usize,
+    },
+    /// An edge shared by more than two triangles.
+    #[error("is not manifold: triangle {triangle} is the third on the edge between vertices {a} and {b}")]
+    NonManifold {
+        /// The third triangle on the edge.
+        triangle: usize,
+        /// One end of the edge.
+        a: u32,
+        /// The other end.
+        b: u32,
+    },
+    /// The geometry crate refused it (all triangles degenerate, for example).
+    #[error("cannot be used: {0}")]
+    Geometry(String),
+}
+
+impl MeshError {
+    /// The triangle the error is about, if it is about one.
+    pub fn triangle(&self) -> Option<usize> {
+        match self {
+            MeshError::BadIndex { triangle, .. } | MeshError::NonManifold { triangle, .. } => Some(*triangle),
+            _ => None,
+        }
+    }
+}
+
+impl MeshCollider {
+    /// A collider from world-space `vertices` and `triangles`. A closed mesh wound inwards is
+    /// turned outwards (its signed volume says which).
+    pub fn new(vertices: Vec<Vec3>, mut triangles: Vec<[u32; 3]>) -> Result<Self, MeshError> {
+        if triangles.is_empty() {
+            return Err(MeshError::Empty);
+        }
+        if triangles.len() > MAX_TRIANGLES {
+            return Err(MeshError::TooLarge(triangles.len()));
+        }
+        if let Some(bad) = vertices.iter().position(|v| !v.is_finite()) {
+            return Err(MeshError::NotFinite(bad));
+        }
+        for (t, tri) in triangles.iter().enumerate() {
+            if let Some(&vertex) = tri.iter().find(|&&i| i as usize >= vertices.len()) {
+                return Err(MeshError::BadIndex { triangle: t, vertex, count: vertices.len() });
+            }
+        }
+        let open = check_manifold(&triangles)?;
+        if !open && signed_volume(&vertices, &triangles) < 0.0 {
+            for t in &mut triangles {
+                t.swap(1, 2);
+            }
+        }
+        let (lo, hi) = bounds_of(&vertices);
+        let points = vertices.iter().map(|v| Vector::new(v.x, v.y, v.z)).collect();
+        let flags = TriMeshFlags::ORIENTED | TriMeshFlags::MERGE_DUPLICATE_VERTICES | TriMeshFlags::DELETE_DEGENERATE_TRIANGLES;
+        let mesh = TriMesh::with_flags(points, triangles, flags).map_err(|e| MeshError::Geometry(e.to_string()))?;
+        Ok(MeshCollider { mesh: Arc::new(mesh), offset: Vec3::ZERO, origin: 0.5 * (lo + hi), placed_at: Vec3::ZERO, open, flipped: false })
+    }
+
+    /// Records where the scene placed the file's origin (see [`MeshCollider::placement`]).
+    pub fn placed_at(mut self, position: Vec3) -> Self {
+        self.placed_at = position;
+        self
+    }
+
+    /// Where the file's origin is now: where it was placed, moved with the collider.
+    pub fn placement(&self) -> Vec3 {
+        self.placed_at + self.offset
+    }
+
+    /// Whether the mesh has boundary edges.
+    pub fn is_open(&self) -> bool {
+        self.open
+    }
+
+    /// Open meshes: makes the side `point` is on the free side (closed meshes are unchanged).
+    pub fn orient_towards(&mut self, point: Vec3) {
+        if self.open {
+            self.flipped = false;
+            if let Some((_, inside)) = self.project(point, f32::MAX) {
+                self.flipped = inside;
+            }
+        }
+    }
+
+    /// The surface near `x`, `None` beyond `band` of an open mesh.
+    pub(super) fn surface(&self, x: Vec3, band: f32) -> Option<Surface> {
+        let reach = if self.open { band } else { f32::MAX };
+        let (closest, inside) = self.project(x, reach)?;
+        let solid = inside != self.flipped;
+        let offset = x - closest;
+        let length = offset.length();
+        let normal = if length > 1e-9 { if solid { -offset / length } else { offset / length } } else { Vec3::Y };
+        Some(Surface { distance: if solid { -length } else { length }, normal })
+    }
+
+    /// Closest point (world) and whether `x` is behind the pseudo-normals there.
+    fn project(&self, x: Vec3, max_distance: f32) -> Option<(Vec3, bool)> {
+        let local = x - self.offset;
+        let (projection, _) =
+            self.mesh.project_local_point_and_get_location_with_max_dist(Vector::new(local.x, local.y, local.z), false, max_distance)?;
+        let p = projection.point;
+        Some((Vec3::new(p.x, p.y, p.z) + self.offset, projection.is_inside))
+    }
+
+    /// World bounds.
+    pub(super) fn bounds(&self) -> (Vec3, Vec3) {
+        let aabb = self.mesh.local_aabb();
+        let (lo, hi) = (aabb.mins, aabb.maxs);
+        (Vec3::new(lo.x, lo.y, lo.z) + self.offset, Vec3::new(hi.x, hi.y, hi.z) + self.offset)
+    }
+
+    /// Where the middle of the mesh's bounds is now.
+    pub fn position(&self) -> Vec3 {
+        self.origin + self.offset
+    }
+
+    pub(super) fn translate(&mut self, delta: Vec3) {
+        self.offset += delta;
+    }
+
+    /// Vertices (world, m) and triangles, wound outwards, for drawing.
+    pub fn triangles(&self) -> (Vec<Vec3>, &[[u32; 3]]) {
+        let vertices = self.mesh.vertices().iter().map(|v| Vec3::new(v.x, v.y, v.z) + self.offset).collect();
+        (vertices, self.mesh.indices())
+    }
+}
+
+/// Checks that no edge has more than two triangles; returns whether some edge has one.
+fn check_manifold(triangles: &[[u32; 3]]) -> Result<bool, MeshError> {
+    let mut edges: HashMap<(u32, u32), u8> = HashMap::with_capacity(triangles.len() * 3 / 2);
+    for (t, tri) in triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            if a == b {
+                continue;
+            }
+            let count = edges.entry((a.min(b), a.max(b))).or_insert(0);
+            *count += 1;
+            if *count > 2 {
+                return Err(MeshError::NonManifold { triangle: t, a: a.min(b), b: a.max(b) });
+            }
+        }
+    }
+    Ok(edges.values().any(|&c| c == 1))
+}
+
+/// Six times the volume enclosed (positive when wound outwards).
+fn signed_volume(vertices: &[Vec3], triangles: &[[u32; 3]]) -> f32 {
+    triangles.iter().map(|t| vertices[t[0] as usize].dot(vertices[t[1] as usize].cross(vertices[t[2] as usize]))).sum()
+}
+
+fn bounds_of(points: &[Vec3]) -> (Vec3, Vec3) {
+    points.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), &p| (lo.min(p), hi.max(p)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The unit cube [0, 1]³, wound outwards (or inwards when `inward`).
+    pub(crate) fn cube(inward: bool) -> MeshCollider {
+        let v: Vec<Vec3> = (0..8).map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32)).collect();
+        let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+        let mut t: Vec<[u32; 3]> = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+        if inward {
+            t.iter_mut().for_each(|t| t.swap(1, 2));
+        }
+        MeshCollider::new(v, t).unwrap()
+    }
+
+    #[test]
+    fn a_closed_cube_is_solid_inside_whichever_way_it_is_wound() {
+        for inward in [false, true] {
+            let cube = cube(inward);
+            assert!(!cube.is_open());
+            let inside = cube.surface(Vec3::new(0.5, 0.9, 0.5), 0.01).unwrap();
+            assert!((inside.distance + 0.1).abs() < 1e-5, "{inside:?}");
+            assert!((inside.normal - Vec3::Y).length() < 1e-5);
+            let outside = cube.surface(Vec3::new(0.5, 1.2, 0.5), 1.0).unwrap();
+            assert!((outside.distance - 0.2).abs() < 1e-5 && (outside.normal - Vec3::Y).length() < 1e-5, "{outside:?}");
+        }
+    }
+
+    #[test]
+    fn an_open_sheet_is_solid_on_the_side_away_from_the_cloth_and_only_near_it() {
+        let v = vec![Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(-1.0, 0.0, 1.0)];
+        for triangles in [vec![[0, 2, 1], [0, 3, 2]], vec![[0, 1, 2], [0, 2, 3]]] {
+            let mut sheet = MeshCollider::new(v.clone(), triangles).unwrap();
+            assert!(sheet.is_open());
+            sheet.orient_towards(Vec3::new(0.0, 1.0, 0.0));
+            let below = sheet.surface(Vec3::new(0.2, -0.01, 0.3), 0.05).unwrap();
+            assert!((below.distance + 0.01).abs() < 1e-6 && (below.normal - Vec3::Y).length() < 1e-5, "{below:?}");
+            assert!(sheet.surface(Vec3::new(0.2, -0.5, 0.3), 0.05).is_none(), "beyond the band is free");
+        }
+    }
+
+    #[test]
+    fn bad_meshes_are_refused_with_what_is_wrong() {
+        let v = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z, Vec3::ONE];
+        assert_eq!(MeshCollider::new(v.clone(), vec![]).unwrap_err(), MeshError::Empty);
+        let fin = MeshCollider::new(vec![Vec3::ZERO, Vec3::X, Vec3::new(f32::NAN, 0.0, 0.0)], vec![[0, 1, 2]]).unwrap_err();
+        assert_eq!(fin, MeshError::NotFinite(2));
+        let fan = vec![[0, 1, 2], [0, 1, 3], [1, 0, 4]];
+        assert_eq!(MeshCollider::new(v.clone(), fan).unwrap_err(), MeshError::NonManifold { triangle: 2, a: 0, b: 1 });
+        assert!(matches!(MeshCollider::new(v, vec![[0, 1, 9]]).unwrap_err(), MeshError::BadIndex { triangle: 0, vertex: 9, .. }));
+    }
+}

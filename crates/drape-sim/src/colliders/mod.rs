@@ -1,0 +1,141 @@
+//! Colliders beyond the ground plane: spheres, capsules, boxes and triangle meshes, each a
+//! solid the cloth is kept out of by [`crate::contact`].
+//!
+//! Each shape answers one query, [`Collider::surface`]: the signed distance φ(x) from a point
+//! to its surface (negative inside) and the outward normal ∇φ there, the closest-point form
+//! of contact that position-level collision response needs (Bridson, Fedkiw & Anderson 2002,
+//! §6; Müller et al. 2007, §3.5). A collider may move: [`Collider::velocity`] is the velocity
+//! of its surface, which friction and restitution act relative to.
+
+mod mesh;
+mod shapes;
+
+use glam::Vec3;
+
+pub use mesh::{MeshCollider, MeshError};
+
+use crate::environment::ContactMaterial;
+
+/// A solid the cloth meets, with its contact material and the velocity it moves at.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Collider {
+    /// The solid's geometry.
+    pub shape: ColliderShape,
+    /// Friction and restitution.
+    pub contact: ContactMaterial,
+    /// Velocity of the solid, m/s (set by whoever moves it; zero for a static one).
+    pub velocity: Vec3,
+}
+
+/// A collider's geometry, in world coordinates (m).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ColliderShape {
+    /// A ball.
+    Sphere {
+        /// Centre.
+        center: Vec3,
+        /// Radius (> 0).
+        radius: f32,
+    },
+    /// The points within `radius` of the segment from `start` to `end`.
+    Capsule {
+        /// One end of the axis.
+        start: Vec3,
+        /// The other end.
+        end: Vec3,
+        /// Radius (> 0).
+        radius: f32,
+    },
+    /// A box turned about the vertical.
+    Box {
+        /// Centre.
+        center: Vec3,
+        /// Half the size along each of its own axes (each > 0).
+        half_extents: Vec3,
+        /// Turn about +y, radians (counter-clockwise seen from above).
+        rotation: f32,
+    },
+    /// A triangle mesh (see [`MeshCollider`]).
+    Mesh(MeshCollider),
+}
+
+/// Where a point is relative to a collider's surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Surface {
+    /// Signed distance to the surface, m: positive outside, negative inside.
+    pub distance: f32,
+    /// Outward unit normal of the surface at the closest point.
+    pub normal: Vec3,
+}
+
+impl Collider {
+    /// A static collider.
+    pub fn new(shape: ColliderShape, contact: ContactMaterial) -> Self {
+        Collider { shape, contact, velocity: Vec3::ZERO }
+    }
+
+    /// The surface near `x`: `None` when `x` is farther than `band` outside (cheaply decided
+    /// by the bounding box first).
+    pub fn surface(&self, x: Vec3, band: f32) -> Option<Surface> {
+        let (lo, hi) = self.bounds();
+        if x.cmplt(lo - band).any() || x.cmpgt(hi + band).any() {
+            return None;
+        }
+        let surface = match &self.shape {
+            ColliderShape::Sphere { center, radius } => shapes::sphere(x, *center, *radius),
+            ColliderShape::Capsule { start, end, radius } => shapes::capsule(x, *start, *end, *radius),
+            ColliderShape::Box { center, half_extents, rotation } => shapes::cuboid(x, *center, *half_extents, *rotation),
+            ColliderShape::Mesh(mesh) => mesh.surface(x, band)?,
+        };
+        (surface.distance <= band).then_some(surface)
+    }
+
+    /// Axis-aligned bounding box (lower and upper corners).
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        match &self.shape {
+            ColliderShape::Sphere { center, radius } => (*center - *radius, *center + *radius),
+            ColliderShape::Capsule { start, end, radius } => (start.min(*end) - *radius, start.max(*end) + *radius),
+            ColliderShape::Box { center, half_extents, rotation } => {
+                let (s, c) = rotation.sin_cos();
+                let reach = Vec3::new(
+                    c.abs() * half_extents.x + s.abs() * half_extents.z,
+                    half_extents.y,
+                    s.abs() * half_extents.x + c.abs() * half_extents.z,
+                );
+                (*center - reach, *center + reach)
+            }
+            ColliderShape::Mesh(mesh) => mesh.bounds(),
+        }
+    }
+
+    /// A point that moves with the collider (its centre, or the middle of its bounds).
+    pub fn center(&self) -> Vec3 {
+        match &self.shape {
+            ColliderShape::Sphere { center, .. } | ColliderShape::Box { center, .. } => *center,
+            ColliderShape::Capsule { start, end, .. } => 0.5 * (*start + *end),
+            ColliderShape::Mesh(mesh) => mesh.position(),
+        }
+    }
+
+    /// Moves the collider by `delta` (its velocity is not changed).
+    pub fn translate(&mut self, delta: Vec3) {
+        match &mut self.shape {
+            ColliderShape::Sphere { center, .. } | ColliderShape::Box { center, .. } => *center += delta,
+            ColliderShape::Capsule { start, end, .. } => {
+                *start += delta;
+                *end += delta;
+            }
+            ColliderShape::Mesh(mesh) => mesh.translate(delta),
+        }
+    }
+
+    /// The scene-file name of the shape.
+    pub fn shape_name(&self) -> &'static str {
+        match self.shape {
+            ColliderShape::Sphere { .. } => "sphere",
+            ColliderShape::Capsule { .. } => "capsule",
+            ColliderShape::Box { .. } => "box",
+            ColliderShape::Mesh(_) => "mesh",
+        }
+    }
+}

@@ -1,0 +1,576 @@
+//! Self-collision: non-neighbouring parts of the cloth are kept at least the thickness h
+//! apart, and a particle never passes through a triangle of the cloth.
+//!
+//! Run once per step, after the integrator, on the step's motion from x_n to x_{n+1} — the
+//! order of Bridson, Fedkiw & Anderson, "Robust treatment of collisions, contact and friction
+//! for cloth animation" (SIGGRAPH 2002): internal dynamics first, then contact on the
+//! trajectories.
+//!
+//! - **Broad phase**: the triangles, each by the box swept by its corners over the step, go
+//!   into a hashed uniform grid (Teschner et al. 2003, "Optimized spatial hashing for
+//!   collision detection of deformable objects"; Müller's "Ten Minute Physics" 11) with cells
+//!   the size of the longest rest edge, rebuilt every step by a counting sort: O(particles).
+//!   Each particle looks up the cells its own swept box (grown by h) touches.
+//! - **Narrow phase** (vertex–triangle; Bridson et al. §6): the particle's side of the
+//!   triangle is the sign of its distance to the triangle's plane at the start of the step.
+//!   At the end of the step it is in contact when it is on the wrong side of the plane over
+//!   the triangle (it passed through) or within h of the triangle on its own side. Pairs
+//!   closer than 1.5 h in the rest shape (the particle's own ring of neighbours in a fine
+//!   cloth) are neighbours along the cloth, not contacts. Tunnelling is prevented by the side
+//!   test, not by limiting the step: a particle that went through a triangle is caught while
+//!   its end lies over the triangle, which holds when a step moves it less than a triangle's
+//!   size along the cloth (the default steps move the presets' cloths a few mm).
+//! - **Response**: each contact is the inequality constraint C = n · (x_p − Σ w_i x_i) − h ≥ 0
+//!   (n the triangle's normal on the particle's side, w the barycentric weights of the
+//!   closest point), projected in Gauss–Seidel order with the inverse masses (Müller et al.
+//!   2007, "Position based dynamics"), [`RESPONSE_ITERATIONS`] sweeps; then Coulomb friction on
+//!   the relative tangential motion over the step (Macklin et al. 2014, "Unified particle
+//!   physics", §6.1), bounded by μ times the normal correction. Velocities change by each
+//!   particle's correction over dt, as positions and velocities of every integrator are tied
+//!   by x_{n+1} = x_n + dt v_{n+1} over a step.
+//!
+//! Detection runs in parallel, one particle per task with its contacts in triangle order;
+//! the response is serial over that list, so results are bit-identical for any thread count.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::ccd;
+use crate::contact;
+use crate::model::Model;
+
+/// Gauss–Seidel sweeps over the contacts per step.
+pub const RESPONSE_ITERATIONS: usize = 8;
+
+/// Edges meeting at a smaller angle than this sine are left to the vertex–face contacts (the
+/// normal of an edge–edge contact, e₁ × e₂, is ill-defined for nearly parallel edges).
+const MIN_SINE: f32 = 0.1;
+
+/// Sweeps of the velocity response over the step's contacts.
+pub const VELOCITY_ITERATIONS: usize = 2;
+
+/// Most rounds of detection and response per step.
+pub const DETECTION_ROUNDS: usize = 3;
+
+/// Pairs closer than this many thicknesses in the rest shape are neighbours, not contacts.
+const NEIGHBOUR_FACTOR: f32 = 1.5;
+
+/// A particle against a triangle, or an edge against an edge, on the side `side` of it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Contact {
+    /// Particle `particle` over triangle `triangle`: `side` = ±1, the sign its height over
+    /// the triangle's plane (normal (b − a) × (c − a), at the end of the step) must have.
+    VertexFace { particle: u32, triangle: u32, side: f32 },
+    /// Edge `first` across edge `second` (indices into the edge list): `side` = ±1, the sign
+    /// (e₁ × e₂) · (p₁ − p₂) must have (p₁, p₂ the edges' closest points, at the end of the
+    /// step).
+    EdgeEdge { first: u32, second: u32, side: f32 },
+}
+
+/// A contact's constraint at the current positions: n · Σ w_k x_{i_k} ≥ h.
+struct Stencil {
+    particles: [usize; 4],
+    weights: [f32; 4],
+    normal: Vec3,
+}
+
+impl Stencil {
+    /// Σ w_k x_{i_k}.
+    fn blend(&self, x: &[Vec3]) -> Vec3 {
+        (0..4).map(|k| x[self.particles[k]] * self.weights[k]).sum()
+    }
+
+    /// Σ w_k² / m_k.
+    fn inverse_mass(&self, model: &Model) -> f32 {
+        (0..4).map(|k| self.weights[k] * self.weights[k] * model.inv_mass[self.particles[k]]).sum()
+    }
+
+    /// x_{i_k} += w_k / m_k · step / Σ w² / m.
+    fn apply(&self, model: &Model, x: &mut [Vec3], step: Vec3) {
+        let denominator = self.inverse_mass(model);
+        if denominator <= 0.0 {
+            return;
+        }
+        for k in 0..4 {
+            let i = self.particles[k];
+            x[i] += step * (self.weights[k] * model.inv_mass[i] / denominator);
+        }
+    }
+}
+
+/// Scratch space of the self-collision stage (kept between steps to avoid allocation).
+#[derive(Debug, Default)]
+pub struct SelfCollision {
+    triangles: Grid,
+    edges: Grid,
+    /// The cloth's edges (from its triangles), each once.
+    edge_list: Vec<[u32; 2]>,
+    contacts: Vec<Contact>,
+    /// Positions as the integrator left them.
+    before: Vec<Vec3>,
+    /// Every contact the step's rounds resolved.
+    resolved: Vec<Contact>,
+    /// Each particle's summed correction and contact count in a sweep.
+    shift: Vec<(Vec3, u32)>,
+    /// Cell size of the grids, from the rest shape (0 = not yet known).
+    cell: f32,
+    /// Triangles the edge list was made for.
+    built_for: usize,
+    /// Contacts found by the last step, summed over its detection rounds.
+    pub last_contacts: usize,
+}
+
+impl SelfCollision {
+    /// Keeps the cloth from passing through itself over the step from `start` to `x`
+    /// (see the module documentation), changing `x` and `v`.
+    pub fn resolve(&mut self, model: &Model, start: &[Vec3], x: &mut [Vec3], v: &mut [Vec3], dt: f32) {
+        let collision = model.environment.collision;
+        let h = collision.thickness;
+        self.last_contacts = 0;
+        if !collision.self_collision || model.triangles.is_empty() || h <= 0.0 || dt.is_nan() || dt <= 0.0 {
+            return;
+        }
+        if self.cell <= 0.0 || self.built_for != model.triangles.len() {
+            self.cell = longest_rest_edge(model).max(2.0 * h);
+            self.edge_list = edges_of(&model.triangles);
+            self.built_for = model.triangles.len();
+        }
+        self.before.clear();
+        self.before.extend_from_slice(x);
+        self.resolved.clear();
+        // Detection again after each response, which may have made new contacts.
+        for _ in 0..DETECTION_ROUNDS {
+            self.detect(model, start, x, h);
+            if self.contacts.is_empty() {
+                break;
+            }
+            for _ in 0..RESPONSE_ITERATIONS {
+                self.shift.clear();
+                self.shift.resize(x.len(), (Vec3::ZERO, 0));
+                for c in &self.contacts {
+                    if let Some(stencil) = stencil(model, &self.edge_list, x, *c) {
+                        separate(model, x, &stencil, h, &mut self.shift);
+                    }
+                }
+                for (x, (shift, count)) in x.iter_mut().zip(&self.shift) {
+                    if *count > 0 {
+                        *x += *shift / *count as f32;
+                    }
+                }
+            }
+            self.resolved.extend_from_slice(&self.contacts);
+        }
+        self.last_contacts = self.resolved.len();
+        // Velocities: inelastic contact with Coulomb friction, relative to the other layer.
+        for _ in 0..VELOCITY_ITERATIONS {
+            for c in &self.resolved {
+                if let Some(stencil) = stencil(model, &self.edge_list, x, *c) {
+                    stop(model, v, &stencil, collision.self_friction);
+                }
+            }
+        }
+        // A particle pushed off a layer may be pushed into a collider: contacts with the
+        // solids again, for the particles moved.
+        let resting = crate::integrators::resting_speed(model, dt);
+        for i in 0..x.len() {
+            if x[i] != self.before[i] && !model.fixed[i] && contact::may_touch(&model.environment, x[i]) {
+                contact::resolve_particle(&model.environment, &mut x[i], &mut v[i], resting);
+            }
+        }
+    }
+
+    /// Every contact: vertex–face in particle order, then edge–edge in edge order, each
+    /// primitive's in index order.
+    fn detect(&mut self, model: &Model, start: &[Vec3], x: &[Vec3], h: f32) {
+        let cell = self.cell;
+        self.triangles.build(cell, model.triangles.iter().map(|t| swept_box(t, start, x)));
+        self.edges.build(cell, self.edge_list.iter().map(|e| swept_box(e, start, x)));
+        let (triangles, edges, edge_list) = (&self.triangles, &self.edges, &self.edge_list);
+        let vertex_face = (0..x.len()).into_par_iter().fold(Found::default, |mut found, p| {
+            let (lo, hi) = swept_box(&[p as u32], start, x);
+            triangles.query(lo - h, hi + h, &mut found.candidates);
+            for &t in &found.candidates {
+                if let Some(side) = vertex_face(model, start, x, p, t as usize, h) {
+                    found.contacts.push(Contact::VertexFace { particle: p as u32, triangle: t, side });
+                }
+            }
+            found
+        });
+        let edge_edge = (0..edge_list.len()).into_par_iter().fold(Found::default, |mut found, e| {
+            let (lo, hi) = swept_box(&edge_list[e], start, x);
+            edges.query(lo - h, hi + h, &mut found.candidates);
+            for &f in found.candidates.iter().filter(|&&f| f as usize > e) {
+                if let Some(side) = edge_edge(model, start, x, edge_list[e], edge_list[f as usize], h) {
+                    found.contacts.push(Contact::EdgeEdge { first: e as u32, second: f, side });
+                }
+            }
+            found
+        });
+        // Folded pieces come back in index order: the list is the same for any thread count.
+        let pieces: Vec<Found> = vertex_face.collect::<Vec<_>>().into_iter().chain(edge_edge.collect::<Vec<_>>()).collect();
+        self.contacts.clear();
+        for piece in pieces {
+            self.contacts.extend(piece.contacts);
+        }
+    }
+}
+
+/// One parallel task's contacts and its scratch list of candidates.
+#[derive(Default)]
+struct Found {
+    contacts: Vec<Contact>,
+    candidates: Vec<u32>,
+}
+
+/// A hashed uniform grid of boxes (Teschner et al. 2003), rebuilt by a counting sort.
+#[derive(Debug, Default)]
+struct Grid {
+    cell: f32,
+    /// Start of each hash bucket's entries in `entries` (one more than buckets).
+    starts: Vec<u32>,
+    /// Box indices, bucket by bucket.
+    entries: Vec<u32>,
+    fill: Vec<u32>,
+    boxes: Vec<(Vec3, Vec3)>,
+}
+
+impl Grid {
+    /// Puts each box into the buckets of the cells it covers.
+    fn build(&mut self, cell: f32, boxes: impl Iterator<Item = (Vec3, Vec3)>) {
+        self.cell = cell;
+        self.boxes.clear();
+        self.boxes.extend(boxes);
+        let buckets = (2 * self.boxes.len()).next_power_of_two();
+        self.starts.clear();
+        self.starts.resize(buckets + 1, 0);
+        for &(lo, hi) in &self.boxes {
+            for_cells(lo, hi, cell, |key| self.starts[bucket(key, buckets) + 1] += 1);
+        }
+        for b in 0..buckets {
+            self.starts[b + 1] += self.starts[b];
+        }
+        self.entries.clear();
+        self.entries.resize(self.starts[buckets] as usize, 0);
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.starts[..buckets]);
+        for (i, &(lo, hi)) in self.boxes.iter().enumerate() {
+            for_cells(lo, hi, cell, |key| {
+                let b = bucket(key, buckets);
+                self.entries[self.fill[b] as usize] = i as u32;
+                self.fill[b] += 1;
+            });
+        }
+    }
+
+    /// The boxes that overlap [lo, hi], sorted, each once.
+    fn query(&self, lo: Vec3, hi: Vec3, found: &mut Vec<u32>) {
+        found.clear();
+        let buckets = self.starts.len() - 1;
+        for_cells(lo, hi, self.cell, |key| {
+            let b = bucket(key, buckets);
+            let entries = &self.entries[self.starts[b] as usize..self.starts[b + 1] as usize];
+            found.extend(entries.iter().filter(|&&i| {
+                let (l, h) = self.boxes[i as usize];
+                l.cmple(hi).all() && lo.cmple(h).all()
+            }));
+        });
+        found.sort_unstable();
+        found.dedup();
+    }
+}
+
+/// Whether particle `p` is in contact with triangle `t` at the end of the step, and on which
+/// side of it (+1 in front, −1 behind) it belongs: the side it started on, when it passed
+/// through the triangle during the step (found by continuous detection: at a time the four
+/// points are coplanar, the particle over the triangle) or is within h of its interior at the
+/// end.
+fn vertex_face(model: &Model, start: &[Vec3], x: &[Vec3], p: usize, t: usize, h: f32) -> Option<f32> {
+    let tri = model.triangles[t];
+    if tri.contains(&(p as u32)) {
+        return None;
+    }
+    let points = |pos: &[Vec3]| [pos[tri[0] as usize], pos[tri[1] as usize], pos[tri[2] as usize], pos[p]];
+    let (s, e) = (points(start), points(x));
+    let normal = (e[1] - e[0]).cross(e[2] - e[0]).normalize_or_zero();
+    if normal == Vec3::ZERO {
+        return None;
+    }
+    // Every time the four points are coplanar with the particle over the triangle, it passed
+    // through; other coplanar times are the triangle turning over (its normal through zero)
+    // or the particle passing its plane beside it. An odd number of passes leaves the particle
+    // on the wrong side of where it is now.
+    let over = |q: [Vec3; 4]| plane_weights(q[3], q[0], q[1], q[2]).min_element() >= -OVERLAP;
+    let (times, count) = ccd::coplanar_times(s, e);
+    let passes = times[..count].iter().filter(|&&tau| over(ccd::at_time(s, e, tau))).count();
+    let height = normal.dot(e[3] - e[0]);
+    let now = if height >= 0.0 { 1.0 } else { -1.0 };
+    let side = if passes % 2 == 1 { -now } else { now };
+    let near = passes % 2 == 0 && height.abs() < h && over(e);
+    if passes % 2 == 0 && !near {
+        return None;
+    }
+    let [ra, rb, rc, rp] = points(&model.rest);
+    let (rest_closest, _) = closest_on_triangle(rp, ra, rb, rc);
+    (rp.distance(rest_closest) >= NEIGHBOUR_FACTOR * h).then_some(side)
+}
+
+/// Whether edges `e` and `f` are in contact at the end of the step, and the side (see
+/// [`Contact::EdgeEdge`]): they passed through each other during the step (continuous
+/// detection: at a time the four ends are coplanar, the edges' closest points interior and
+/// within h), or their closest points are interior and within h at the end.
+fn edge_edge(model: &Model, start: &[Vec3], x: &[Vec3], e: [u32; 2], f: [u32; 2], h: f32) -> Option<f32> {
+    if e.iter().any(|i| f.contains(i)) {
+        return None;
+    }
+    let points = |pos: &[Vec3]| [e[0], e[1], f[0], f[1]].map(|i| pos[i as usize]);
+    let (s0, s1) = (points(start), points(x));
+    let cross = (s1[1] - s1[0]).cross(s1[3] - s1[2]);
+    if cross.length_squared() <= MIN_SINE * MIN_SINE * (s1[1] - s1[0]).length_squared() * (s1[3] - s1[2]).length_squared() {
+        return None; // nearly parallel edges: their vertex–face contacts hold them
+    }
+    let meet = |q: [Vec3; 4]| {
+        let (u, w) = closest_on_segments(q[0], q[1], q[2], q[3]);
+        0.0 < u && u < 1.0 && 0.0 < w && w < 1.0 && q[0].lerp(q[1], u).distance(q[2].lerp(q[3], w)) < h
+    };
+    // As for a vertex and a face: each coplanar time with the edges meeting is a pass
+    // through; an odd number leaves them on the wrong sides.
+    let (times, count) = ccd::coplanar_times(s0, s1);
+    let passes = times[..count].iter().filter(|&&tau| meet(ccd::at_time(s0, s1, tau))).count();
+    let now = if cross.dot(s1[0] - s1[2]) >= 0.0 { 1.0 } else { -1.0 };
+    let side = if passes % 2 == 1 { -now } else { now };
+    if passes % 2 == 0 && !meet(s1) {
+        return None;
+    }
+    let [rp, rq, rr, rs] = points(&model.rest);
+    let (ru, rw) = closest_on_segments(rp, rq, rr, rs);
+    (rp.lerp(rq, ru).distance(rr.lerp(rs, rw)) >= NEIGHBOUR_FACTOR * h).then_some(side)
+}
+
+/// A contact's constraint at positions `x`; `None` where its geometry is degenerate.
+fn stencil(model: &Model, edges: &[[u32; 2]], x: &[Vec3], contact: Contact) -> Option<Stencil> {
+    match contact {
+        Contact::VertexFace { particle, triangle, side } => {
+            let tri = model.triangles[triangle as usize];
+            let [a, b, c] = tri.map(|i| x[i as usize]);
+            let normal = (b - a).cross(c - a).normalize_or_zero() * side;
+            let (_, w) = closest_on_triangle(x[particle as usize], a, b, c);
+            let particles = [particle as usize, tri[0] as usize, tri[1] as usize, tri[2] as usize];
+            (normal != Vec3::ZERO).then_some(Stencil { particles, weights: [1.0, -w.x, -w.y, -w.z], normal })
+        }
+        Contact::EdgeEdge { first, second, side } => {
+            let ([i, j], [k, l]) = (edges[first as usize], edges[second as usize]);
+            let (p, q, r, s) = (x[i as usize], x[j as usize], x[k as usize], x[l as usize]);
+            let (u, w) = closest_on_segments(p, q, r, s);
+            let normal = (q - p).cross(s - r).normalize_or_zero() * side;
+            let particles = [i as usize, j as usize, k as usize, l as usize];
+            (normal != Vec3::ZERO).then_some(Stencil { particles, weights: [1.0 - u, u, w - 1.0, -w], normal })
+        }
+    }
+}
+
+/// One contact's projection of n · Σ w x ≥ h, added to each particle's pending shift and
+/// count: the shifts of a sweep are averaged per particle before they are applied (Jacobi
+/// with constraint averaging, Macklin et al. 2014 §4.2), which stays bounded where layers
+/// press a particle from both sides, where sequential projection would push it back and
+/// forth.
+fn separate(model: &Model, x: &[Vec3], stencil: &Stencil, h: f32, shift: &mut [(Vec3, u32)]) {
+    let gap = stencil.normal.dot(stencil.blend(x));
+    if gap >= h {
+        return;
+    }
+    let denominator = stencil.inverse_mass(model);
+    if denominator <= 0.0 {
+        return;
+    }
+    let step = stencil.normal * (h - gap);
+    for k in 0..4 {
+        let i = stencil.particles[k];
+        let inv = model.inv_mass[i];
+        if inv > 0.0 {
+            shift[i].0 += step * (stencil.weights[k] * inv / denominator);
+            shift[i].1 += 1;
+        }
+    }
+}
+
+/// Inelastic contact on velocities: the contact's relative normal velocity n · Σ w v, if
+/// approaching, is removed, and its relative tangential velocity reduced by up to μ times
+/// that change (Coulomb), each as an impulse shared by inverse mass.
+fn stop(model: &Model, v: &mut [Vec3], stencil: &Stencil, mu: f32) {
+    let normal = stencil.normal;
+    let relative = stencil.blend(v);
+    let approach = normal.dot(relative);
+    if approach >= 0.0 {
+        return;
+    }
+    let tangential = relative - normal * approach;
+    let speed = tangential.length();
+    let slip = if speed > 0.0 { tangential * ((mu * -approach).min(speed) / speed) } else { Vec3::ZERO };
+    stencil.apply(model, v, -normal * approach - slip);
+}
+
+/// Parameters (u, w) of the closest points p + u (q − p) and r + w (s − r) of two segments
+/// (Ericson, "Real-Time Collision Detection", §5.1.9).
+fn closest_on_segments(p: Vec3, q: Vec3, r: Vec3, s: Vec3) -> (f32, f32) {
+    let (d1, d2, between) = (q - p, s - r, p - r);
+    let (a, e, f) = (d1.dot(d1), d2.dot(d2), d2.dot(between));
+    if a <= 1e-20 && e <= 1e-20 {
+        return (0.0, 0.0);
+    }
+    if a <= 1e-20 {
+        return (0.0, (f / e).clamp(0.0, 1.0));
+    }
+    let c = d1.dot(between);
+    if e <= 1e-20 {
+        return ((-c / a).clamp(0.0, 1.0), 0.0);
+    }
+    let b = d1.dot(d2);
+    let denominator = a * e - b * b;
+    let mut u = if denominator > 0.0 { ((b * f - c * e) / denominator).clamp(0.0, 1.0) } else { 0.0 };
+    let mut w = (b * u + f) / e;
+    if w < 0.0 {
+        w = 0.0;
+        u = (-c / a).clamp(0.0, 1.0);
+    } else if w > 1.0 {
+        w = 1.0;
+        u = ((b - c) / a).clamp(0.0, 1.0);
+    }
+    (u, w)
+}
+
+/// Each edge of the triangles once, in order of first appearance.
+fn edges_of(triangles: &[[u32; 3]]) -> Vec<[u32; 2]> {
+    let mut seen = std::collections::HashSet::with_capacity(triangles.len() * 3 / 2);
+    let mut edges = Vec::with_capacity(triangles.len() * 3 / 2);
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]));
+            if a != b && seen.insert((a, b)) {
+                edges.push([a, b]);
+            }
+        }
+    }
+    edges
+}
+
+/// The longest edge of any triangle in the rest shape.
+fn longest_rest_edge(model: &Model) -> f32 {
+    let r = &model.rest;
+    model
+        .triangles
+        .iter()
+        .map(|t| {
+            let [a, b, c] = t.map(|i| r[i as usize]);
+            a.distance(b).max(b.distance(c)).max(c.distance(a))
+        })
+        .fold(0.0, f32::max)
+}
+
+/// How far outside a triangle (in barycentric weight) a particle behind its plane still counts
+/// as over it: neighbouring triangles overlap a little, so that a particle passing through
+/// the cloth at an edge or a corner is caught by every triangle around it.
+const OVERLAP: f32 = 0.0;
+
+/// Barycentric weights of the projection of `p` onto the plane of abc.
+fn plane_weights(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Vec3 {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d00, d01, d11, d20, d21) = (ab.dot(ab), ab.dot(ac), ac.dot(ac), ap.dot(ab), ap.dot(ac));
+    let det = d00 * d11 - d01 * d01;
+    if det <= 0.0 {
+        return Vec3::splat(-1.0);
+    }
+    let v = (d11 * d20 - d01 * d21) / det;
+    let w = (d00 * d21 - d01 * d20) / det;
+    Vec3::new(1.0 - v - w, v, w)
+}
+
+/// The closest point of triangle abc to `p` and its barycentric weights (Ericson,
+/// "Real-Time Collision Detection", §5.1.5).
+pub fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> (Vec3, Vec3) {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (a, Vec3::X);
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return (b, Vec3::Y);
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let t = d1 / (d1 - d3);
+        return (a + ab * t, Vec3::new(1.0 - t, t, 0.0));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return (c, Vec3::Z);
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let t = d2 / (d2 - d6);
+        return (a + ac * t, Vec3::new(1.0 - t, 0.0, t));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
+        let t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (b + (c - b) * t, Vec3::new(0.0, 1.0 - t, t));
+    }
+    let denominator = 1.0 / (va + vb + vc);
+    let (v, w) = (vb * denominator, vc * denominator);
+    (a + ab * v + ac * w, Vec3::new(1.0 - v - w, v, w))
+}
+
+/// The box swept by some particles over the step.
+fn swept_box(particles: &[u32], start: &[Vec3], x: &[Vec3]) -> (Vec3, Vec3) {
+    particles.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), &i| {
+        let (s, e) = (start[i as usize], x[i as usize]);
+        (lo.min(s).min(e), hi.max(s).max(e))
+    })
+}
+
+/// Most cells along one axis a box may cover (a box larger than this, a cloth torn apart by
+/// a blow-up, is clamped; the safety check stops such a step anyway).
+const MAX_CELLS_PER_AXIS: i64 = 16;
+
+/// Calls `f` with each integer cell of the box [lo, hi].
+fn for_cells(lo: Vec3, hi: Vec3, cell: f32, mut f: impl FnMut([i64; 3])) {
+    let first = (lo / cell).floor();
+    let last = (hi / cell).floor();
+    if !(first.is_finite() && last.is_finite()) {
+        return;
+    }
+    let [i0, j0, k0] = first.to_array().map(|c| c as i64);
+    let [i1, j1, k1] = last.to_array().map(|c| c as i64);
+    for i in i0..=i1.min(i0 + MAX_CELLS_PER_AXIS) {
+        for j in j0..=j1.min(j0 + MAX_CELLS_PER_AXIS) {
+            for k in k0..=k1.min(k0 + MAX_CELLS_PER_AXIS) {
+                f([i, j, k]);
+            }
+        }
+    }
+}
+
+/// Hash bucket of a cell (Teschner et al.'s three primes), `buckets` a power of two.
+fn bucket([i, j, k]: [i64; 3], buckets: usize) -> usize {
+    let hash = (i.wrapping_mul(73_856_093)) ^ (j.wrapping_mul(19_349_663)) ^ (k.wrapping_mul(83_492_791));
+    (hash as u64 as usize) & (buckets - 1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closest_point_weights_rebuild_the_point() {
+        let (a, b, c) = (Vec3::ZERO, Vec3::X, Vec3::Y);
+        for p in [Vec3::new(0.2, 0.3, 1.0), Vec3::new(2.0, 2.0, 0.0), Vec3::new(-1.0, 0.5, 0.0), Vec3::new(0.5, -1.0, 0.3)] {
+            let (q, w) = closest_on_triangle(p, a, b, c);
+            assert!((a * w.x + b * w.y + c * w.z - q).length() < 1e-6);
+            assert!(w.min_element() >= 0.0 && (w.element_sum() - 1.0).abs() < 1e-6);
+        }
+        let (q, _) = closest_on_triangle(Vec3::new(0.2, 0.3, 1.0), a, b, c);
+        assert!((q - Vec3::new(0.2, 0.3, 0.0)).length() < 1e-6);
+    }
+}
