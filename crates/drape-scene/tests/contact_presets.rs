@@ -14,7 +14,6 @@ use drape_sim::Simulation;
 /// the deepest penetration of any collider (m) over the frames.
 fn run(name: &str, seconds: f32) -> (usize, f32) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
-    let path = std::env::var("HEAP_FILE").ok().filter(|_| name == "heap.toml").map(Into::into).unwrap_or(path);
     let file = SceneFile::load(&path).unwrap_or_else(|e| panic!("{e}"));
     let mut sim = file.simulation().unwrap_or_else(|e| panic!("{e}"));
     let dt = file.scene.solver.dt;
@@ -50,6 +49,48 @@ fn penetration(sim: &Simulation) -> f32 {
         }
     }
     deepest
+}
+
+/// The heap, twist and table presets at their own settings: no crossing triangle pairs in any
+/// frame of their first 2 s, and no particle deeper than 1 mm in a collider.
+#[test]
+fn contact_presets_never_cross_themselves_nor_enter_a_collider() {
+    for name in ["heap.toml", "twist.toml", "table.toml"] {
+        let (crossings, depth) = run(name, 2.0);
+        assert_eq!(crossings, 0, "{name}: triangle pairs crossing");
+        assert!(depth <= 0.001, "{name}: {} mm inside a collider", depth * 1000.0);
+    }
+}
+
+/// Every preset, with every integrator for 0.5 s: nothing deeper than 1 mm in a collider.
+#[test]
+fn no_integrator_pushes_a_preset_into_a_collider() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+    for name in ["table.toml", "cape.toml", "tablecloth.toml", "heap.toml"] {
+        for kind in drape_sim::IntegratorKind::ALL {
+            if matches!(
+                kind,
+                drape_sim::IntegratorKind::ForwardEuler
+                    | drape_sim::IntegratorKind::AdaptiveEuler
+                    | drape_sim::IntegratorKind::SymplecticEuler
+            ) {
+                continue; // their stability bounds take thousands of substeps on these cloths: run below
+            }
+            if name == "heap.toml" && kind == drape_sim::IntegratorKind::Xpbd {
+                // Known limitation (README, "Contact"): self-contacts resolved after XPBD's
+                // substeps hold a dense heap stretched until it tears; the preset uses BDF2.
+                continue;
+            }
+            let file = SceneFile::load(&dir.join(name)).unwrap();
+            let mut sim = file.simulation().unwrap();
+            sim.set_integrator(kind);
+            for _ in 0..120 {
+                sim.step(file.scene.solver.dt).unwrap_or_else(|e| panic!("{name}, {kind}: {e}"));
+                let depth = penetration(&sim);
+                assert!(depth <= 0.001, "{name}, {kind}: {} mm inside a collider", depth * 1000.0);
+            }
+        }
+    }
 }
 
 #[test]

@@ -220,3 +220,66 @@ fn captured_settings_round_trip_through_a_simulation() {
     captured.capture_settings(&sim);
     assert_eq!(captured, file.scene);
 }
+
+#[test]
+fn bad_colliders_are_refused_with_their_key_line_and_range() {
+    let (e, text) = errors("[[collider]]\nshape = \"cone\"\nradius = 1.0\n");
+    assert!(e.0[0].key.as_deref().is_some_and(|k| k.starts_with("collider[0]")) && e.0[0].line == Some(2), "{text}");
+    assert!(text.contains("cone") && text.contains("capsule"), "names the allowed shapes: {text}");
+    let (e, text) = errors(
+        "[[collider]]\nshape = \"sphere\"\ncenter = [0.0, 1.0, 0.0]\nradius = 1.0\n\n[[collider]]\nshape = \"capsule\"\nstart = [0.0, 0.0, 0.0]\nend = [0.0, 1.0, 0.0]\nradius = 0.0\n",
+    );
+    assert_eq!((e.0[0].key.as_deref(), e.0[0].line), (Some("collider[1].radius"), Some(10)), "{text}");
+    assert!(text.contains("greater than 0"), "{text}");
+    let (e, text) = errors("[[collider]]\nshape = \"sphere\"\ncenter = [0.0, 1.0, 0.0]\nradius = 0.5\nhalf_extents = [1.0, 1.0, 1.0]\n");
+    assert_eq!((e.0[0].key.as_deref(), e.0[0].line), (Some("collider[0].half_extents"), Some(5)), "{text}");
+    assert!(text.contains("does not apply to shape = \"sphere\""), "{text}");
+    let (e, text) = errors("[[collider]]\nshape = \"box\"\ncenter = [0.0, 1.0, 0.0]\n");
+    assert!(e.0[0].message.contains("needs `half_extents`"), "{text}");
+    let (e, text) = errors("[[collider]]\nshape = \"box\"\ncenter = [0.0, 1.0, 0.0]\nhalf_extents = [1.0, -1.0, 1.0]\n");
+    assert_eq!(e.0[0].key.as_deref(), Some("collider[0].half_extents"), "{text}");
+    let (e, text) = errors("[collision]\nthickness = -0.001\n");
+    assert_eq!((e.0[0].key.as_deref(), e.0[0].line), (Some("collision.thickness"), Some(2)), "{text}");
+}
+
+#[test]
+fn bad_collider_meshes_are_refused_naming_the_file_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: [(&str, &str, &[&str]); 4] = [
+        ("empty.obj", "# nothing\n", &["empty.obj", "no faces"]),
+        ("nan.obj", "v 0 0 0\nv 1 0 0\nv 0 nan 1\nf 1 2 3\n", &["nan.obj:3", "not a finite number"]),
+        ("fan.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 0 -1 0\nf 1 2 3\nf 1 2 4\nf 2 1 5\n", &["fan.obj:8", "not manifold"]),
+        ("missing-face.obj", "v 0 0 0\nv 1 0 0\nf 1 2 7\n", &["missing-face.obj"]),
+    ];
+    for (file, contents, expected) in cases {
+        std::fs::write(dir.path().join(file), contents).unwrap();
+        let source = format!("[[collider]]\nshape = \"mesh\"\npath = \"{file}\"\n");
+        let scene = Scene::parse(&source, "c.toml").unwrap();
+        let text = scene.simulation(dir.path(), "c.toml").err().unwrap().to_string();
+        for part in expected {
+            assert!(text.contains(part) && text.contains("collider[0].path"), "{file}: expected {part:?} in {text}");
+        }
+    }
+    let scene = Scene::parse("[[collider]]\nshape = \"mesh\"\npath = \"absent.obj\"\n", "c.toml").unwrap();
+    let text = scene.simulation(dir.path(), "c.toml").err().unwrap().to_string();
+    assert!(text.contains("absent.obj") && text.contains("collider[0].path") && text.contains("No such file"), "{text}");
+}
+
+#[test]
+fn colliders_and_collision_keys_survive_a_round_trip_and_a_capture() {
+    let file = SceneFile::load(&scenes_dir().join("cape.toml")).unwrap();
+    let mut sim = file.simulation().unwrap();
+    assert_eq!(sim.model.environment.colliders.len(), 7);
+    assert!(sim.model.environment.collision.self_collision);
+    sim.move_collider(1, drape_sim::glam::Vec3::new(0.0, 0.1, 0.0));
+    sim.step(file.scene.solver.dt).unwrap();
+    let mut captured = file.scene.clone();
+    captured.capture_settings(&sim);
+    let again = Scene::parse(&captured.to_toml(), "again").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(again.colliders.len(), 7);
+    assert!((again.colliders[1].start.unwrap().y - (file.scene.colliders[1].start.unwrap().y + 0.1)).abs() < 1e-5);
+    assert_eq!(again.collision, file.scene.collision);
+    let table = SceneFile::load(&scenes_dir().join("table.toml")).unwrap();
+    let rebuilt = Scene::parse(&table.scene.to_toml(), "t").unwrap();
+    assert_eq!(rebuilt.colliders, table.scene.colliders);
+}

@@ -120,24 +120,8 @@ fn falling_flat_cloth_reaches_terminal_velocity() {
 fn bounce_rises_to_e_squared_of_drop_height() {
     let e = 0.5f32;
     for kind in ALL {
-        let rope = RopeSpec { start: Vec3::new(0.0, 1.0, 0.0), end: Vec3::new(0.1, 1.0, 0.0), segments: 1, length: None, mass: 0.1 };
-        let mut sim = sim_of(rope.build().unwrap(), PinSpec::None, kind);
-        sim.model.environment.air.density = 0.0;
-        sim.model.environment.sphere.enabled = false;
-        sim.model.environment.ground.contact = ContactMaterial { friction: 0.0, restitution: e };
-        let touch = sim.model.environment.ground_level();
-        let drop = 1.0 - touch;
-        let mut bounced = false;
-        let mut apex = 0.0f32;
-        for _ in 0..8000 {
-            sim.step(1.0 / 4000.0).unwrap();
-            let (y, vy) = (sim.state.positions[0].y - touch, sim.state.velocities[0].y);
-            bounced |= y <= 1e-6;
-            if bounced && vy > 0.0 {
-                apex = apex.max(y);
-            }
-        }
-        assert!((apex / (e * e * drop) - 1.0).abs() < 0.02, "{kind}: apex {apex}, expected {}", e * e * drop);
+        let apex = bounce_apex(kind, |env| env.ground.contact = ContactMaterial { friction: 0.0, restitution: e }, 0.0);
+        assert!((apex / (e * e) - 1.0).abs() < 0.02, "{kind}: apex ratio {apex}, expected {}", e * e);
     }
 }
 
@@ -146,16 +130,7 @@ fn bounce_rises_to_e_squared_of_drop_height() {
 fn sliding_cloth_decelerates_at_mu_g() {
     let mu = 0.3f32;
     for kind in ALL {
-        let blueprint = grid(3, Plane::Xz, Vec3::ZERO);
-        let mut sim = drape_sim::Simulation::new(blueprint, &PinSpec::None, Vec3::new(2.0, 0.0, 0.0), kind).unwrap();
-        sim.model.environment.air.density = 0.0;
-        sim.model.environment.sphere.enabled = false;
-        sim.model.environment.ground.contact = ContactMaterial { friction: mu, restitution: 0.0 };
-        sim.model.materials = Materials::uniform(Material { stiffness: 50.0, damping: 0.05 });
-        sim.params.substeps = 8;
-        run(&mut sim, 1.0 / 1000.0, 300);
-        let v = sim.diagnostics().momentum.x / sim.model.total_mass();
-        let expected = 2.0 - mu * 9.81 * sim.time() as f32;
+        let (v, expected) = slide(kind, mu, |env| env.ground.contact = ContactMaterial { friction: mu, restitution: 0.0 }, 0.0);
         assert!((v / expected - 1.0).abs() < 0.01, "{kind}: v = {v}, expected {expected}");
     }
 }

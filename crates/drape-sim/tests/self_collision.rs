@@ -21,47 +21,50 @@ fn heap(n: usize, kind: IntegratorKind, self_collision: bool) -> Simulation {
     sim
 }
 
+/// Dropped in a heap with self-collision on, the cloth never crosses itself in any frame
+/// (counted by the solver-independent helper), where without it the same drop crosses in
+/// hundreds of triangle pairs. XPBD and backward Euler; 2 s at 60 frames per second.
 #[test]
-#[ignore = "measurement: cargo test --release -p drape-sim --test self_collision -- --ignored --nocapture"]
-fn measure_silk_heap() {
-    let mut sim = heap(40, IntegratorKind::Xpbd, true);
-    let silk = drape_sim::Fabric::named("silk").unwrap();
-    sim.model.materials = silk.materials(Vec2::splat(1.0 / 39.0), 9.81);
-    sim.params.substeps = 2;
-    for frame in 0..180 {
-        for _ in 0..4 {
-            if let Err(e) = sim.step(1.0 / 240.0) {
-                println!("{e}");
-                return;
+fn a_heap_never_crosses_itself_with_self_collision_on() {
+    for kind in [IntegratorKind::Xpbd, IntegratorKind::BackwardEuler, IntegratorKind::Bdf2] {
+        let mut sim = heap(32, kind, true);
+        let mut worst = 0;
+        for _ in 0..120 {
+            for _ in 0..4 {
+                sim.step(1.0 / 240.0).unwrap_or_else(|e| panic!("{kind}: {e}"));
             }
+            worst = worst.max(crossing_pairs(&sim.state.positions, &sim.model.triangles));
         }
-        let c = crossing_pairs(&sim.state.positions, &sim.model.triangles);
-        let d = sim.diagnostics();
-        println!("frame {frame}: crossings {c}, contacts {}, stretch {:.3}", sim.self_contacts(), d.max_stretch);
+        assert_eq!(worst, 0, "{kind}: the heap crossed itself");
+        let low = sim.state.positions.iter().map(|p| p.y).fold(f32::MAX, f32::min);
+        assert!(low >= sim.model.environment.ground_level() - 1e-4, "{kind}: {low} below the thickness over the ground");
     }
+    let mut without = heap(32, IntegratorKind::Xpbd, false);
+    let mut crossed = 0;
+    for _ in 0..60 {
+        for _ in 0..4 {
+            without.step(1.0 / 240.0).unwrap();
+        }
+        crossed = crossed.max(crossing_pairs(&without.state.positions, &without.model.triangles));
+    }
+    assert!(crossed > 100, "without self-collision the heap crosses itself ({crossed} pairs): the test sees crossings");
 }
 
+/// Self-collision gives bit-identical results with one thread and with two.
 #[test]
-#[ignore = "measurement: cargo test --release -p drape-sim --test self_collision -- --ignored --nocapture"]
-fn measure_heap_crossings() {
-    for kind in [IntegratorKind::Xpbd, IntegratorKind::BackwardEuler] {
-        for on in [false, true] {
-            let mut sim = heap(32, kind, on);
-            let mut worst = 0;
-            let t = std::time::Instant::now();
-            for frame in 0..180 {
-                for _ in 0..4 {
-                    sim.step(1.0 / 240.0).unwrap();
-                }
-                let c = crossing_pairs(&sim.state.positions, &sim.model.triangles);
-                worst = worst.max(c);
-                if frame % 30 == 29 {
-                    let low = sim.state.positions.iter().map(|p| p.y).fold(f32::MAX, f32::min);
-                    let high = sim.state.positions.iter().map(|p| p.y).fold(f32::MIN, f32::max);
-                    println!("{kind} self={on} frame {frame}: crossings {c}, contacts {}, y {low:.4}..{high:.4}", sim.self_contacts());
-                }
-            }
-            println!("{kind} self={on}: worst {worst}, {:.2} s", t.elapsed().as_secs_f32());
+fn self_collision_is_bit_identical_for_any_thread_count() {
+    let simulate = || {
+        let mut sim = heap(48, IntegratorKind::Xpbd, true);
+        let mut contacts = 0;
+        for _ in 0..90 {
+            sim.step(1.0 / 240.0).unwrap();
+            contacts += sim.self_contacts();
         }
-    }
+        (sim.state.positions, contacts)
+    };
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(simulate);
+    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(simulate);
+    assert!(one.1 > 100, "the run had self-contacts to resolve ({})", one.1);
+    assert_eq!(one.1, two.1, "contact counts");
+    assert!(one.0.iter().zip(&two.0).all(|(a, b)| a.to_array().map(f32::to_bits) == b.to_array().map(f32::to_bits)), "positions differ");
 }

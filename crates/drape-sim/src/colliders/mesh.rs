@@ -12,7 +12,7 @@ use std::sync::Arc;
 use glam::Vec3;
 use parry3d::math::Vector;
 use parry3d::query::PointQueryWithLocation;
-use parry3d::shape::{TriMesh, TriMeshFlags};
+use parry3d::shape::{TriMesh, TriMeshFlags, TrianglePointLocation};
 
 use super::Surface;
 
@@ -156,14 +156,37 @@ impl MeshCollider {
         }
     }
 
-    /// The surface near `x`, `None` beyond `band` of an open mesh.
+    /// The surface near `x`, `None` beyond `band` of an open mesh. Over a face the normal is
+    /// the face's own and the distance is measured along it (exact to rounding, where the
+    /// direction to a closest point a few ulps away would be noise); at an edge or a corner,
+    /// the direction from the closest point.
     pub(super) fn surface(&self, x: Vec3, band: f32) -> Option<Surface> {
         let reach = if self.open { band } else { f32::MAX };
-        let (closest, inside) = self.project(x, reach)?;
-        let solid = inside != self.flipped;
+        let local = x - self.offset;
+        let (projection, (triangle, location)) =
+            self.mesh.project_local_point_and_get_location_with_max_dist(Vector::new(local.x, local.y, local.z), false, reach)?;
+        let p = projection.point;
+        let closest = Vec3::new(p.x, p.y, p.z) + self.offset;
+        let solid = projection.is_inside != self.flipped;
+        let outward = |n: Vec3| if self.flipped { -n } else { n };
+        let face = self.mesh.triangle(triangle).normal().map(|n| outward(Vec3::new(n.x, n.y, n.z)));
         let offset = x - closest;
+        let on_face = matches!(location, TrianglePointLocation::OnFace(..) | TrianglePointLocation::OnSolid);
+        if let (true, Some(normal)) = (on_face, face) {
+            return Some(Surface { distance: normal.dot(offset), normal });
+        }
         let length = offset.length();
-        let normal = if length > 1e-9 { if solid { -offset / length } else { offset / length } } else { Vec3::Y };
+        let normal = match face {
+            Some(n) if length <= 1e-6 => n,
+            _ if length > 0.0 => {
+                if solid {
+                    -offset / length
+                } else {
+                    offset / length
+                }
+            }
+            _ => Vec3::Y,
+        };
         Some(Surface { distance: if solid { -length } else { length }, normal })
     }
 

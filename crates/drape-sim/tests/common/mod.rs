@@ -80,3 +80,43 @@ pub fn safe_substeps(sim: &Simulation, dt: f32) -> u32 {
     let bound = drape_sim::integrators::explicit_step_bound(&sim.model, &sim.control);
     (dt / (0.8 * bound)).ceil().max(1.0) as u32
 }
+
+/// Drops a two-particle body (a rope of one slack-free link) from 1 m above `surface` (the
+/// height of the top the surface `setup` makes touch at, before the thickness) and returns the
+/// bounce's apex over its drop, both measured from where it touches (surface + thickness).
+pub fn bounce_apex(kind: IntegratorKind, setup: impl Fn(&mut drape_sim::Environment), surface: f32) -> f32 {
+    let y = surface + 1.0;
+    let rope = RopeSpec { start: Vec3::new(0.0, y, 0.0), end: Vec3::new(0.1, y, 0.0), segments: 1, length: None, mass: 0.1 };
+    let mut sim = sim_of(rope.build().unwrap(), PinSpec::None, kind);
+    sim.model.environment.air.density = 0.0;
+    sim.model.environment.sphere.enabled = false;
+    setup(&mut sim.model.environment);
+    let touch = surface + sim.model.environment.collision.thickness;
+    let drop = y - touch;
+    let mut bounced = false;
+    let mut apex = 0.0f32;
+    for _ in 0..8000 {
+        sim.step(1.0 / 4000.0).unwrap();
+        let (height, vy) = (sim.state.positions[0].y - touch, sim.state.velocities[0].y);
+        bounced |= height <= 1e-6;
+        if bounced && vy > 0.0 {
+            apex = apex.max(height);
+        }
+    }
+    apex / drop
+}
+
+/// A 3 × 3 cloth lying on a surface at height `surface` (made by `setup`) and sliding at
+/// 2 m/s along x for 0.3 s: its speed, and 2 − μ g t, what Coulomb friction leaves.
+pub fn slide(kind: IntegratorKind, mu: f32, setup: impl Fn(&mut drape_sim::Environment), surface: f32) -> (f32, f32) {
+    let blueprint = grid(3, Plane::Xz, Vec3::new(0.0, surface, 0.0));
+    let mut sim = Simulation::new(blueprint, &PinSpec::None, Vec3::new(2.0, 0.0, 0.0), kind).unwrap();
+    sim.model.environment.air.density = 0.0;
+    sim.model.environment.sphere.enabled = false;
+    setup(&mut sim.model.environment);
+    sim.model.materials = Materials::uniform(Material { stiffness: 50.0, damping: 0.05 });
+    sim.params.substeps = 8;
+    run(&mut sim, 1.0 / 1000.0, 300);
+    let v = sim.diagnostics().momentum.x / sim.model.total_mass();
+    (v, 2.0 - mu * 9.81 * sim.time() as f32)
+}

@@ -177,6 +177,7 @@ pub fn control_panel(ui: &mut egui::Ui, session: &mut Session, stats: FrameStats
     section(ui, "Cloth", true, &mut |ui| panels::cloth::ui(ui, session));
     section(ui, "Wind", true, &mut |ui| panels::wind::ui(ui, session));
     section(ui, "Light", false, &mut |ui| panels::light::ui(ui, session));
+    section(ui, "Contact", true, &mut |ui| panels::colliders::contact_ui(ui, session));
     section(ui, "Colliders", false, &mut |ui| panels::colliders::ui(ui, session));
     section(ui, "Scenes", false, &mut |ui| panels::scenes::ui(ui, session, presets));
 }

@@ -26,11 +26,14 @@ pub enum ControlTarget {
     Light,
     /// The camera.
     Camera,
+    /// The collider chosen in the Colliders section (the sphere, or one of the list).
+    Collider,
 }
 
 impl ControlTarget {
     /// All targets in menu order.
-    pub const ALL: [ControlTarget; 4] = [ControlTarget::Cloth, ControlTarget::Wind, ControlTarget::Light, ControlTarget::Camera];
+    pub const ALL: [ControlTarget; 5] =
+        [ControlTarget::Cloth, ControlTarget::Wind, ControlTarget::Light, ControlTarget::Camera, ControlTarget::Collider];
 
     /// Menu label.
     pub fn label(self) -> &'static str {
@@ -39,6 +42,7 @@ impl ControlTarget {
             ControlTarget::Wind => "Wind source",
             ControlTarget::Light => "Light",
             ControlTarget::Camera => "Camera",
+            ControlTarget::Collider => "Collider",
         }
     }
 }
@@ -79,6 +83,8 @@ pub struct Session {
     pub paused: bool,
     /// What the movement keys move.
     pub target: ControlTarget,
+    /// The collider the Collider target moves: one of the list, or the sphere (`None`).
+    pub collider: Option<usize>,
     /// Left mouse drags the cloth instead of orbiting.
     pub grab_mode: bool,
     /// Pending grid edits.
@@ -116,6 +122,7 @@ impl Session {
             pending_texture: None,
             paused: false,
             target: ControlTarget::Cloth,
+            collider: None,
             grab_mode: false,
             history: History::new(600),
             messages: Messages::default(),
@@ -203,6 +210,11 @@ impl Session {
             ControlTarget::Wind => self.sim.control.wind.source += delta,
             ControlTarget::Light => self.view.light.position += delta,
             ControlTarget::Camera => self.view.camera.translate(delta),
+            // Moved over the next step, so that the cloth feels the collider's velocity.
+            ControlTarget::Collider => match self.collider {
+                Some(i) => self.sim.move_collider(i, delta),
+                None => self.sim.model.environment.sphere.center += delta,
+            },
         }
     }
 

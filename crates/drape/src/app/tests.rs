@@ -197,3 +197,30 @@ fn the_physics_part_of_a_frame_allocates_nothing_in_steady_state() {
     assert_eq!(made, 0, "{made} allocations in 60 frames of physics");
     assert!(session.sim.failure().is_none());
 }
+
+#[test]
+fn self_collision_checkbox_and_keys_move_a_collider() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/cape.toml");
+    let session = Session::new(SceneFile::load(&path).unwrap()).unwrap();
+    let mut h = Harness::builder().with_size(egui::vec2(420.0, 2400.0)).build_ui_state(
+        |ui, session: &mut Session| {
+            input::keyboard(ui.ctx(), session);
+            control_panel(ui, session, FrameStats::default(), &[]);
+        },
+        session,
+    );
+    assert!(h.state().sim.model.environment.collision.self_collision, "on in the cape preset");
+    click(&mut h, "Self-collision");
+    assert!(!h.state().sim.model.environment.collision.self_collision);
+    click(&mut h, "capsule 2");
+    assert_eq!((h.state().target, h.state().collider), (ControlTarget::Collider, Some(1)));
+    let before = h.state().sim.model.environment.colliders[1].center();
+    h.key_down(Key::W);
+    for _ in 0..5 {
+        h.step();
+    }
+    h.key_up(Key::W);
+    h.state_mut().step_once();
+    let after = h.state().sim.model.environment.colliders[1].center();
+    assert!(after.y > before.y + 1e-3, "W moves the torso up: {before} -> {after}");
+}

@@ -1,0 +1,132 @@
+//! Each collider shape against mechanics with a closed form: a particle comes to rest the
+//! thickness above a capsule, a box and a mesh face; a cloth slides on a mesh plane at μ g; a
+//! body bounces off a box to e² of its drop; a moving box carries what rests on it.
+
+mod common;
+
+use common::*;
+use drape_sim::glam::Vec3;
+use drape_sim::{Collider, ColliderShape, ContactMaterial, Environment, IntegratorKind, MeshCollider, PinSpec, RopeSpec};
+
+/// A closed unit-size box mesh (the cube [−½, ½]³ scaled by `size`, centred at `centre`).
+fn cube_mesh(centre: Vec3, size: Vec3) -> MeshCollider {
+    let v: Vec<Vec3> =
+        (0..8).map(|i| centre + size * (Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32) - 0.5)).collect();
+    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    MeshCollider::new(v, quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect()).unwrap()
+}
+
+/// A square open sheet mesh at height `y`, 8 m across, solid below.
+fn sheet_mesh(y: f32) -> MeshCollider {
+    let v = vec![Vec3::new(-4.0, y, -4.0), Vec3::new(4.0, y, -4.0), Vec3::new(4.0, y, 4.0), Vec3::new(-4.0, y, 4.0)];
+    let mut mesh = MeshCollider::new(v, vec![[0, 2, 1], [0, 3, 2]]).unwrap();
+    mesh.orient_towards(Vec3::new(0.0, y + 1.0, 0.0));
+    mesh
+}
+
+/// Only `shape` (no ground, no sphere), with `contact`.
+fn only(shape: ColliderShape, contact: ContactMaterial) -> impl Fn(&mut Environment) {
+    move |env: &mut Environment| {
+        env.ground.enabled = false;
+        env.sphere.enabled = false;
+        env.colliders = vec![Collider::new(shape.clone(), contact)];
+    }
+}
+
+/// Each shape with its top at y = 0.5 under the particle at x = 0, z = 0.
+fn shapes() -> Vec<(&'static str, ColliderShape)> {
+    vec![
+        ("sphere", ColliderShape::Sphere { center: Vec3::new(0.0, 0.2, 0.0), radius: 0.3 }),
+        ("capsule", ColliderShape::Capsule { start: Vec3::new(-0.5, 0.3, 0.0), end: Vec3::new(0.5, 0.3, 0.0), radius: 0.2 }),
+        ("box", ColliderShape::Box { center: Vec3::new(0.0, 0.25, 0.0), half_extents: Vec3::new(0.4, 0.25, 0.3), rotation: 0.7 }),
+        ("mesh", ColliderShape::Mesh(cube_mesh(Vec3::new(0.0, 0.25, 0.0), Vec3::new(0.8, 0.5, 0.6)))),
+    ]
+}
+
+/// A particle dropped onto the top of each shape comes to rest at the thickness h above it
+/// (within 0.1 mm) with every integrator: the contact keeps φ(x) = h exactly at rest, so the
+/// only error is how far gravity moves it within one step (g h_step² ≈ 0.03 mm at 1/600 s);
+/// its speed is below 2 g h_step (forward Euler moves with the velocity of the step before,
+/// so gravity's g h_step of one step is always left over).
+#[test]
+fn a_particle_comes_to_rest_the_thickness_above_each_shape() {
+    for (name, shape) in shapes() {
+        for kind in IntegratorKind::ALL {
+            let rope = RopeSpec { start: Vec3::new(0.0, 0.7, 0.0), end: Vec3::new(0.0, 0.7, 0.01), segments: 1, length: None, mass: 0.01 };
+            let mut sim = sim_of(rope.build().unwrap(), PinSpec::None, kind);
+            sim.model.materials = drape_sim::Materials::uniform(drape_sim::Material { stiffness: 0.0, damping: 0.0 });
+            sim.model.environment.air.density = 0.0;
+            only(shape.clone(), ContactMaterial { friction: 1.0, restitution: 0.0 })(&mut sim.model.environment);
+            run(&mut sim, 1.0 / 600.0, 600);
+            let h = sim.model.environment.collision.thickness;
+            let (y, speed) = (sim.state.positions[0].y, sim.state.velocities[0].length());
+            assert!((y - 0.5 - h).abs() < 1e-4, "{name}, {kind}: rests at y = {y}, expected {}", 0.5 + h);
+            assert!(speed < 2.0 * 9.81 / 600.0, "{name}, {kind}: still moving at {speed} m/s");
+        }
+    }
+}
+
+/// A particle dropped just outside a box's top edge is never nearer than the thickness: the
+/// edge is rounded by the distance h, and the particle slides off it.
+#[test]
+fn a_particle_on_a_box_edge_stays_the_thickness_from_it() {
+    let shape = ColliderShape::Box { center: Vec3::new(0.0, 0.25, 0.0), half_extents: Vec3::new(0.4, 0.25, 0.3), rotation: 0.0 };
+    let collider = Collider::new(shape.clone(), ContactMaterial { friction: 0.0, restitution: 0.0 });
+    for kind in IntegratorKind::ALL {
+        let rope = RopeSpec { start: Vec3::new(0.401, 0.7, 0.0), end: Vec3::new(0.401, 0.7, 0.01), segments: 1, length: None, mass: 0.01 };
+        let mut sim = sim_of(rope.build().unwrap(), PinSpec::None, kind);
+        sim.model.materials = drape_sim::Materials::uniform(drape_sim::Material { stiffness: 0.0, damping: 0.0 });
+        only(shape.clone(), ContactMaterial { friction: 0.0, restitution: 0.0 })(&mut sim.model.environment);
+        let h = sim.model.environment.collision.thickness;
+        for _ in 0..600 {
+            sim.step(1.0 / 600.0).unwrap();
+            let distance = collider.surface(sim.state.positions[0], 1.0).map_or(1.0, |s| s.distance);
+            assert!(distance >= h - 1e-4, "{kind}: {distance} m from the box at {}", sim.state.positions[0]);
+        }
+        assert!(sim.state.positions[0].y < 0.4, "{kind}: slid off the edge ({})", sim.state.positions[0]);
+    }
+}
+
+/// A cloth sliding on an open mesh plane decelerates at μ g (±1 %), as on the ground.
+#[test]
+fn friction_on_a_mesh_plane_decelerates_at_mu_g() {
+    let mu = 0.3;
+    for kind in IntegratorKind::ALL {
+        let plane = ColliderShape::Mesh(sheet_mesh(0.0));
+        let (v, expected) = slide(kind, mu, only(plane, ContactMaterial { friction: mu, restitution: 0.0 }), 0.0);
+        assert!((v / expected - 1.0).abs() < 0.01, "{kind}: v = {v}, expected {expected}");
+    }
+}
+
+/// A body dropped onto a box with restitution e rises to e² of its drop height (±2 %).
+#[test]
+fn restitution_on_a_box_rises_to_e_squared() {
+    let e = 0.5;
+    let shape = ColliderShape::Box { center: Vec3::new(0.0, -0.5, 0.0), half_extents: Vec3::new(2.0, 0.5, 2.0), rotation: 0.3 };
+    for kind in IntegratorKind::ALL {
+        let apex = bounce_apex(kind, only(shape.clone(), ContactMaterial { friction: 0.0, restitution: e }), 0.0);
+        assert!((apex / (e * e) - 1.0).abs() < 0.02, "{kind}: apex ratio {apex}, expected {}", e * e);
+    }
+}
+
+/// A cloth resting on a box that moves sideways at 0.5 m/s is carried along by friction
+/// (μ = 1 holds it: the box accelerates it only at the start), and stays on top.
+#[test]
+fn a_moving_box_carries_the_cloth_resting_on_it() {
+    for kind in [IntegratorKind::Xpbd, IntegratorKind::BackwardEuler, IntegratorKind::Bdf2, IntegratorKind::SymplecticEuler] {
+        let shape = ColliderShape::Box { center: Vec3::new(0.0, -0.5, 0.0), half_extents: Vec3::new(2.0, 0.5, 2.0), rotation: 0.0 };
+        let mut sim = sim_of(grid(4, drape_sim::Plane::Xz, Vec3::new(0.0, 0.004, 0.0)), PinSpec::None, kind);
+        sim.params.auto_substeps = true;
+        sim.model.environment.air.density = 0.0;
+        only(shape, ContactMaterial { friction: 1.0, restitution: 0.0 })(&mut sim.model.environment);
+        let dt = 1.0 / 240.0;
+        for _ in 0..240 {
+            sim.move_collider(0, Vec3::new(0.5 * dt, 0.0, 0.0));
+            sim.step(dt).unwrap();
+        }
+        let d = sim.diagnostics();
+        let v = d.momentum.x / sim.model.total_mass();
+        assert!((v - 0.5).abs() < 0.02, "{kind}: cloth moves at {v} m/s, the box at 0.5");
+        assert!((d.center_of_mass.x - 0.5).abs() < 0.05, "{kind}: cloth at x = {}", d.center_of_mass.x);
+    }
+}
