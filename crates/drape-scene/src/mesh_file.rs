@@ -65,11 +65,16 @@ pub fn load_collider(path: &Path, scale: f32, rotation: f32, position: Vec3) -> 
         return Err(format!("collider mesh {name} is {size} bytes, over the limit of {} bytes", limits::MESH_BYTES));
     }
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read collider mesh {name}: {e}"))?;
-    let text = String::from_utf8_lossy(&bytes);
+    parse_collider(&bytes, &name, scale, rotation, position)
+}
+
+/// [`load_collider`] of OBJ text already read; `name` appears in messages.
+pub fn parse_collider(bytes: &[u8], name: &str, scale: f32, rotation: f32, position: Vec3) -> Result<drape_sim::MeshCollider, String> {
+    let text = String::from_utf8_lossy(bytes);
     if let Some(line) = first_bad_vertex_line(&text) {
         return Err(format!("collider mesh {name}:{line}: a vertex coordinate is not a finite number"));
     }
-    let (positions, triangles) = parse_positions(&bytes, &name)?;
+    let (positions, triangles) = parse_positions(bytes, name)?;
     let turn = glam::Quat::from_rotation_y(rotation);
     let vertices = positions.iter().map(|&p| position + turn * (p * scale)).collect();
     let collider = drape_sim::MeshCollider::new(vertices, triangles).map_err(|e| match e.triangle().and_then(|t| face_line(&text, t)) {

@@ -15,6 +15,9 @@ use glam::Vec3;
 use crate::environment::{ContactMaterial, Environment};
 use crate::parallel;
 
+/// Most passes over the sphere and the colliders for one particle.
+const SOLID_PASSES: usize = 4;
+
 /// Resolves contacts of every free particle with every enabled collider.
 ///
 /// `resting_speed`: approach speeds below it are not bounced (pass 2 |g| h for a step h).
@@ -75,32 +78,90 @@ pub fn resolve_particle(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_s
 pub fn resolve_particle_scaled(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_speed: f32, friction_scale: f32) {
     let sphere = &env.sphere;
     let thickness = env.collision.thickness;
-    if sphere.enabled {
-        let offset = *x - sphere.center;
-        let distance = offset.length();
-        let reach = sphere.radius + thickness;
-        if distance < reach {
-            let normal = if distance > 0.0 { offset / distance } else { Vec3::Y };
-            *x = sphere.center + normal * reach;
-            respond(x, v, normal, 0.0, Vec3::ZERO, scaled(sphere.contact, friction_scale), resting_speed);
-        }
-    }
-    for collider in &env.colliders {
-        if let Some(surface) = collider.surface(*x, thickness)
-            && surface.distance < thickness
-        {
-            let depth = thickness - surface.distance;
-            respond(x, v, surface.normal, depth, collider.velocity, scaled(collider.contact, friction_scale), resting_speed);
-        }
-    }
-    let level = env.ground_level();
-    if x.y < level {
-        respond(x, v, Vec3::Y, level - x.y, Vec3::ZERO, scaled(env.ground.contact, friction_scale), resting_speed);
+    // Where solids overlap (or meet the ground), pushing out of one may push into another:
+    // passes until none pushes (alternating projections, which settle in a crevice).
+    for _ in 0..SOLID_PASSES {
+        let mut pushed = false;
         if sphere.enabled {
-            leave_sphere_horizontally(env, x, v, resting_speed);
+            let offset = *x - sphere.center;
+            let distance = offset.length();
+            let reach = sphere.radius + thickness;
+            if distance < reach {
+                let normal = if distance > 0.0 { offset / distance } else { Vec3::Y };
+                *x = sphere.center + normal * reach;
+                respond(x, v, normal, 0.0, Vec3::ZERO, scaled(sphere.contact, friction_scale), resting_speed);
+                pushed = true;
+            }
         }
+        for collider in &env.colliders {
+            if let Some(surface) = collider.surface(*x, thickness)
+                && surface.distance < thickness
+            {
+                let depth = thickness - surface.distance;
+                respond(x, v, surface.normal, depth, collider.velocity, scaled(collider.contact, friction_scale), resting_speed);
+                pushed = true;
+            }
+        }
+        let level = env.ground_level();
+        if x.y < level {
+            respond(x, v, Vec3::Y, level - x.y, Vec3::ZERO, scaled(env.ground.contact, friction_scale), resting_speed);
+            pushed = true;
+        }
+        if !pushed || !env.has_solids() {
+            break;
+        }
+    }
+    if env.has_solids() {
+        leave_overlapping_solids(env, x, v, resting_speed);
+    }
+    if sphere.enabled && x.y <= env.ground_level() {
+        leave_sphere_horizontally(env, x, v, resting_speed);
     }
 }
+
+/// A particle still inside some solid (or under the ground) after the passes is in a crevice
+/// where solids overlap: it leaves along d, the sum of the normals of every solid it is inside
+/// or touching (out of the wedge they make), far enough to clear each: t = max depth_i /
+/// (n_i · d), until it is outside all (a few steps at most).
+fn leave_overlapping_solids(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_speed: f32) {
+    let thickness = env.collision.thickness;
+    let mut active: [(Vec3, f32); MAX_ACTIVE] = [(Vec3::ZERO, 0.0); MAX_ACTIVE];
+    for _ in 0..SOLID_PASSES {
+        let mut count = 0;
+        let mut add = |normal: Vec3, depth: f32| {
+            if depth > -1e-5 && count < MAX_ACTIVE {
+                active[count] = (normal, depth);
+                count += 1;
+            }
+        };
+        let sphere = &env.sphere;
+        if sphere.enabled {
+            let offset = *x - sphere.center;
+            add(offset.normalize_or(Vec3::Y), sphere.radius + thickness - offset.length());
+        }
+        for collider in &env.colliders {
+            if let Some(surface) = collider.surface(*x, thickness) {
+                add(surface.normal, thickness - surface.distance);
+            }
+        }
+        if env.ground.enabled {
+            add(Vec3::Y, env.ground_level() - x.y);
+        }
+        let active = &active[..count];
+        if active.iter().all(|&(_, depth)| depth <= 1e-6) {
+            return;
+        }
+        let Some(direction) = active.iter().map(|&(n, _)| n).sum::<Vec3>().try_normalize() else { return };
+        let reach =
+            active.iter().filter(|&&(_, depth)| depth > 0.0).map(|&(n, depth)| depth / n.dot(direction).max(0.1)).fold(0.0, f32::max);
+        let material = ContactMaterial { friction: 0.0, restitution: 0.0 };
+        respond(x, v, direction, reach, Vec3::ZERO, material, resting_speed);
+    }
+}
+
+/// Most solids a particle is inside or touching at once that [`leave_overlapping_solids`]
+/// weighs.
+const MAX_ACTIVE: usize = 8;
 
 /// `material` with its friction coefficient scaled.
 fn scaled(material: ContactMaterial, friction_scale: f32) -> ContactMaterial {

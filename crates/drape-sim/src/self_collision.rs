@@ -49,6 +49,11 @@ const MIN_SINE: f32 = 0.1;
 /// Sweeps of the velocity response over the step's contacts.
 pub const VELOCITY_ITERATIONS: usize = 2;
 
+/// Contacts are pushed to this many thicknesses apart, a little beyond the h at which they
+/// are detected, so that a round of detection after the response finds only the contacts
+/// still violated (or new), not every resolved one again.
+const SEPARATION: f32 = 1.02;
+
 /// Most rounds of detection and response per step.
 pub const DETECTION_ROUNDS: usize = 3;
 
@@ -149,7 +154,7 @@ impl SelfCollision {
                 self.shift.resize(x.len(), (Vec3::ZERO, 0));
                 for c in &self.contacts {
                     if let Some(stencil) = stencil(model, &self.edge_list, x, *c) {
-                        separate(model, x, &stencil, h, &mut self.shift);
+                        separate(model, x, &stencil, SEPARATION * h, &mut self.shift);
                     }
                 }
                 for (x, (shift, count)) in x.iter_mut().zip(&self.shift) {
@@ -198,8 +203,8 @@ impl SelfCollision {
         });
         let edge_edge = (0..edge_list.len()).into_par_iter().fold(Found::default, |mut found, e| {
             let (lo, hi) = swept_box(&edge_list[e], start, x);
-            edges.query(lo - h, hi + h, &mut found.candidates);
-            for &f in found.candidates.iter().filter(|&&f| f as usize > e) {
+            edges.query_after(e as u32, lo - h, hi + h, &mut found.candidates);
+            for &f in &found.candidates {
                 if let Some(side) = edge_edge(model, start, x, edge_list[e], edge_list[f as usize], h) {
                     found.contacts.push(Contact::EdgeEdge { first: e as u32, second: f, side });
                 }
@@ -264,12 +269,21 @@ impl Grid {
 
     /// The boxes that overlap [lo, hi], sorted, each once.
     fn query(&self, lo: Vec3, hi: Vec3, found: &mut Vec<u32>) {
+        self.query_after(u32::MAX, lo, hi, found);
+    }
+
+    /// [`Grid::query`] of the boxes with an index above `after` only (`u32::MAX`: all; each
+    /// pair of edges is then looked at once).
+    fn query_after(&self, after: u32, lo: Vec3, hi: Vec3, found: &mut Vec<u32>) {
         found.clear();
         let buckets = self.starts.len() - 1;
         for_cells(lo, hi, self.cell, |key| {
             let b = bucket(key, buckets);
             let entries = &self.entries[self.starts[b] as usize..self.starts[b + 1] as usize];
             found.extend(entries.iter().filter(|&&i| {
+                if after != u32::MAX && i <= after {
+                    return false;
+                }
                 let (l, h) = self.boxes[i as usize];
                 l.cmple(hi).all() && lo.cmple(h).all()
             }));

@@ -19,6 +19,10 @@ struct Case {
     plane: Plane,
     pins: u8,
     tethers: bool,
+    /// 0: none, 1: a capsule, 2: a box, placed at `solid`.
+    solid_kind: u8,
+    solid: Vec3,
+    self_collision: bool,
 }
 
 fn cases() -> impl Strategy<Value = Case> {
@@ -33,19 +37,36 @@ fn cases() -> impl Strategy<Value = Case> {
         prop_oneof![Just(Plane::Xy), Just(Plane::Xz)],
         0u8..3,
         any::<bool>(),
+        (0u8..3, (-0.5f32..0.5, 0.2f32..1.2, -0.5f32..0.5), any::<bool>()),
     )
-        .prop_map(|(n, mass, log_k, damping, dt, wind, (sx, sy, sz), plane, pins, tethers)| Case {
-            n,
-            mass,
-            stiffness: 10f32.powf(log_k),
-            damping,
-            dt,
-            wind,
-            sphere: Vec3::new(sx, sy, sz),
-            plane,
-            pins,
-            tethers,
-        })
+        .prop_map(
+            |(n, mass, log_k, damping, dt, wind, (sx, sy, sz), plane, pins, tethers, (solid_kind, (cx, cy, cz), self_collision))| Case {
+                n,
+                mass,
+                stiffness: 10f32.powf(log_k),
+                damping,
+                dt,
+                wind,
+                sphere: Vec3::new(sx, sy, sz),
+                plane,
+                pins,
+                tethers,
+                solid_kind,
+                solid: Vec3::new(cx, cy, cz),
+                self_collision,
+            },
+        )
+}
+
+/// The case's extra collider, if any: a tilted capsule or a turned box at `solid`.
+fn solid(case: &Case) -> Option<drape_sim::Collider> {
+    let c = case.solid;
+    let shape = match case.solid_kind {
+        1 => drape_sim::ColliderShape::Capsule { start: c - Vec3::new(0.3, 0.1, 0.0), end: c + Vec3::new(0.3, 0.1, 0.0), radius: 0.12 },
+        2 => drape_sim::ColliderShape::Box { center: c, half_extents: Vec3::new(0.25, 0.1, 0.2), rotation: 0.6 },
+        _ => return None,
+    };
+    Some(drape_sim::Collider::new(shape, drape_sim::ContactMaterial { friction: 0.5, restitution: 0.0 }))
 }
 
 fn build(case: &Case, kind: IntegratorKind) -> Simulation {
@@ -55,6 +76,8 @@ fn build(case: &Case, kind: IntegratorKind) -> Simulation {
     let mut sim = Simulation::new(spec.build().unwrap(), &pins, Vec3::ZERO, kind).unwrap();
     sim.model.materials = Materials::uniform(Material { stiffness: case.stiffness, damping: case.damping });
     sim.model.environment.sphere.center = case.sphere;
+    sim.model.environment.colliders = solid(case).into_iter().collect();
+    sim.model.environment.collision.self_collision = case.self_collision;
     sim.control.wind.enabled = case.wind > 0.0;
     sim.control.wind.speed = case.wind;
     sim.params.substeps = if kind == IntegratorKind::Xpbd { 8 } else { 1 };
@@ -75,6 +98,10 @@ fn check_invariants(sim: &Simulation, pinned: &[(u32, Vec3)]) -> Result<(), Test
         }
         prop_assert!(p.y >= env.ground.height - 1e-5, "particle {i} below ground: {p}");
         prop_assert!(p.distance(env.sphere.center) >= env.sphere.radius - 1e-4, "particle {i} inside the sphere");
+        for c in &env.colliders {
+            let inside = c.surface(*p, 0.0).is_some_and(|s| s.distance < -1e-4);
+            prop_assert!(!inside, "particle {} inside the {} at {}", i, c.shape_name(), p);
+        }
     }
     for &(i, start) in pinned {
         prop_assert_eq!(sim.state.positions[i as usize], start, "pin {} moved without a command", i);
@@ -100,7 +127,8 @@ proptest! {
     /// particle flung away — nor leave a particle inside a collider, and pins hold, over
     /// stiffness from 10 to 10⁵ N/m and steps up to 1/30 s. The one failure allowed is a tear
     /// reported as such, with the finite state before the step kept: at the first step only
-    /// where the physics tears the cloth (one that starts inside the sphere, whose push-out
+    /// where the physics tears the cloth (one that starts inside the sphere or the case's
+    /// capsule or box, with or without self-collision, whose push-out
     /// tears it, or one whose springs are too weak for its load: wind pressure ½ ρ c_d v² A
     /// plus its weight above a tenth of ks, the force that stretches a row of springs in
     /// parallel to the limit, concentrated at two pins); later also where one linearised step
@@ -111,7 +139,10 @@ proptest! {
             let mut sim = build(&case, kind);
             let pinned: Vec<(u32, Vec3)> = sim.control.pins.iter().map(|p| (p.particle, p.target)).collect();
             let sphere = &sim.model.environment.sphere;
-            let starts_inside = sim.state.positions.iter().any(|p| p.distance(sphere.center) < sphere.radius);
+            let colliders = &sim.model.environment.colliders;
+            let starts_inside = sim.state.positions.iter().any(|p| {
+                p.distance(sphere.center) < sphere.radius || colliders.iter().any(|c| c.surface(*p, 0.0).is_some_and(|s| s.distance < 0.0))
+            });
             let air = sim.model.environment.air;
             let load = 0.5 * air.density * air.drag * case.wind * case.wind + case.mass * 9.81;
             let may_tear = starts_inside || load > 0.1 * case.stiffness;
@@ -197,6 +228,9 @@ fn a_light_cloth_in_a_strong_wind_does_not_blow_up() {
             plane: Plane::Xy,
             pins: 0,
             tethers: false,
+            solid_kind: 0,
+            solid: Vec3::ZERO,
+            self_collision: false,
         };
         for kind in [IntegratorKind::BackwardEuler, IntegratorKind::Bdf2, IntegratorKind::Xpbd] {
             let mut sim = build(&case, kind);
@@ -227,6 +261,9 @@ fn adaptive_euler_is_stable_on_a_stiff_case() {
         plane: Plane::Xz,
         pins: 2,
         tethers: false,
+        solid_kind: 0,
+        solid: Vec3::ZERO,
+        self_collision: false,
     };
     let mut sim = build(&case, IntegratorKind::AdaptiveEuler);
     let start = sim.state.positions.clone();
