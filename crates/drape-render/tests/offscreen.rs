@@ -151,3 +151,38 @@ fn a_lost_device_is_noticed_with_its_reason() {
     let reason = watch.lost().expect("the lost-device callback ran");
     assert!(reason.contains("destroyed"), "{reason}");
 }
+
+/// The tablecloth preset's cloth (1.4 m, 40 × 40, dropped flat onto the sphere) at rest,
+/// seen from above: no pixel of the sphere shows through the cloth. The pixels that change
+/// when the sphere is left out of the picture (the same state) are the sphere's visible ones;
+/// with the cloth's thickness there are none inside the cloth's silhouette, where without it
+/// the sphere pokes through between the particles.
+#[test]
+fn no_collider_shows_through_a_resting_cloth() {
+    let poke_through = |thickness: f32| {
+        let cloth =
+            GridSpec { size: Vec2::splat(1.4), columns: 40, rows: 40, mass: 0.3, center: Vec3::new(0.0, 1.3, 0.6), plane: Plane::Xz };
+        let mut sim = Simulation::new(cloth.build().unwrap(), &PinSpec::None, Vec3::ZERO, IntegratorKind::BackwardEuler).unwrap();
+        let env = &mut sim.model.environment;
+        (env.sphere.center, env.sphere.radius, env.collision.thickness) = (Vec3::new(0.0, 0.6, 0.6), 0.35, thickness);
+        for _ in 0..600 {
+            sim.step(1.0 / 240.0).unwrap();
+        }
+        set_texture(BuiltinTexture::Linen);
+        let mut v = view(true);
+        v.camera = OrbitCamera { target: Vec3::new(0.0, 0.9, 0.6), distance: 1.6, yaw: 0.0, pitch: 1.45, ..OrbitCamera::default() };
+        v.light.position = Vec3::new(0.0, 3.0, 0.6);
+        let with = render(&sim, &v);
+        sim.model.environment.sphere.enabled = false;
+        let without = render(&sim, &v);
+        with.pixels().zip(without.pixels()).filter(|(a, b)| differs(pixel_of(a), pixel_of(b)) > 24.0).count()
+    };
+    let shown = poke_through(drape_sim::DEFAULT_THICKNESS);
+    assert!(shown == 0, "{shown} sphere pixels show through the cloth");
+    let without_thickness = poke_through(0.0);
+    assert!(without_thickness > 0, "with no thickness the sphere shows through ({without_thickness} px): the test sees it");
+}
+
+fn pixel_of(p: &image::Rgba<u8>) -> [f32; 3] {
+    [p.0[0] as f32, p.0[1] as f32, p.0[2] as f32]
+}
