@@ -44,6 +44,7 @@ pub fn check(scenes: &[PathBuf], verbosity: Verbosity) -> usize {
                             String::new()
                         }
                     );
+                    println!("  {}", contact_line(&m.environment));
                 }
             }
             Err(errors) => {
@@ -53,6 +54,35 @@ pub fn check(scenes: &[PathBuf], verbosity: Verbosity) -> usize {
         }
     }
     failed
+}
+
+/// Thickness, self-collision and the solids, e.g. "contact: thickness 4.0 mm, self-collision
+/// on; ground, sphere, 2 colliders (capsule, mesh: 20 triangles, closed)".
+fn contact_line(env: &drape_sim::Environment) -> String {
+    let c = env.collision;
+    let mut solids: Vec<String> = Vec::new();
+    if env.ground.enabled {
+        solids.push("ground".into());
+    }
+    if env.sphere.enabled {
+        solids.push("sphere".into());
+    }
+    if !env.colliders.is_empty() {
+        let kinds: Vec<String> = env
+            .colliders
+            .iter()
+            .map(|k| match &k.shape {
+                drape_sim::ColliderShape::Mesh(mesh) => {
+                    format!("mesh: {} triangles, {}", mesh.triangles().1.len(), if mesh.is_open() { "open" } else { "closed" })
+                }
+                _ => k.shape_name().to_string(),
+            })
+            .collect();
+        let noun = if env.colliders.len() == 1 { "collider" } else { "colliders" };
+        solids.push(format!("{} {noun} ({})", env.colliders.len(), kinds.join(", ")));
+    }
+    let solids = if solids.is_empty() { "nothing to touch".to_string() } else { solids.join(", ") };
+    format!("contact: thickness {:.1} mm, self-collision {}; {solids}", c.thickness * 1000.0, if c.self_collision { "on" } else { "off" })
 }
 
 /// A texture file named by the scene must be a readable PNG/JPEG within the size limit (only
