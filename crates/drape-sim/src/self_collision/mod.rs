@@ -35,6 +35,13 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
+mod geometry;
+mod grid;
+
+pub use geometry::closest_on_triangle;
+use geometry::{OVERLAP, closest_on_segments, plane_weights};
+use grid::{Grid, swept_box};
+
 use crate::ccd;
 use crate::contact;
 use crate::model::Model;
@@ -227,72 +234,6 @@ struct Found {
     candidates: Vec<u32>,
 }
 
-/// A hashed uniform grid of boxes (Teschner et al. 2003), rebuilt by a counting sort.
-#[derive(Debug, Default)]
-struct Grid {
-    cell: f32,
-    /// Start of each hash bucket's entries in `entries` (one more than buckets).
-    starts: Vec<u32>,
-    /// Box indices, bucket by bucket.
-    entries: Vec<u32>,
-    fill: Vec<u32>,
-    boxes: Vec<(Vec3, Vec3)>,
-}
-
-impl Grid {
-    /// Puts each box into the buckets of the cells it covers.
-    fn build(&mut self, cell: f32, boxes: impl Iterator<Item = (Vec3, Vec3)>) {
-        self.cell = cell;
-        self.boxes.clear();
-        self.boxes.extend(boxes);
-        let buckets = (2 * self.boxes.len()).next_power_of_two();
-        self.starts.clear();
-        self.starts.resize(buckets + 1, 0);
-        for &(lo, hi) in &self.boxes {
-            for_cells(lo, hi, cell, |key| self.starts[bucket(key, buckets) + 1] += 1);
-        }
-        for b in 0..buckets {
-            self.starts[b + 1] += self.starts[b];
-        }
-        self.entries.clear();
-        self.entries.resize(self.starts[buckets] as usize, 0);
-        self.fill.clear();
-        self.fill.extend_from_slice(&self.starts[..buckets]);
-        for (i, &(lo, hi)) in self.boxes.iter().enumerate() {
-            for_cells(lo, hi, cell, |key| {
-                let b = bucket(key, buckets);
-                self.entries[self.fill[b] as usize] = i as u32;
-                self.fill[b] += 1;
-            });
-        }
-    }
-
-    /// The boxes that overlap [lo, hi], sorted, each once.
-    fn query(&self, lo: Vec3, hi: Vec3, found: &mut Vec<u32>) {
-        self.query_after(u32::MAX, lo, hi, found);
-    }
-
-    /// [`Grid::query`] of the boxes with an index above `after` only (`u32::MAX`: all; each
-    /// pair of edges is then looked at once).
-    fn query_after(&self, after: u32, lo: Vec3, hi: Vec3, found: &mut Vec<u32>) {
-        found.clear();
-        let buckets = self.starts.len() - 1;
-        for_cells(lo, hi, self.cell, |key| {
-            let b = bucket(key, buckets);
-            let entries = &self.entries[self.starts[b] as usize..self.starts[b + 1] as usize];
-            found.extend(entries.iter().filter(|&&i| {
-                if after != u32::MAX && i <= after {
-                    return false;
-                }
-                let (l, h) = self.boxes[i as usize];
-                l.cmple(hi).all() && lo.cmple(h).all()
-            }));
-        });
-        found.sort_unstable();
-        found.dedup();
-    }
-}
-
 /// Whether particle `p` is in contact with triangle `t` at the end of the step, and on which
 /// side of it (+1 in front, −1 behind) it belongs: the side it started on, when it passed
 /// through the triangle during the step (found by continuous detection: at a time the four
@@ -423,35 +364,6 @@ fn stop(model: &Model, v: &mut [Vec3], stencil: &Stencil, mu: f32) {
     stencil.apply(model, v, -normal * approach - slip);
 }
 
-/// Parameters (u, w) of the closest points p + u (q − p) and r + w (s − r) of two segments
-/// (Ericson, "Real-Time Collision Detection", §5.1.9).
-fn closest_on_segments(p: Vec3, q: Vec3, r: Vec3, s: Vec3) -> (f32, f32) {
-    let (d1, d2, between) = (q - p, s - r, p - r);
-    let (a, e, f) = (d1.dot(d1), d2.dot(d2), d2.dot(between));
-    if a <= 1e-20 && e <= 1e-20 {
-        return (0.0, 0.0);
-    }
-    if a <= 1e-20 {
-        return (0.0, (f / e).clamp(0.0, 1.0));
-    }
-    let c = d1.dot(between);
-    if e <= 1e-20 {
-        return ((-c / a).clamp(0.0, 1.0), 0.0);
-    }
-    let b = d1.dot(d2);
-    let denominator = a * e - b * b;
-    let mut u = if denominator > 0.0 { ((b * f - c * e) / denominator).clamp(0.0, 1.0) } else { 0.0 };
-    let mut w = (b * u + f) / e;
-    if w < 0.0 {
-        w = 0.0;
-        u = (-c / a).clamp(0.0, 1.0);
-    } else if w > 1.0 {
-        w = 1.0;
-        u = ((b - c) / a).clamp(0.0, 1.0);
-    }
-    (u, w)
-}
-
 /// Each edge of the triangles once, in order of first appearance.
 fn edges_of(triangles: &[[u32; 3]]) -> Vec<[u32; 2]> {
     let mut seen = std::collections::HashSet::with_capacity(triangles.len() * 3 / 2);
@@ -478,113 +390,4 @@ fn longest_rest_edge(model: &Model) -> f32 {
             a.distance(b).max(b.distance(c)).max(c.distance(a))
         })
         .fold(0.0, f32::max)
-}
-
-/// How far outside a triangle (in barycentric weight) a particle behind its plane still counts
-/// as over it: neighbouring triangles overlap a little, so that a particle passing through
-/// the cloth at an edge or a corner is caught by every triangle around it.
-const OVERLAP: f32 = 0.0;
-
-/// Barycentric weights of the projection of `p` onto the plane of abc.
-fn plane_weights(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Vec3 {
-    let (ab, ac, ap) = (b - a, c - a, p - a);
-    let (d00, d01, d11, d20, d21) = (ab.dot(ab), ab.dot(ac), ac.dot(ac), ap.dot(ab), ap.dot(ac));
-    let det = d00 * d11 - d01 * d01;
-    if det <= 0.0 {
-        return Vec3::splat(-1.0);
-    }
-    let v = (d11 * d20 - d01 * d21) / det;
-    let w = (d00 * d21 - d01 * d20) / det;
-    Vec3::new(1.0 - v - w, v, w)
-}
-
-/// The closest point of triangle abc to `p` and its barycentric weights (Ericson,
-/// "Real-Time Collision Detection", §5.1.5).
-pub fn closest_on_triangle(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> (Vec3, Vec3) {
-    let (ab, ac, ap) = (b - a, c - a, p - a);
-    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
-    if d1 <= 0.0 && d2 <= 0.0 {
-        return (a, Vec3::X);
-    }
-    let bp = p - b;
-    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
-    if d3 >= 0.0 && d4 <= d3 {
-        return (b, Vec3::Y);
-    }
-    let vc = d1 * d4 - d3 * d2;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        let t = d1 / (d1 - d3);
-        return (a + ab * t, Vec3::new(1.0 - t, t, 0.0));
-    }
-    let cp = p - c;
-    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
-    if d6 >= 0.0 && d5 <= d6 {
-        return (c, Vec3::Z);
-    }
-    let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        let t = d2 / (d2 - d6);
-        return (a + ac * t, Vec3::new(1.0 - t, 0.0, t));
-    }
-    let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
-        let t = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-        return (b + (c - b) * t, Vec3::new(0.0, 1.0 - t, t));
-    }
-    let denominator = 1.0 / (va + vb + vc);
-    let (v, w) = (vb * denominator, vc * denominator);
-    (a + ab * v + ac * w, Vec3::new(1.0 - v - w, v, w))
-}
-
-/// The box swept by some particles over the step.
-fn swept_box(particles: &[u32], start: &[Vec3], x: &[Vec3]) -> (Vec3, Vec3) {
-    particles.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), &i| {
-        let (s, e) = (start[i as usize], x[i as usize]);
-        (lo.min(s).min(e), hi.max(s).max(e))
-    })
-}
-
-/// Most cells along one axis a box may cover (a box larger than this, a cloth torn apart by
-/// a blow-up, is clamped; the safety check stops such a step anyway).
-const MAX_CELLS_PER_AXIS: i64 = 16;
-
-/// Calls `f` with each integer cell of the box [lo, hi].
-fn for_cells(lo: Vec3, hi: Vec3, cell: f32, mut f: impl FnMut([i64; 3])) {
-    let first = (lo / cell).floor();
-    let last = (hi / cell).floor();
-    if !(first.is_finite() && last.is_finite()) {
-        return;
-    }
-    let [i0, j0, k0] = first.to_array().map(|c| c as i64);
-    let [i1, j1, k1] = last.to_array().map(|c| c as i64);
-    for i in i0..=i1.min(i0 + MAX_CELLS_PER_AXIS) {
-        for j in j0..=j1.min(j0 + MAX_CELLS_PER_AXIS) {
-            for k in k0..=k1.min(k0 + MAX_CELLS_PER_AXIS) {
-                f([i, j, k]);
-            }
-        }
-    }
-}
-
-/// Hash bucket of a cell (Teschner et al.'s three primes), `buckets` a power of two.
-fn bucket([i, j, k]: [i64; 3], buckets: usize) -> usize {
-    let hash = (i.wrapping_mul(73_856_093)) ^ (j.wrapping_mul(19_349_663)) ^ (k.wrapping_mul(83_492_791));
-    (hash as u64 as usize) & (buckets - 1)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn closest_point_weights_rebuild_the_point() {
-        let (a, b, c) = (Vec3::ZERO, Vec3::X, Vec3::Y);
-        for p in [Vec3::new(0.2, 0.3, 1.0), Vec3::new(2.0, 2.0, 0.0), Vec3::new(-1.0, 0.5, 0.0), Vec3::new(0.5, -1.0, 0.3)] {
-            let (q, w) = closest_on_triangle(p, a, b, c);
-            assert!((a * w.x + b * w.y + c * w.z - q).length() < 1e-6);
-            assert!(w.min_element() >= 0.0 && (w.element_sum() - 1.0).abs() < 1e-6);
-        }
-        let (q, _) = closest_on_triangle(Vec3::new(0.2, 0.3, 1.0), a, b, c);
-        assert!((q - Vec3::new(0.2, 0.3, 0.0)).length() < 1e-6);
-    }
 }

@@ -1,0 +1,107 @@
+//! The broad phase of self-collision: a hashed uniform grid of boxes (Teschner et al. 2003,
+//! "Optimized spatial hashing for collision detection of deformable objects"), rebuilt each
+//! step by a counting sort.
+
+use glam::Vec3;
+
+/// A hashed uniform grid of boxes (Teschner et al. 2003), rebuilt by a counting sort.
+#[derive(Debug, Default)]
+pub(super) struct Grid {
+    cell: f32,
+    /// Start of each hash bucket's entries in `entries` (one more than buckets).
+    starts: Vec<u32>,
+    /// Box indices, bucket by bucket.
+    entries: Vec<u32>,
+    fill: Vec<u32>,
+    boxes: Vec<(Vec3, Vec3)>,
+}
+
+impl Grid {
+    /// Puts each box into the buckets of the cells it covers.
+    pub(super) fn build(&mut self, cell: f32, boxes: impl Iterator<Item = (Vec3, Vec3)>) {
+        self.cell = cell;
+        self.boxes.clear();
+        self.boxes.extend(boxes);
+        let buckets = (2 * self.boxes.len()).next_power_of_two();
+        self.starts.clear();
+        self.starts.resize(buckets + 1, 0);
+        for &(lo, hi) in &self.boxes {
+            for_cells(lo, hi, cell, |key| self.starts[bucket(key, buckets) + 1] += 1);
+        }
+        for b in 0..buckets {
+            self.starts[b + 1] += self.starts[b];
+        }
+        self.entries.clear();
+        self.entries.resize(self.starts[buckets] as usize, 0);
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.starts[..buckets]);
+        for (i, &(lo, hi)) in self.boxes.iter().enumerate() {
+            for_cells(lo, hi, cell, |key| {
+                let b = bucket(key, buckets);
+                self.entries[self.fill[b] as usize] = i as u32;
+                self.fill[b] += 1;
+            });
+        }
+    }
+
+    /// The boxes that overlap [lo, hi], sorted, each once.
+    pub(super) fn query(&self, lo: Vec3, hi: Vec3, found: &mut Vec<u32>) {
+        self.query_after(u32::MAX, lo, hi, found);
+    }
+
+    /// [`Grid::query`] of the boxes with an index above `after` only (`u32::MAX`: all; each
+    /// pair of edges is then looked at once).
+    pub(super) fn query_after(&self, after: u32, lo: Vec3, hi: Vec3, found: &mut Vec<u32>) {
+        found.clear();
+        let buckets = self.starts.len() - 1;
+        for_cells(lo, hi, self.cell, |key| {
+            let b = bucket(key, buckets);
+            let entries = &self.entries[self.starts[b] as usize..self.starts[b + 1] as usize];
+            found.extend(entries.iter().filter(|&&i| {
+                if after != u32::MAX && i <= after {
+                    return false;
+                }
+                let (l, h) = self.boxes[i as usize];
+                l.cmple(hi).all() && lo.cmple(h).all()
+            }));
+        });
+        found.sort_unstable();
+        found.dedup();
+    }
+}
+
+/// The box swept by some particles over the step.
+pub(super) fn swept_box(particles: &[u32], start: &[Vec3], x: &[Vec3]) -> (Vec3, Vec3) {
+    particles.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), &i| {
+        let (s, e) = (start[i as usize], x[i as usize]);
+        (lo.min(s).min(e), hi.max(s).max(e))
+    })
+}
+
+/// Most cells along one axis a box may cover (a box larger than this, a cloth torn apart by
+/// a blow-up, is clamped; the safety check stops such a step anyway).
+const MAX_CELLS_PER_AXIS: i64 = 16;
+
+/// Calls `f` with each integer cell of the box [lo, hi].
+fn for_cells(lo: Vec3, hi: Vec3, cell: f32, mut f: impl FnMut([i64; 3])) {
+    let first = (lo / cell).floor();
+    let last = (hi / cell).floor();
+    if !(first.is_finite() && last.is_finite()) {
+        return;
+    }
+    let [i0, j0, k0] = first.to_array().map(|c| c as i64);
+    let [i1, j1, k1] = last.to_array().map(|c| c as i64);
+    for i in i0..=i1.min(i0 + MAX_CELLS_PER_AXIS) {
+        for j in j0..=j1.min(j0 + MAX_CELLS_PER_AXIS) {
+            for k in k0..=k1.min(k0 + MAX_CELLS_PER_AXIS) {
+                f([i, j, k]);
+            }
+        }
+    }
+}
+
+/// Hash bucket of a cell (Teschner et al.'s three primes), `buckets` a power of two.
+fn bucket([i, j, k]: [i64; 3], buckets: usize) -> usize {
+    let hash = (i.wrapping_mul(73_856_093)) ^ (j.wrapping_mul(19_349_663)) ^ (k.wrapping_mul(83_492_791));
+    (hash as u64 as usize) & (buckets - 1)
+}
