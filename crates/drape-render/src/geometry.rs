@@ -177,9 +177,7 @@ impl Geometry {
                 ColliderShape::Capsule { start, end, radius } => self.ball(*start, *end, *radius),
                 ColliderShape::Box { center, half_extents, rotation } => self.cuboid(*center, *half_extents, *rotation),
                 ColliderShape::Mesh(mesh) => {
-                    let (vertices, triangles) = mesh.triangles();
-                    for t in triangles {
-                        let [a, b, c] = t.map(|i| vertices[i as usize]);
+                    for [a, b, c] in mesh.triangles() {
                         let normal = (b - a).cross(c - a).normalize_or_zero();
                         self.face(&[a, b, c], normal, &[0, 1, 2]);
                     }

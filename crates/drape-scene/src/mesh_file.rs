@@ -10,31 +10,49 @@ use crate::validate::limits;
 /// Reads every object of the OBJ at `path` into one mesh (see [`parse_obj`]). Refuses files
 /// over [`limits::MESH_BYTES`] before reading them.
 pub fn load_obj(path: &Path) -> Result<MeshSpec, String> {
-    let size = std::fs::metadata(path).map_err(|e| format!("cannot read mesh file {}: {e}", path.display()))?.len();
-    if size > limits::MESH_BYTES {
-        return Err(format!("mesh file {} is {size} bytes, over the limit of {} bytes", path.display(), limits::MESH_BYTES));
-    }
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read mesh file {}: {e}", path.display()))?;
+    let bytes = read_limited(path, "mesh file")?;
     parse_obj(&bytes, &path.display().to_string())
+}
+
+/// The bytes of the mesh file at `path`, refused over [`limits::MESH_BYTES`] before reading;
+/// `what` names the kind of file in messages ("mesh file", "collider mesh").
+fn read_limited(path: &Path, what: &str) -> Result<Vec<u8>, String> {
+    let name = path.display();
+    let size = std::fs::metadata(path).map_err(|e| format!("cannot read {what} {name}: {e}"))?.len();
+    if size > limits::MESH_BYTES {
+        return Err(format!("{what} {name} is {size} bytes, over the limit of {} bytes", limits::MESH_BYTES));
+    }
+    std::fs::read(path).map_err(|e| format!("cannot read {what} {name}: {e}"))
+}
+
+/// Every object of an OBJ, triangulated (`single_index`: positions and texture coordinates
+/// unified per vertex), each face index checked; `what` and `name` appear in messages.
+fn obj_models(bytes: &[u8], what: &str, name: &str, single_index: bool) -> Result<Vec<tobj::Model>, String> {
+    let options = tobj::LoadOptions { triangulate: true, single_index, ..Default::default() };
+    let no_materials = |_: &Path| Err(tobj::LoadError::OpenFileFailed);
+    let (models, _materials) = tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &options, no_materials)
+        .map_err(|e| format!("cannot load {what} {name}: {e}"))?;
+    for model in &models {
+        let m = &model.mesh;
+        let count = m.positions.len() / 3;
+        if let Some(bad) = m.indices.iter().find(|&&i| i as usize >= count) {
+            return Err(format!("{what} {name}: a face refers to vertex {} of {count}", bad + 1));
+        }
+    }
+    Ok(models)
 }
 
 /// Parses OBJ text into one mesh: faces triangulated, positions and texture coordinates
 /// unified per vertex, every face index checked. Material libraries are not read (Drape
 /// textures the cloth itself). `name` appears in messages.
 pub fn parse_obj(bytes: &[u8], name: &str) -> Result<MeshSpec, String> {
-    let options = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
-    let no_materials = |_: &Path| Err(tobj::LoadError::OpenFileFailed);
-    let (models, _materials) = tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &options, no_materials)
-        .map_err(|e| format!("cannot load mesh file {name}: {e}"))?;
+    let models = obj_models(bytes, "mesh file", name, true)?;
     let mut mesh = MeshSpec::default();
     let mut has_uv = true;
     for model in &models {
         let m = &model.mesh;
         let base = mesh.positions.len() as u32;
         let count = m.positions.len() / 3;
-        if let Some(bad) = m.indices.iter().find(|&&i| i as usize >= count) {
-            return Err(format!("mesh file {name}: a face refers to vertex {} of {count}", bad + 1));
-        }
         mesh.positions.extend(m.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
         if m.texcoords.len() / 2 == count {
             // OBJ's v runs up the image; Drape's runs down (row 0 on top).
@@ -59,13 +77,8 @@ pub fn parse_obj(bytes: &[u8], name: &str) -> Result<MeshSpec, String> {
 /// not a finite number, a face with a vertex that does not exist, or an edge shared by more
 /// than two faces (not manifold).
 pub fn load_collider(path: &Path, scale: f32, rotation: f32, position: Vec3) -> Result<drape_sim::MeshCollider, String> {
-    let name = path.display().to_string();
-    let size = std::fs::metadata(path).map_err(|e| format!("cannot read collider mesh {name}: {e}"))?.len();
-    if size > limits::MESH_BYTES {
-        return Err(format!("collider mesh {name} is {size} bytes, over the limit of {} bytes", limits::MESH_BYTES));
-    }
-    let bytes = std::fs::read(path).map_err(|e| format!("cannot read collider mesh {name}: {e}"))?;
-    parse_collider(&bytes, &name, scale, rotation, position)
+    let bytes = read_limited(path, "collider mesh")?;
+    parse_collider(&bytes, &path.display().to_string(), scale, rotation, position)
 }
 
 /// [`load_collider`] of OBJ text already read; `name` appears in messages.
@@ -87,18 +100,11 @@ pub fn parse_collider(bytes: &[u8], name: &str, scale: f32, rotation: f32, posit
 /// Positions and triangles of every object of an OBJ, indexed by position alone (texture
 /// seams do not split a collider's surface).
 fn parse_positions(bytes: &[u8], name: &str) -> Result<(Vec<Vec3>, Vec<[u32; 3]>), String> {
-    let options = tobj::LoadOptions { triangulate: true, single_index: false, ..Default::default() };
-    let no_materials = |_: &Path| Err(tobj::LoadError::OpenFileFailed);
-    let (models, _) = tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &options, no_materials)
-        .map_err(|e| format!("cannot load collider mesh {name}: {e}"))?;
+    let models = obj_models(bytes, "collider mesh", name, false)?;
     let (mut positions, mut triangles) = (Vec::new(), Vec::new());
     for model in &models {
         let m = &model.mesh;
         let base = positions.len() as u32;
-        let count = m.positions.len() / 3;
-        if let Some(bad) = m.indices.iter().find(|&&i| i as usize >= count) {
-            return Err(format!("collider mesh {name}: a face refers to vertex {} of {count}", bad + 1));
-        }
         positions.extend(m.positions.chunks_exact(3).map(|p| Vec3::new(p[0], p[1], p[2])));
         triangles.extend(m.indices.chunks_exact(3).map(|t| [base + t[0], base + t[1], base + t[2]]));
     }

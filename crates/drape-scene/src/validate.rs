@@ -240,14 +240,15 @@ fn validate_contact(scene: &Scene, checker: &mut Checker) {
     for (i, c) in scene.colliders.iter().enumerate() {
         let key = |name: &str| format!("collider[{i}].{name}");
         let keys = ColliderKeys::keys_of(c.shape);
-        for given in c.given() {
+        let given = c.given();
+        for &given in &given {
             if !keys.iter().any(|(k, _)| *k == given) {
                 let takes: Vec<&str> = keys.iter().map(|(k, _)| *k).collect();
                 checker.fail(&key(given), format!("does not apply to shape = {:?}, which takes {}", c.shape.name(), takes.join(", ")));
             }
         }
         for (name, required) in keys {
-            if *required && !c.given().contains(name) {
+            if *required && !given.contains(name) {
                 checker.fail(&format!("collider[{i}]"), format!("shape = {:?} needs `{name}`", c.shape.name()));
             }
         }

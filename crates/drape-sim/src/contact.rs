@@ -79,7 +79,9 @@ pub fn resolve_particle_scaled(env: &Environment, x: &mut Vec3, v: &mut Vec3, re
     let sphere = &env.sphere;
     let thickness = env.collision.thickness;
     // Where solids overlap (or meet the ground), pushing out of one may push into another:
-    // passes until none pushes (alternating projections, which settle in a crevice).
+    // passes until none pushes (alternating projections, which settle in a crevice). A pass
+    // that pushes nothing has found the particle outside everything.
+    let mut settled = false;
     for _ in 0..SOLID_PASSES {
         let mut pushed = false;
         if sphere.enabled {
@@ -108,10 +110,11 @@ pub fn resolve_particle_scaled(env: &Environment, x: &mut Vec3, v: &mut Vec3, re
             pushed = true;
         }
         if !pushed || !env.has_solids() {
+            settled = true;
             break;
         }
     }
-    if env.has_solids() {
+    if !settled {
         leave_overlapping_solids(env, x, v, resting_speed);
     }
     if sphere.enabled && x.y <= env.ground_level() {

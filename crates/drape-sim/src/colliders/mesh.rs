@@ -38,7 +38,7 @@ pub struct MeshCollider {
 impl std::fmt::Debug for MeshCollider {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("MeshCollider")
-            .field("triangles", &self.mesh.indices().len())
+            .field("triangles", &self.triangle_count())
             .field("offset", &self.offset)
             .field("open", &self.open)
             .field("flipped", &self.flipped)
@@ -150,7 +150,7 @@ impl MeshCollider {
     pub fn orient_towards(&mut self, point: Vec3) {
         if self.open {
             self.flipped = false;
-            if let Some((_, inside)) = self.project(point, f32::MAX) {
+            if let Some((_, inside, ..)) = self.project(point, f32::MAX) {
                 self.flipped = inside;
             }
         }
@@ -162,12 +162,8 @@ impl MeshCollider {
     /// the direction from the closest point.
     pub(super) fn surface(&self, x: Vec3, band: f32) -> Option<Surface> {
         let reach = if self.open { band } else { f32::MAX };
-        let local = x - self.offset;
-        let (projection, (triangle, location)) =
-            self.mesh.project_local_point_and_get_location_with_max_dist(Vector::new(local.x, local.y, local.z), false, reach)?;
-        let p = projection.point;
-        let closest = Vec3::new(p.x, p.y, p.z) + self.offset;
-        let solid = projection.is_inside != self.flipped;
+        let (closest, inside, triangle, location) = self.project(x, reach)?;
+        let solid = inside != self.flipped;
         let outward = |n: Vec3| if self.flipped { -n } else { n };
         let face = self.mesh.triangle(triangle).normal().map(|n| outward(Vec3::new(n.x, n.y, n.z)));
         let offset = x - closest;
@@ -190,13 +186,14 @@ impl MeshCollider {
         Some(Surface { distance: if solid { -length } else { length }, normal })
     }
 
-    /// Closest point (world) and whether `x` is behind the pseudo-normals there.
-    fn project(&self, x: Vec3, max_distance: f32) -> Option<(Vec3, bool)> {
+    /// Closest point (world) within `max_distance` of `x`, whether `x` is behind the
+    /// pseudo-normals there, and the triangle and feature of the closest point.
+    fn project(&self, x: Vec3, max_distance: f32) -> Option<(Vec3, bool, u32, TrianglePointLocation)> {
         let local = x - self.offset;
-        let (projection, _) =
+        let (projection, (triangle, location)) =
             self.mesh.project_local_point_and_get_location_with_max_dist(Vector::new(local.x, local.y, local.z), false, max_distance)?;
         let p = projection.point;
-        Some((Vec3::new(p.x, p.y, p.z) + self.offset, projection.is_inside))
+        Some((Vec3::new(p.x, p.y, p.z) + self.offset, projection.is_inside, triangle, location))
     }
 
     /// World bounds.
@@ -215,10 +212,20 @@ impl MeshCollider {
         self.offset += delta;
     }
 
-    /// Vertices (world, m) and triangles, wound outwards, for drawing.
-    pub fn triangles(&self) -> (Vec<Vec3>, &[[u32; 3]]) {
-        let vertices = self.mesh.vertices().iter().map(|v| Vec3::new(v.x, v.y, v.z) + self.offset).collect();
-        (vertices, self.mesh.indices())
+    /// Each triangle's corners (world, m), wound outwards, for drawing (no allocation).
+    pub fn triangles(&self) -> impl Iterator<Item = [Vec3; 3]> + '_ {
+        let vertices = self.mesh.vertices();
+        self.mesh.indices().iter().map(move |t| {
+            t.map(|i| {
+                let v = vertices[i as usize];
+                Vec3::new(v.x, v.y, v.z) + self.offset
+            })
+        })
+    }
+
+    /// Number of triangles (after degenerate ones were dropped).
+    pub fn triangle_count(&self) -> usize {
+        self.mesh.indices().len()
     }
 }
 

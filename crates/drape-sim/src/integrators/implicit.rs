@@ -225,12 +225,11 @@ impl Implicit {
         // A particle moved from outside since the last step (by self-collision, a reset or the
         // user) gets the history of a particle that was moving as it now does, as after a
         // contact: x_{n−1} = x_n − h v_n, v_{n−1} = v_n.
-        if let Some((xp, vp, h)) = self.previous.as_mut() {
+        if let Some(history) = self.previous.as_mut() {
             for i in 0..n {
                 let (x, v) = (state.positions[i], state.velocities[i]);
                 if !model.fixed[i] && (x != self.handed.0[i] || v != self.handed.1[i]) {
-                    xp.set(i, x - v * *h);
-                    vp.set(i, v);
+                    restart_history(history, i, x, v);
                 }
             }
         }
@@ -312,8 +311,7 @@ impl Implicit {
             if (after_x, after_v) != (x, v) {
                 self.xn.set(i, after_x);
                 self.vn.set(i, after_v);
-                history.0.set(i, after_x - after_v * h);
-                history.1.set(i, after_v);
+                restart_history(history, i, after_x, after_v);
             }
         }
     }
@@ -522,3 +520,11 @@ fn remaining_error(change: f32, last: f32) -> f32 {
 /// Largest convergence rate [`remaining_error`] assumes (a rate near 1 would make every
 /// estimate unbounded).
 const MAX_RATE: f32 = 0.9;
+
+/// Gives particle `i` of the BDF2 history (x_{n−1}, v_{n−1}, h_{n−1}) the past of a particle
+/// that was moving as it now does, x_{n−1} = x − h_{n−1} v, v_{n−1} = v: after a contact, or
+/// a change from outside the integrator, extrapolating through the real past would be wrong.
+fn restart_history(history: &mut (Soa, Soa, f32), i: usize, x: Vec3, v: Vec3) {
+    history.0.set(i, x - v * history.2);
+    history.1.set(i, v);
+}

@@ -73,7 +73,7 @@ fn contact_line(env: &drape_sim::Environment) -> String {
             .iter()
             .map(|k| match &k.shape {
                 drape_sim::ColliderShape::Mesh(mesh) => {
-                    format!("mesh: {} triangles, {}", mesh.triangles().1.len(), if mesh.is_open() { "open" } else { "closed" })
+                    format!("mesh: {} triangles, {}", mesh.triangle_count(), if mesh.is_open() { "open" } else { "closed" })
                 }
                 _ => k.shape_name().to_string(),
             })
