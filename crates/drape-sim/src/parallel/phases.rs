@@ -1,27 +1,16 @@
-//! Data-parallel helpers that fall back to a plain loop for small inputs (where waking threads
-//! costs more than the work) and keep every reduction in a fixed order, so results are
-//! bit-identical whatever the number of threads.
+//! The phase scheduler: runs a sequence of parallel loops ("phases") in one parallel region,
+//! each part of a phase starting as soon as the parts it depends on are done (a wavefront)
+//! instead of at a barrier. Lock-free: atomic tickets hand parts out, atomic stamps record
+//! what is done. Its protocol is model-checked with `loom` (`phases_loom.rs`; see the README's
+//! "Testing" section for the command).
 
 use std::ops::Range;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use rayon::prelude::*;
-
-/// Below this many items a loop runs on the calling thread.
-pub const PARALLEL_MIN_ITEMS: usize = 8192;
-/// Items per parallel task.
-pub const CHUNK: usize = 2048;
-
-/// Runs `f` on a worker of rayon's pool (at once if already on one). Every parallel loop
-/// started from outside the pool hands its work over and puts the caller to sleep until it
-/// is done — tens of microseconds of wake-ups each time; a whole step moved into the pool
-/// pays that once, and its loops then split work between workers by cheap work stealing.
-pub fn in_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
-    if rayon::current_thread_index().is_some() { f() } else { rayon::join(f, || ()).0 }
-}
+use super::piece;
+use super::sync::{AtomicBool, AtomicUsize, Ordering, fence, spin_loop, yield_now};
 
 /// Most parts per phase that [`phases_local`] tracks one by one ([`parts_for`] stays below).
-pub const MAX_PARTS: usize = 1024;
+pub const MAX_PARTS: usize = if cfg!(loom) { 4 } else { 1024 };
 
 /// Runs `count` phases of `parts` parts each, in order: every part of a phase finishes
 /// before any part of the next one starts, and the parts of a phase run concurrently on the
@@ -81,25 +70,14 @@ pub fn phases_chained(
     }
     let schedule = Schedule::new(count, parts, threads);
     let work = Work { schedule: &schedule, footprint: &footprint, after: &after, run: &run };
-    let participate = || {
-        let _guard = Abandon(&schedule.abandoned);
-        let home = schedule.arrivals.fetch_add(1, Ordering::Relaxed) % threads;
-        loop {
-            let ticket = schedule.take(home).or_else(|| schedule.earliest_untaken(count));
-            let Some((block, k)) = ticket else { return };
-            if !work.run_ticket(block, k, true) {
-                return;
-            }
-        }
-    };
-    team(threads - 1, &participate);
+    team(threads - 1, &|| work.participate());
 }
 
 /// Most home blocks of [`phases_local`] (threads beyond share them).
-const MAX_BLOCKS: usize = 64;
+const MAX_BLOCKS: usize = if cfg!(loom) { 2 } else { 64 };
 
 /// The bookkeeping of [`phases_local`].
-struct Schedule {
+pub(super) struct Schedule {
     count: usize,
     parts: usize,
     /// Home blocks: block b holds parts `piece(parts, b, blocks)`.
@@ -130,7 +108,7 @@ impl Drop for Abandon<'_> {
 }
 
 impl Schedule {
-    fn new(count: usize, parts: usize, blocks: usize) -> Self {
+    pub(super) fn new(count: usize, parts: usize, blocks: usize) -> Self {
         let row = || std::array::from_fn(|_| AtomicUsize::new(0));
         Schedule {
             count,
@@ -224,29 +202,49 @@ impl Schedule {
     }
 
     /// Records that `part` of `phase` is done and moves `complete` past every phase now
-    /// complete. Sequentially consistent: two threads finishing the last parts of two
-    /// consecutive phases each see the other's stamp or its advance, so none is missed.
+    /// complete. Two threads finishing the last parts of two consecutive phases must not both
+    /// miss the other's work (A stamps phase p + 1's last part and reads `complete` = p; B
+    /// advances `complete` to p + 1 and reads A's stamp as unset: then no one advances past
+    /// p + 1). The sequentially consistent fence between each thread's write and its reads
+    /// rules that out: whichever fence comes second in their single total order sees the
+    /// other's write.
     fn done(&self, phase: usize, part: usize) {
-        self.stamps[phase % 2][part].store(phase + 1, Ordering::SeqCst);
+        self.stamps[phase % 2][part].store(phase + 1, Ordering::Release);
         loop {
-            let w = self.complete.load(Ordering::SeqCst);
-            if w >= self.count || !self.stamps[w % 2][..self.parts].iter().all(|s| s.load(Ordering::SeqCst) > w) {
+            fence(Ordering::SeqCst);
+            let w = self.complete.load(Ordering::Acquire);
+            if w >= self.count || !self.stamps[w % 2][..self.parts].iter().all(|s| s.load(Ordering::Acquire) > w) {
                 return;
             }
-            let _ = self.complete.compare_exchange(w, w + 1, Ordering::SeqCst, Ordering::SeqCst);
+            let _ = self.complete.compare_exchange(w, w + 1, Ordering::AcqRel, Ordering::Acquire);
         }
     }
 }
 
 /// What the threads of one [`phases_local`] share.
-struct Work<'a, F, A, R> {
-    schedule: &'a Schedule,
-    footprint: &'a F,
-    after: &'a A,
-    run: &'a R,
+pub(super) struct Work<'a, F, A, R> {
+    pub(super) schedule: &'a Schedule,
+    pub(super) footprint: &'a F,
+    pub(super) after: &'a A,
+    pub(super) run: &'a R,
 }
 
 impl<F: Fn(usize, usize) -> Range<usize>, A: Fn(usize, usize) -> Option<usize>, R: Fn(usize, usize)> Work<'_, F, A, R> {
+    /// One thread's share of the run: its home block's tickets in turn, then any earliest
+    /// untaken ticket, until none is left or the run is abandoned.
+    pub(super) fn participate(&self) {
+        let schedule = self.schedule;
+        let _guard = Abandon(&schedule.abandoned);
+        let home = schedule.arrivals.fetch_add(1, Ordering::Relaxed) % schedule.blocks;
+        loop {
+            let ticket = schedule.take(home).or_else(|| schedule.earliest_untaken(schedule.count));
+            let Some((block, k)) = ticket else { return };
+            if !self.run_ticket(block, k, true) {
+                return;
+            }
+        }
+    }
+
     /// Runs ticket `k` of `block` once its inputs are ready; while it waits, runs the earliest
     /// untaken tickets if `helping` (their own inputs are all taken, so they need no help).
     /// False if the run was abandoned.
@@ -266,10 +264,10 @@ impl<F: Fn(usize, usize) -> Range<usize>, A: Fn(usize, usize) -> Option<usize>, 
                     return false;
                 }
             } else if spins < 4096 {
-                std::hint::spin_loop();
+                spin_loop();
                 spins += 1;
             } else {
-                std::thread::yield_now();
+                yield_now();
             }
         }
         (self.run)(phase, part);
@@ -288,97 +286,15 @@ fn team(helpers: usize, participate: &(impl Fn() + Sync)) {
     }
 }
 
-/// Parts per phase of [`phases_local`] for work over `items` elements: one below
-/// [`PARALLEL_MIN_ITEMS`], else four per thread. More parts balance the threads better, but
-/// each costs its scheduling and its rows' edges: on the benchmark cloth with two threads
-/// (alternated runs, `drape bench`), four per thread took 0.049 wall s per simulated second at
-/// N = 64 against 0.063 with eight, and were as fast as eight at N = 128 and 256.
-pub fn parts_for(items: usize) -> usize {
-    if items < PARALLEL_MIN_ITEMS { 1 } else { (4 * rayon::current_num_threads()).min(MAX_PARTS) }
-}
-
-/// Particles per run of a per-particle pass: a run's slices stay in the L1 cache while the
-/// pass's straight loops go over them.
-pub const RUN: usize = 1024;
-
-/// The runs of [`RUN`] consecutive items (the last one shorter) in the `part`-th of `parts`
-/// pieces of `0..n`.
-pub fn runs(n: usize, part: usize, parts: usize) -> impl Iterator<Item = std::ops::Range<usize>> {
-    piece(n.div_ceil(RUN), part, parts).map(move |k| k * RUN..((k + 1) * RUN).min(n))
-}
-
-/// The items of [`runs`]`(n, part, parts)`, as one range.
-pub fn runs_span(n: usize, part: usize, parts: usize) -> std::ops::Range<usize> {
-    let runs = piece(n.div_ceil(RUN), part, parts);
-    (runs.start * RUN).min(n)..(runs.end * RUN).min(n)
-}
-
-/// The `part`-th of `parts` nearly equal consecutive pieces of `0..n`.
-pub fn piece(n: usize, part: usize, parts: usize) -> std::ops::Range<usize> {
-    n * part / parts..n * (part + 1) / parts
-}
-
-/// Calls `f(i, &mut out[i])` for every item, in parallel when `out` is large.
-pub fn for_each_mut<T: Send>(out: &mut [T], f: impl Fn(usize, &mut T) + Sync + Send) {
-    if out.len() < PARALLEL_MIN_ITEMS {
-        out.iter_mut().enumerate().for_each(|(i, o)| f(i, o));
-    } else {
-        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
-            let base = c * CHUNK;
-            chunk.iter_mut().enumerate().for_each(|(k, o)| f(base + k, o));
-        });
-    }
-}
-
-/// Calls `f(i, &mut a[i], &mut b[i])` for every item, in parallel when large.
-pub fn for_each_mut2<A: Send, B: Send>(a: &mut [A], b: &mut [B], f: impl Fn(usize, &mut A, &mut B) + Sync + Send) {
-    debug_assert_eq!(a.len(), b.len());
-    if a.len() < PARALLEL_MIN_ITEMS {
-        a.iter_mut().zip(b.iter_mut()).enumerate().for_each(|(i, (x, y))| f(i, x, y));
-    } else {
-        a.par_chunks_mut(CHUNK).zip(b.par_chunks_mut(CHUNK)).enumerate().for_each(|(c, (ca, cb))| {
-            let base = c * CHUNK;
-            ca.iter_mut().zip(cb.iter_mut()).enumerate().for_each(|(k, (x, y))| f(base + k, x, y));
-        });
-    }
-}
-
-/// max f(i) for i in 0..n (0 when n = 0), chunk by chunk.
-pub fn max(n: usize, partials: &mut Vec<f64>, f: impl Fn(usize) -> f64 + Sync + Send) -> f64 {
-    if n < PARALLEL_MIN_ITEMS {
-        return (0..n).map(f).fold(0.0, f64::max);
-    }
-    let chunks = n.div_ceil(CHUNK);
-    partials.resize(chunks, 0.0);
-    partials.par_iter_mut().enumerate().for_each(|(c, p)| {
-        *p = (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).fold(0.0, f64::max);
-    });
-    partials.iter().copied().fold(0.0, f64::max)
-}
-
-/// Σ f(i) for i in 0..n in f64, summed chunk by chunk in a fixed order.
-///
-/// `partials` is scratch space (resized once, reused without allocating).
-pub fn sum(n: usize, partials: &mut Vec<f64>, f: impl Fn(usize) -> f64 + Sync + Send) -> f64 {
-    if n < PARALLEL_MIN_ITEMS {
-        return (0..n).map(f).sum();
-    }
-    let chunks = n.div_ceil(CHUNK);
-    partials.resize(chunks, 0.0);
-    partials.par_iter_mut().enumerate().for_each(|(c, p)| {
-        *p = (c * CHUNK..((c + 1) * CHUNK).min(n)).map(&f).sum();
-    });
-    partials.iter().sum()
-}
-
-#[cfg(test)]
+#[cfg(all(test, not(loom)))]
 mod tests {
     use super::*;
 
     #[test]
     fn phases_run_in_order_with_every_part_once() {
         use std::sync::atomic::{AtomicUsize, Ordering};
-        let (count, parts) = (200, 4);
+        // Under Miri (which checks the threads' accesses for data races) a few phases suffice.
+        let (count, parts) = if cfg!(miri) { (6, 4) } else { (200, 4) };
         let seen: Vec<AtomicUsize> = (0..count * parts).map(|_| AtomicUsize::new(0)).collect();
         let completed = AtomicUsize::new(0);
         phases(count, parts, |phase, part| {
@@ -395,7 +311,7 @@ mod tests {
 
     #[test]
     fn local_phases_order_every_pair_of_overlapping_parts_and_every_chained_pair() {
-        let (count, parts) = (60, 8);
+        let (count, parts) = if cfg!(miri) { (6, 8) } else { (60, 8) };
         // Pseudo-random footprints in 0..100: some empty, some everything.
         let footprint = |phase: usize, part: usize| {
             let h = (phase * 7919 + part * 104_729).wrapping_mul(2_654_435_761) % 1_000_003;
@@ -455,7 +371,7 @@ mod tests {
                     // Odd phases chain each part to the one four before it, in the other
                     // thread's home block.
                     phases_chained(
-                        40,
+                        if cfg!(miri) { 4 } else { 40 },
                         8,
                         |_, part| part * 10..part * 10 + 12,
                         |phase, part| (phase % 2 == 1 && part >= 4).then(|| part - 4),
@@ -467,25 +383,12 @@ mod tests {
                 },
             )
         });
-        assert_eq!(sum.load(Ordering::Relaxed), (0..320).sum::<usize>());
+        assert_eq!(sum.load(Ordering::Relaxed), (0..if cfg!(miri) { 32 } else { 320 }).sum::<usize>());
     }
 
     #[test]
     fn a_panicking_part_stops_the_phases_instead_of_hanging() {
         let result = std::panic::catch_unwind(|| phases(50, 2, |phase, _| assert!(phase != 10, "part of phase 10 fails")));
         assert!(result.is_err());
-    }
-
-    #[test]
-    fn chunked_sum_matches_sequential_order_independent_of_threads() {
-        let n = 50_000;
-        let mut partials = Vec::new();
-        let f = |i: usize| ((i as f64) * 0.37).sin();
-        let a = sum(n, &mut partials, f);
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-        let b = pool.install(|| sum(n, &mut partials, f));
-        assert_eq!(a.to_bits(), b.to_bits());
-        let exact: f64 = (0..n).map(f).sum();
-        assert!((a - exact).abs() < 1e-9);
     }
 }
