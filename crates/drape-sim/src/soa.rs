@@ -93,8 +93,10 @@ pub(crate) struct SharedSoa {
     z: *mut f32,
 }
 
-// SAFETY: users guarantee that concurrent tasks touch disjoint index ranges.
+// SAFETY: a `SharedSoa` is only read or written through its `unsafe` methods, whose callers
+// guarantee that concurrent tasks touch disjoint index ranges (or only read).
 unsafe impl Send for SharedSoa {}
+// SAFETY: as for `Send`.
 unsafe impl Sync for SharedSoa {}
 
 impl SharedSoa {

@@ -70,10 +70,12 @@ impl GridForces {
         let mut sum = std::mem::take(&mut self.sum);
         let shared = self.shared(&mut sum);
         let parts = parallel::parts_for(model.springs.len());
-        // SAFETY: parts of a pass run on disjoint rows after the earlier parts on theirs; x
-        // and v are only read.
         let footprint = |pass, part| pass_footprint(shared.grid, pass, part, parts);
-        parallel::phases_local(PASSES, parts, footprint, |pass, part| unsafe { shared.add(pass, part, parts, sx, sv, &model.materials) });
+        parallel::phases_local(PASSES, parts, footprint, |pass, part| {
+            // SAFETY: parts of a pass run on disjoint rows after the earlier parts on theirs; x
+            // and v are only read.
+            unsafe { shared.add(pass, part, parts, sx, sv, &model.materials) }
+        });
         (self.x, self.v, self.sum) = (xs, vs, sum);
     }
 
@@ -115,8 +117,10 @@ pub(crate) struct SharedForces<'a> {
     n: usize,
 }
 
-// SAFETY: parts of one pass write disjoint rows (see `SharedForces::add`).
+// SAFETY: parts of one pass write disjoint rows (see `SharedForces::add`), so the views may go
+// to and be shared between the threads running them.
 unsafe impl Send for SharedForces<'_> {}
+// SAFETY: as for `Send`.
 unsafe impl Sync for SharedForces<'_> {}
 
 impl SharedForces<'_> {

@@ -114,19 +114,20 @@ impl SharedGrid<'_> {
             #[inline(always)]
             || unsafe {
                 match (inputs.first, inputs.last) {
-                    (true, true) => self.project_as::<false, false>(pass, part, parts, inputs),
-                    (true, false) => self.project_as::<false, true>(pass, part, parts, inputs),
-                    (false, true) => self.project_as::<true, false>(pass, part, parts, inputs),
-                    (false, false) => self.project_as::<true, true>(pass, part, parts, inputs),
+                    (true, true) => self.project_as::<true, true>(pass, part, parts, inputs),
+                    (true, false) => self.project_as::<true, false>(pass, part, parts, inputs),
+                    (false, true) => self.project_as::<false, true>(pass, part, parts, inputs),
+                    (false, false) => self.project_as::<false, false>(pass, part, parts, inputs),
                 }
             },
         )
     }
 
-    /// [`SharedGrid::project`], compiled for each combination of reading the multipliers
-    /// (`READ`, all but the first sweep) and writing them (`WRITE`, all but the last).
+    /// [`SharedGrid::project`], compiled for each combination of the substep's `FIRST` sweep
+    /// (the multipliers start at zero, not read) and its `LAST` (the multipliers are not
+    /// needed afterwards, not written).
     #[inline(always)]
-    unsafe fn project_as<const READ: bool, const WRITE: bool>(&self, pass: usize, part: usize, parts: usize, inputs: SweepInputs) {
+    unsafe fn project_as<const FIRST: bool, const LAST: bool>(&self, pass: usize, part: usize, parts: usize, inputs: SweepInputs) {
         let grid = self.grid;
         let (columns, n) = (grid.columns, inputs.inv_mass.len());
         // SAFETY: no one writes the start positions during a sweep (the caller's contract).
@@ -151,11 +152,11 @@ impl SharedGrid<'_> {
                         unsafe {
                             if *dr == 0 {
                                 for column_class in 0..2 {
-                                    ctx.row_pairs::<READ, WRITE>(inputs.x, rest, lambda, r, family.dc as usize, column_class, k, c);
+                                    ctx.row_pairs::<FIRST, LAST>(inputs.x, rest, lambda, r, family.dc as usize, column_class, k, c);
                                 }
                             } else {
                                 let (a0, len) = family.row_span(r, columns);
-                                ctx.row_to_row::<READ, WRITE>(inputs.x, rest, lambda, a0, a0 + family.offset(columns), len, k, c);
+                                ctx.row_to_row::<FIRST, LAST>(inputs.x, rest, lambda, a0, a0 + family.offset(columns), len, k, c);
                             }
                         }
                     }
@@ -173,7 +174,7 @@ impl SharedGrid<'_> {
                             // in its chain or work on other columns, and a spring along a
                             // column touches no other column.
                             unsafe {
-                                ctx.row_to_row::<READ, WRITE>(
+                                ctx.row_to_row::<FIRST, LAST>(
                                     inputs.x,
                                     &family.rest,
                                     lambda,
@@ -221,7 +222,7 @@ impl Context<'_> {
     /// No other thread may touch either run of the positions, or the λ of the first.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    unsafe fn row_to_row<const READ: bool, const WRITE: bool>(
+    unsafe fn row_to_row<const FIRST: bool, const LAST: bool>(
         &self,
         x: SharedSoa,
         rest: &[f32],
@@ -247,7 +248,7 @@ impl Context<'_> {
                 lambda: raw_slice(lambda, a0, m),
             }
         };
-        project_lanes::<READ, WRITE>(lanes, k, c);
+        project_lanes::<FIRST, LAST>(lanes, k, c);
     }
 
     /// Springs (r, c) – (r, c + dc) of one row whose ⌊c / dc⌋ has parity `class`: blocks of
@@ -257,7 +258,7 @@ impl Context<'_> {
     /// No other thread may touch row r of the positions or its λ.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    unsafe fn row_pairs<const READ: bool, const WRITE: bool>(
+    unsafe fn row_pairs<const FIRST: bool, const LAST: bool>(
         &self,
         x: SharedSoa,
         rest: &[f32],
@@ -278,8 +279,8 @@ impl Context<'_> {
         let (w, rest) = (&self.inv_mass[span.clone()], &rest[span]);
         let row = Row { x: [xs, ys, zs], previous: [px, py, pz], w, rest, lambda: ls };
         match dc {
-            1 => row.project_pairs::<1, READ, WRITE>(class, k, c),
-            _ => row.project_pairs::<2, READ, WRITE>(class, k, c),
+            1 => row.project_pairs::<1, FIRST, LAST>(class, k, c),
+            _ => row.project_pairs::<2, FIRST, LAST>(class, k, c),
         }
     }
 }
@@ -297,36 +298,38 @@ impl Row<'_> {
     /// Springs (c, c + DC) with ⌊c / DC⌋ of parity `class`: blocks of 2 DC particles whose
     /// first DC are joined to their last DC, a fixed interleaving the compiler vectorises.
     #[inline(always)]
-    fn project_pairs<const DC: usize, const READ: bool, const WRITE: bool>(self, class: usize, k: f32, c: f32) {
+    fn project_pairs<const DC: usize, const FIRST: bool, const LAST: bool>(self, class: usize, k: f32, c: f32) {
         let cols = self.rest.len();
         let Row { x: [xs, ys, zs], previous: [px, py, pz], w, rest, lambda } = self;
         let (xs, ys, zs, lambda) = (&mut xs[..cols], &mut ys[..cols], &mut zs[..cols], &mut lambda[..cols]);
         let (px, py, pz, w) = (&px[..cols], &py[..cols], &pz[..cols], &w[..cols]);
         let cols = cols.saturating_sub(DC);
-        // SAFETY (both loops): every i < cols − DC, so i and i + DC are in bounds.
-        let mut pair = |i: usize| unsafe {
-            let j = i + DC;
-            let (xi, yi, zi) = (*xs.get_unchecked(i), *ys.get_unchecked(i), *zs.get_unchecked(i));
-            let (xj, yj, zj) = (*xs.get_unchecked(j), *ys.get_unchecked(j), *zs.get_unchecked(j));
-            let (wi, wj) = (*w.get_unchecked(i), *w.get_unchecked(j));
-            let d = [xj - xi, yj - yi, zj - zi];
-            let motion = [
-                xj - *px.get_unchecked(j) - (xi - *px.get_unchecked(i)),
-                yj - *py.get_unchecked(j) - (yi - *py.get_unchecked(i)),
-                zj - *pz.get_unchecked(j) - (zi - *pz.get_unchecked(i)),
-            ];
-            let l = lambda.get_unchecked_mut(i);
-            let start = if READ { *l } else { 0.0 };
-            let (delta, scale) = constraint_delta(d, motion, *rest.get_unchecked(i), k, c, wi + wj, start);
-            if WRITE {
-                *l = start + delta;
+        let mut pair = |i: usize| {
+            // SAFETY: every i < cols − DC (both loops below), so i and i + DC are in bounds.
+            unsafe {
+                let j = i + DC;
+                let (xi, yi, zi) = (*xs.get_unchecked(i), *ys.get_unchecked(i), *zs.get_unchecked(i));
+                let (xj, yj, zj) = (*xs.get_unchecked(j), *ys.get_unchecked(j), *zs.get_unchecked(j));
+                let (wi, wj) = (*w.get_unchecked(i), *w.get_unchecked(j));
+                let d = [xj - xi, yj - yi, zj - zi];
+                let motion = [
+                    xj - *px.get_unchecked(j) - (xi - *px.get_unchecked(i)),
+                    yj - *py.get_unchecked(j) - (yi - *py.get_unchecked(i)),
+                    zj - *pz.get_unchecked(j) - (zi - *pz.get_unchecked(i)),
+                ];
+                let l = lambda.get_unchecked_mut(i);
+                let start = if FIRST { 0.0 } else { *l };
+                let (delta, scale) = constraint_delta(d, motion, *rest.get_unchecked(i), k, c, wi + wj, start);
+                if !LAST {
+                    *l = start + delta;
+                }
+                *xs.get_unchecked_mut(i) = xi - d[0] * scale * wi;
+                *ys.get_unchecked_mut(i) = yi - d[1] * scale * wi;
+                *zs.get_unchecked_mut(i) = zi - d[2] * scale * wi;
+                *xs.get_unchecked_mut(j) = xj + d[0] * scale * wj;
+                *ys.get_unchecked_mut(j) = yj + d[1] * scale * wj;
+                *zs.get_unchecked_mut(j) = zj + d[2] * scale * wj;
             }
-            *xs.get_unchecked_mut(i) = xi - d[0] * scale * wi;
-            *ys.get_unchecked_mut(i) = yi - d[1] * scale * wi;
-            *zs.get_unchecked_mut(i) = zi - d[2] * scale * wi;
-            *xs.get_unchecked_mut(j) = xj + d[0] * scale * wj;
-            *ys.get_unchecked_mut(j) = yj + d[1] * scale * wj;
-            *zs.get_unchecked_mut(j) = zj + d[2] * scale * wj;
         };
         let start = class * DC;
         let blocks = (cols + DC).saturating_sub(start) / (2 * DC);
@@ -345,7 +348,7 @@ impl Row<'_> {
 
 /// Projects independent springs a[i] – b[i]: a straight loop the compiler vectorises.
 #[inline(always)]
-fn project_lanes<const READ: bool, const WRITE: bool>(l: Lanes, k: f32, c: f32) {
+fn project_lanes<const FIRST: bool, const LAST: bool>(l: Lanes, k: f32, c: f32) {
     let m = l.rest.len();
     let Lanes { a: [ax, ay, az], b: [bx, by, bz], previous_a: [pax, pay, paz], previous_b: [pbx, pby, pbz], wa, wb, rest, lambda } = l;
     let (ax, ay, az, bx, by, bz) = (&mut ax[..m], &mut ay[..m], &mut az[..m], &mut bx[..m], &mut by[..m], &mut bz[..m]);
@@ -354,9 +357,9 @@ fn project_lanes<const READ: bool, const WRITE: bool>(l: Lanes, k: f32, c: f32) 
     for i in 0..m {
         let d = [bx[i] - ax[i], by[i] - ay[i], bz[i] - az[i]];
         let motion = [bx[i] - pbx[i] - (ax[i] - pax[i]), by[i] - pby[i] - (ay[i] - pay[i]), bz[i] - pbz[i] - (az[i] - paz[i])];
-        let start = if READ { lambda[i] } else { 0.0 };
+        let start = if FIRST { 0.0 } else { lambda[i] };
         let (delta, scale) = constraint_delta(d, motion, rest[i], k, c, wa[i] + wb[i], start);
-        if WRITE {
+        if !LAST {
             lambda[i] = start + delta;
         }
         ax[i] -= d[0] * scale * wa[i];

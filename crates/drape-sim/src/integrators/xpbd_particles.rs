@@ -53,7 +53,7 @@ pub(super) struct Finish<'a> {
     /// Start the next substep with this acceleration in the same pass.
     pub next: Option<Acceleration<'a>>,
     /// Which anchor buffer this substep's tethers read (the next prediction writes the other).
-    pub parity: usize,
+    pub anchor_buffer: usize,
 }
 
 impl Particles {
@@ -104,6 +104,7 @@ pub(super) struct SharedParticles<'a> {
 
 // SAFETY: the parts of one phase touch disjoint particles (each method's contract).
 unsafe impl Send for SharedParticles<'_> {}
+// SAFETY: as for `Send`.
 unsafe impl Sync for SharedParticles<'_> {}
 
 impl SharedParticles<'_> {
@@ -134,13 +135,14 @@ impl SharedParticles<'_> {
     }
 
     /// Projects the tethers of this part's particles once (between sweeps, when a substep has
-    /// several), with the anchors of buffer `parity`, which are read, never written.
+    /// several), with the anchors of buffer `anchor_buffer`, which are read, never written.
     ///
     /// # Safety
     /// As [`SharedParticles::predict`], and the substep's prediction is complete.
-    pub(super) unsafe fn project_tethers(&self, tethers: &Tethers, parity: usize, part: usize, parts: usize) {
+    pub(super) unsafe fn project_tethers(&self, tethers: &Tethers, anchor_buffer: usize, part: usize, parts: usize) {
         // SAFETY: the caller's contract.
-        let anchors = unsafe { self.anchors(parity) };
+        let anchors = unsafe { self.anchors(anchor_buffer) };
+        // SAFETY: the caller's contract.
         unsafe {
             self.runs(
                 part,
@@ -152,7 +154,7 @@ impl SharedParticles<'_> {
     }
 
     /// Starts a substep for `run` ([`Run::predict`]) and records where its anchors of
-    /// `tethers` now are in anchor buffer `parity`.
+    /// `tethers` now are in anchor buffer `anchor_buffer`.
     ///
     /// # Safety
     /// As [`SharedParticles::record_anchors`].
@@ -165,28 +167,28 @@ impl SharedParticles<'_> {
         tethers: Option<&Tethers>,
         acceleration: Acceleration,
         h: f32,
-        parity: usize,
+        anchor_buffer: usize,
     ) {
         run.predict(fixed, acceleration, h);
         // SAFETY: the caller's contract.
-        unsafe { self.record_anchors(tethers, run, parity) };
+        unsafe { self.record_anchors(tethers, run, anchor_buffer) };
     }
 
     /// Records the positions of the anchors in `run` (fixed particles, which move only in
-    /// predictions) in anchor buffer `parity`.
+    /// predictions) in anchor buffer `anchor_buffer`.
     ///
     /// # Safety
-    /// No one may read buffer `parity` meanwhile; the run is this part's.
+    /// No one may read buffer `anchor_buffer` meanwhile; the run is this part's.
     #[inline(always)]
-    unsafe fn record_anchors(&self, tethers: Option<&Tethers>, run: &Run, parity: usize) {
+    unsafe fn record_anchors(&self, tethers: Option<&Tethers>, run: &Run, anchor_buffer: usize) {
         let Some(tethers) = tethers else { return };
         let end = run.start + run.inv_mass.len();
         let anchors = &tethers.anchors[..self.anchor_count.min(tethers.anchors.len())];
         let first = anchors.partition_point(|&a| (a as usize) < run.start);
         for (k, &a) in anchors.iter().enumerate().skip(first).take_while(|(_, a)| (**a as usize) < end) {
             let i = a as usize - run.start;
-            // SAFETY: k < anchor_count, so the slot is in buffer `parity`, which is ours now.
-            unsafe { *self.anchors.add(parity * self.anchor_count + k) = Vec3::new(run.x[0][i], run.x[1][i], run.x[2][i]) };
+            // SAFETY: k < anchor_count, so the slot is in buffer `anchor_buffer`, which is ours now.
+            unsafe { *self.anchors.add(anchor_buffer * self.anchor_count + k) = Vec3::new(run.x[0][i], run.x[1][i], run.x[2][i]) };
         }
     }
 
@@ -201,7 +203,7 @@ impl SharedParticles<'_> {
     pub(super) unsafe fn finish(&self, model: &Model, finish: Finish, part: usize, parts: usize) {
         let resting_speed = super::resting_speed(model, finish.h);
         // SAFETY: the caller's contract.
-        let anchors = unsafe { self.anchors(finish.parity) };
+        let anchors = unsafe { self.anchors(finish.anchor_buffer) };
         // SAFETY: the caller's contract.
         unsafe {
             self.runs(
@@ -216,20 +218,20 @@ impl SharedParticles<'_> {
                     run.update_velocity(&model.fixed, finish.h);
                     run.collide(model, resting_speed);
                     if let Some(acceleration) = finish.next {
-                        self.start_substep(&mut run, &model.fixed, finish.tethers, acceleration, finish.h, 1 - finish.parity);
+                        self.start_substep(&mut run, &model.fixed, finish.tethers, acceleration, finish.h, 1 - finish.anchor_buffer);
                     }
                 },
             )
         };
     }
 
-    /// Anchor buffer `parity`.
+    /// Anchor buffer `anchor_buffer`.
     ///
     /// # Safety
     /// No one may write the buffer while the slice lives.
-    unsafe fn anchors<'a>(&self, parity: usize) -> &'a [Vec3] {
+    unsafe fn anchors<'a>(&self, anchor_buffer: usize) -> &'a [Vec3] {
         // SAFETY: the caller's contract; the array lives for the step and holds two buffers.
-        unsafe { std::slice::from_raw_parts(self.anchors.add(parity * self.anchor_count), self.anchor_count) }
+        unsafe { std::slice::from_raw_parts(self.anchors.add(anchor_buffer * self.anchor_count), self.anchor_count) }
     }
 
     /// Calls `f` on every run of this part's piece of the particles.

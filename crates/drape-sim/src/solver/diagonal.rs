@@ -20,8 +20,10 @@ pub struct Diagonal {
 /// Raw views of the six arrays of the blocks, for passes whose parts write disjoint particles.
 #[derive(Clone, Copy)]
 pub struct SharedDiagonal([*mut f32; 6]);
-// SAFETY: users guarantee that concurrent parts touch disjoint particles.
+// SAFETY: the views are only used through `unsafe` methods whose callers guarantee that
+// concurrent parts touch disjoint particles.
 unsafe impl Send for SharedDiagonal {}
+// SAFETY: as for `Send`.
 unsafe impl Sync for SharedDiagonal {}
 
 impl SharedDiagonal {

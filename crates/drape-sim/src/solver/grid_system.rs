@@ -151,6 +151,7 @@ struct SharedFamily {
 }
 // SAFETY: each spring's entries are written by the block of rows that holds its first particle.
 unsafe impl Send for SharedFamily {}
+// SAFETY: as for `Send`.
 unsafe impl Sync for SharedFamily {}
 
 /// Number of blocks of rows in one pass (`pass` 0: the even blocks, 1: the odd ones).
@@ -274,8 +275,8 @@ impl GridSystem {
                 let (family, fine) = (&families[k], &finer.families[k]);
                 let ratio = family.scale / fine.scale;
                 let fine_o = fine.offset(finer.columns);
-                // SAFETY: as in `assemble`.
                 let view = shared[k].expect("one view per family");
+                // SAFETY: as in `assemble`.
                 let out = unsafe { view.block.map(|p| raw_slice(p, a0, len)) };
                 for a in a0..a0 + len {
                     let (fa, fb) = (fine_index[a] as usize, fine_index[a + o] as usize);
