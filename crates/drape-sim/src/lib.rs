@@ -45,6 +45,7 @@ pub mod model;
 pub mod normals;
 pub mod parallel;
 pub mod pick;
+pub mod reference;
 pub mod safety;
 pub mod self_collision;
 pub mod simd;

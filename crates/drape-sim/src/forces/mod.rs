@@ -1,6 +1,6 @@
 //! Force computation: each element's force into a buffer, then a per-particle gather.
 //!
-//! Step 1 of the brief's loop ("compute all forces"): gravity, viscous air damping, spring-
+//! The first stage of every integrator's loop (compute forces, integrate, collide, apply constraints): gravity, viscous air damping, spring-
 //! dampers, aerodynamic drag and the grab spring.
 
 pub mod drag;
@@ -10,6 +10,7 @@ pub mod spring;
 use glam::Vec3;
 
 use crate::control::{Control, Grab};
+use crate::environment::Environment;
 use crate::model::Model;
 use crate::parallel;
 use spring::spring_force_scale;
@@ -85,22 +86,42 @@ pub fn accumulate(model: &Model, x: &[Vec3], v: &[Vec3], control: &Control, set:
             *f = Vec3::ZERO;
             return;
         }
-        let m = model.mass[i];
-        let mut sum = env.gravity * m - env.air.damping * m * v[i];
-        if set.springs {
-            sum += match grid {
-                Some(grid) => grid.on(i),
-                None => gather_springs(model, springs, i),
-            };
-        }
-        if drag_on {
-            sum += gather_triangles(model, triangles, i);
-        }
-        if let Some(g) = grab.filter(|g| g.particle as usize == i) {
-            sum += grab_force(&g, x[i], v[i]);
-        }
-        *f = sum;
+        let springs = match (set.springs, grid) {
+            (false, _) => Vec3::ZERO,
+            (true, Some(grid)) => grid.on(i),
+            (true, None) => gather_springs(model, springs, i),
+        };
+        let elements = element_forces(model, i, springs, drag_on.then_some(&triangles[..]), grab.as_ref(), x[i], v[i]);
+        *f = body_force(env, model.mass[i], v[i]) + elements;
     });
+}
+
+/// Gravity and the air's damping on a particle of mass `m` moving at `v`: m g − c m v.
+#[inline(always)]
+pub fn body_force(env: &Environment, m: f32, v: Vec3) -> Vec3 {
+    Vec3::from_array(std::array::from_fn(|axis| body_force_along(env.gravity[axis], env.air.damping, m, v[axis])))
+}
+
+/// One component of [`body_force`] (for loops over one axis at a time): m g − c m v.
+#[inline(always)]
+pub fn body_force_along(g: f32, damping: f32, m: f32, v: f32) -> f32 {
+    g * m - damping * m * v
+}
+
+/// The forces the cloth's elements put on particle `i` at `x`, moving at `v`: `springs` (the
+/// spring forces' sum, however computed), its share of each of its triangles' drag (`drag`,
+/// per triangle, when the air drags) and the grab's spring. Every integrator sums them in
+/// this order, so the fast paths and the reference steps ([`crate::reference`]) agree.
+#[inline(always)]
+pub fn element_forces(model: &Model, i: usize, springs: Vec3, drag: Option<&[Vec3]>, grab: Option<&Grab>, x: Vec3, v: Vec3) -> Vec3 {
+    let mut sum = springs;
+    if let Some(drag) = drag {
+        sum += gather_triangles(model, drag, i);
+    }
+    if let Some(g) = grab.filter(|g| g.particle as usize == i) {
+        sum += grab_force(g, x, v);
+    }
+    sum
 }
 
 /// Σ over the springs at particle `i` of their force on it, from per-spring forces on end `a`.

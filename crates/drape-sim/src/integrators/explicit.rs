@@ -4,7 +4,7 @@
 //! substep is the spring-force passes (a grid's vectorised families, or one pass over the
 //! springs), the drag pass when the air drags, and one per-particle pass that sums the
 //! forces, integrates and collides — all one parallel region of ordered phases
-//! ([`parallel::phases`]), whose parts touch disjoint particles or springs, so results do not
+//! ([`parallel::phases_local`]), whose parts touch disjoint particles or springs, so results do not
 //! depend on the thread count.
 
 use std::ops::Range;
@@ -14,7 +14,7 @@ use glam::Vec3;
 use crate::contact;
 use crate::control::Control;
 use crate::forces::grid::{self, GridForces, SharedForces};
-use crate::forces::{self, gather_springs, gather_triangles};
+use crate::forces::{self, gather_springs};
 use crate::model::{Layout, Model};
 use crate::parallel;
 use crate::soa::{SharedSoa, Soa, select};
@@ -86,12 +86,16 @@ impl Explicit {
         self.footprints.extend((0..per_substep * parts).map(|t| footprint(&self.grid, t / parts, t % parts)));
         let Explicit { x, v, sum, grid, spring, triangle, footprints, .. } = self;
         let (sx, sv) = (SharedSoa::new(x), SharedSoa::new(v));
-        let (spring_out, triangle_out) = (Shared(spring.as_mut_ptr()), Shared(triangle.as_mut_ptr()));
+        let (spring_out, triangle_out) = (ElementForces(spring.as_mut_ptr()), ElementForces(triangle.as_mut_ptr()));
         let (spring, triangle) = (&*spring, &*triangle);
         let grid: Option<SharedForces> = grid.as_mut().map(|g| g.shared(sum));
         let total = SharedSoa::new(sum);
         let substep = Substep { model, control, scheme, h, total, x: sx, v: sv, n };
-        let footprint = |phase: usize, part: usize| footprints[phase % per_substep * parts + part].clone();
+        // Every substep has the same phases: phase k of the run is phase k mod per_substep of its substep.
+        let footprint = |phase: usize, part: usize| {
+            let of_substep = phase % per_substep;
+            footprints[of_substep * parts + part].clone()
+        };
         parallel::phases_local(substeps as usize * per_substep, parts, footprint, |phase, part| {
             // SAFETY: a part runs after the earlier parts that touch its particles (its
             // footprint); parts of a force phase write disjoint rows of the sums (grid), or
@@ -130,10 +134,12 @@ impl Explicit {
 
 /// A raw pointer to a per-element force buffer, written by the parts of one phase.
 #[derive(Clone, Copy)]
-struct Shared(*mut Vec3);
-// SAFETY: parts write disjoint elements.
-unsafe impl Send for Shared {}
-unsafe impl Sync for Shared {}
+struct ElementForces(*mut Vec3);
+// SAFETY: the parts of a phase write disjoint elements, and no phase reads what another phase
+// running at the same time writes (the phases' footprints).
+unsafe impl Send for ElementForces {}
+// SAFETY: as for `Send`.
+unsafe impl Sync for ElementForces {}
 
 /// What every phase of a substep works on.
 #[derive(Clone, Copy)]
@@ -151,6 +157,7 @@ struct Substep<'a> {
 
 // SAFETY: the raw views are used by parts on disjoint data (see the methods' contracts).
 unsafe impl Send for Substep<'_> {}
+// SAFETY: as for `Send`.
 unsafe impl Sync for Substep<'_> {}
 
 impl Substep<'_> {
@@ -158,7 +165,7 @@ impl Substep<'_> {
     ///
     /// # Safety
     /// Concurrent calls must be distinct parts of one phase; no one writes x or v meanwhile.
-    unsafe fn springs(&self, out: Shared, part: usize, parts: usize) {
+    unsafe fn springs(&self, out: ElementForces, part: usize, parts: usize) {
         // SAFETY: the caller's contract.
         let (x, v) = unsafe { (self.x.read(0, self.n), self.v.read(0, self.n)) };
         for s in parallel::piece(self.model.springs.len(), part, parts) {
@@ -172,7 +179,7 @@ impl Substep<'_> {
     ///
     /// # Safety
     /// As [`Substep::springs`].
-    unsafe fn drag(&self, out: Shared, part: usize, parts: usize) {
+    unsafe fn drag(&self, out: ElementForces, part: usize, parts: usize) {
         // SAFETY: the caller's contract.
         let (x, v) = unsafe { (self.x.read(0, self.n), self.v.read(0, self.n)) };
         let wind = self.control.wind_velocity;
@@ -217,17 +224,9 @@ impl Substep<'_> {
         let end = start + len;
         if gather || triangles.is_some() || grab.is_some_and(|g| (start..end).contains(&(g.particle as usize))) {
             for i in start..end {
-                let mut extra = Vec3::ZERO;
-                if gather {
-                    extra += gather_springs(model, springs, i);
-                }
-                if let Some(triangles) = triangles {
-                    extra += gather_triangles(model, triangles, i);
-                }
-                if let Some(g) = grab.filter(|g| g.particle as usize == i) {
-                    let at = |s: &[&mut [f32]; 3]| Vec3::new(s[0][i - start], s[1][i - start], s[2][i - start]);
-                    extra += forces::grab_force(&g, at(&x), at(&v));
-                }
+                let at = |s: &[&mut [f32]; 3]| Vec3::new(s[0][i - start], s[1][i - start], s[2][i - start]);
+                let springs = if gather { gather_springs(model, springs, i) } else { Vec3::ZERO };
+                let extra = forces::element_forces(model, i, springs, triangles, grab.as_ref(), at(&x), at(&v));
                 for (axis, e) in extra.to_array().into_iter().enumerate() {
                     total[axis][i - start] += e;
                 }
@@ -238,7 +237,7 @@ impl Substep<'_> {
             let (g, damping) = (env.gravity[axis], env.air.damping);
             let (x, v, f) = (&mut x[axis][..len], &mut v[axis][..len], &mut total[axis][..len]);
             for i in 0..len {
-                let force = g * mass[i] - damping * mass[i] * v[i] + f[i];
+                let force = forces::body_force_along(g, damping, mass[i], v[i]) + f[i];
                 let dv = select(fixed[i], 0.0, force * (inv_mass[i] * h));
                 match self.scheme {
                     Scheme::Forward => (x[i], v[i]) = (x[i] + v[i] * h, v[i] + dv),

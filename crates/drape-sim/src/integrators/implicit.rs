@@ -62,9 +62,10 @@ use crate::solver::pcg::{self, PcgResult, PcgWorkspace};
 use crate::state::State;
 
 /// Most conjugate-gradient iterations per Newton iteration (fewer where the forcing term is
-/// met first). Measured on the benchmark over 2.5 s (1 s at N = 128): 6 against 2 takes a
-/// quarter to a third fewer Newton iterations and substeps, and 0–13 % less time at N = 32,
-/// 64, 128, with 2–14 steps left above the tolerance instead of 11–20.
+/// met first). A linear solve that stops too early costs Newton iterations and substeps;
+/// one that goes on costs CG iterations the next Newton correction would make moot: 6 took
+/// fewer iterations and less time than 2 on the benchmark at every size (figures in the
+/// commit log).
 pub const LINEAR_ITERATIONS: u32 = 6;
 
 /// Relative residual at which a Newton iteration's linear solve stops (an inexact Newton

@@ -108,7 +108,7 @@ struct Plan<'a> {
     h: f32,
 }
 
-/// One phase of a step ([`parallel::phases`]); parts of a phase touch disjoint particles.
+/// One phase of a step ([`parallel::phases_chained`]); parts of a phase touch disjoint particles.
 #[derive(Clone, Copy, Debug)]
 enum Phase {
     /// Start a substep (the first of a run of substeps; later ones start in `Finish`).
@@ -118,11 +118,11 @@ enum Phase {
     Sweep { pass: usize, first: bool, last: bool },
     /// The grab after a sweep, on one particle (part 0).
     Grab { first: bool },
-    /// Tethers between sweeps, with anchor buffer `parity`.
-    Tethers { parity: usize },
-    /// End a substep (its tethers with anchor buffer `parity`); `next`: and start the next one
+    /// Tethers between sweeps, with anchor buffer `anchor_buffer`.
+    Tethers { anchor_buffer: usize },
+    /// End a substep (its tethers with anchor buffer `anchor_buffer`); `next`: and start the next one
     /// in the same pass.
-    Finish { next: bool, parity: usize },
+    Finish { next: bool, anchor_buffer: usize },
 }
 
 impl Xpbd {
@@ -188,11 +188,11 @@ impl Xpbd {
         phases.clear();
         phases.push(Phase::Predict);
         for substep in 0..substeps {
-            let parity = substep as usize % 2;
+            let anchor_buffer = substep as usize % 2; // substeps alternate between the two anchor buffers
             for iteration in 0..plan.iterations {
                 let first = iteration == 0;
                 if plan.tethers.is_some() && !first {
-                    phases.push(Phase::Tethers { parity }); // after the previous sweep and grab
+                    phases.push(Phase::Tethers { anchor_buffer }); // after the previous sweep and grab
                 }
                 let last = iteration + 1 == plan.iterations;
                 phases.extend((0..passes).map(|pass| Phase::Sweep { pass, first, last }));
@@ -201,7 +201,7 @@ impl Xpbd {
                 }
             }
             // The tethers after the last sweep are projected in `Finish`.
-            phases.push(Phase::Finish { next: substep + 1 < substeps, parity });
+            phases.push(Phase::Finish { next: substep + 1 < substeps, anchor_buffer });
         }
     }
 
@@ -285,9 +285,11 @@ impl Xpbd {
                         }
                         project_grab(&plan.grab.expect("a grab phase has a grab"), p, &mut lambda, h);
                     }
-                    Phase::Tethers { parity } => p.project_tethers(plan.tethers.expect("tethers are on"), parity, part, parts),
-                    Phase::Finish { next, parity } => {
-                        p.finish(model, Finish { tethers: plan.tethers, h, next: next.then_some(gravity), parity }, part, parts);
+                    Phase::Tethers { anchor_buffer } => {
+                        p.project_tethers(plan.tethers.expect("tethers are on"), anchor_buffer, part, parts)
+                    }
+                    Phase::Finish { next, anchor_buffer } => {
+                        p.finish(model, Finish { tethers: plan.tethers, h, next: next.then_some(gravity), anchor_buffer }, part, parts);
                     }
                     Phase::Grab { .. } => {}
                 }
@@ -327,6 +329,7 @@ impl Sweep<'_> {
                 // SAFETY: springs of one colour touch disjoint particles and have distinct indices.
                 let previous = unsafe { inputs.previous.read(0, inputs.inv_mass.len()) };
                 for s in piece.start + start..piece.end + start {
+                    // SAFETY: as above; spring s is this part's alone.
                     unsafe { constraints[s].project(inputs.x, previous, *lambda, s, inputs.first) }
                 }
             }
@@ -336,8 +339,9 @@ impl Sweep<'_> {
 
 #[derive(Clone, Copy)]
 struct SharedLambda(*mut f32);
-// SAFETY: each spring index is visited by exactly one task per sweep.
+// SAFETY: each spring index is visited by exactly one part per sweep pass.
 unsafe impl Send for SharedLambda {}
+// SAFETY: as for `Send`.
 unsafe impl Sync for SharedLambda {}
 
 /// XPBD's update of one distance constraint C = l − L0 with compliance 1/ks and damping kd
@@ -352,7 +356,7 @@ unsafe impl Sync for SharedLambda {}
 /// throughput of a vectorised sweep. Plain scalar code (no branches) so that loops over it
 /// vectorise; a zero-length spring has no direction and is left as it is.
 #[inline(always)]
-pub(super) fn constraint_delta(d: [f32; 3], motion: [f32; 3], rest: f32, k: f32, c: f32, w: f32, lambda: f32) -> (f32, f32) {
+pub(crate) fn constraint_delta(d: [f32; 3], motion: [f32; 3], rest: f32, k: f32, c: f32, w: f32, lambda: f32) -> (f32, f32) {
     let length_squared = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
     // The square root and the reciprocal depend only on l², so they run side by side.
     let length = length_squared.sqrt();
@@ -427,5 +431,6 @@ unsafe fn project_grab(grab: &Grab, p: SharedParticles, lambda: &mut Vec3, h: f3
     let (x, previous) = unsafe { (p.x.get(i), p.previous.get(i)) };
     let delta = -(k * (x - grab.target) + *lambda + c * (x - previous)) / ((k + c) * w + 1.0);
     *lambda += delta;
+    // SAFETY: as above.
     unsafe { p.x.set(i, x + delta * w) };
 }

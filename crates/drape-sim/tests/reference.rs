@@ -1,0 +1,156 @@
+//! The fast paths against the plain reference steps ([`drape_sim::reference`]): bit for bit on
+//! a cloth given as a mesh (the generic paths do the reference's arithmetic in its order),
+//! within a derived rounding bound on a grid (whose vectorised passes sum the spring forces in
+//! another order). Small cloths, so that these also run under Miri (see the README).
+
+mod common;
+
+use common::*;
+use drape_sim::glam::Vec3;
+use drape_sim::{Grab, Integrator, IntegratorKind, MeshSpec, PinSpec, Plane, Simulation, State, reference};
+
+/// Side of the test cloths: small for Miri, large enough for every spring family.
+const N: usize = if cfg!(miri) { 5 } else { 12 };
+/// Steps compared.
+const STEPS: usize = if cfg!(miri) { 2 } else { 20 };
+/// The step: 1/60 s, or under Miri one short enough for the explicit methods' stability
+/// bound to ask only a few substeps (at 1/60 s they take a thousand).
+const DT: f32 = if cfg!(miri) { 1.0 / 6000.0 } else { 1.0 / 60.0 };
+
+/// A cloth hanging from two corners, with everything a step can meet on: air damping and drag
+/// in a wind, the ground and the sphere just below it, a grab pulling a free corner. As a grid
+/// (`mesh = false`) or the same cloth given as a triangle mesh.
+fn scene(mesh: bool, kind: IntegratorKind) -> Simulation {
+    let blueprint = grid(N, Plane::Xz, Vec3::new(0.0, 0.3, 0.0));
+    let blueprint = if mesh {
+        MeshSpec { positions: blueprint.positions.clone(), triangles: blueprint.model.triangles.clone(), uv: Vec::new(), mass: 0.2 }
+            .build()
+            .unwrap()
+    } else {
+        blueprint
+    };
+    let mut sim = sim_of(blueprint, PinSpec::Indices(vec![0, N as u32 - 1]), kind);
+    let env = &mut sim.model.environment;
+    env.ground.enabled = true;
+    env.sphere.enabled = true;
+    env.sphere.center = Vec3::new(0.0, 0.0, 0.2);
+    env.sphere.radius = 0.25;
+    sim.control.wind_velocity = Vec3::new(1.0, 0.0, 2.0);
+    sim.control.grab = Some(Grab { particle: (N * N - 1) as u32, target: Vec3::new(0.6, 0.1, 0.6), stiffness: 5.0, damping: 0.01 });
+    sim
+}
+
+/// The fast integrator's states after each of [`STEPS`] steps of the scene, and the substeps it took.
+fn fast(sim: &Simulation, integrator: &mut dyn Integrator) -> Vec<(State, u32)> {
+    let mut state = sim.state.clone();
+    (0..STEPS)
+        .map(|_| {
+            let stats = integrator.step(&sim.model, &mut state, &sim.control, &sim.params, DT);
+            (state.clone(), stats.substeps)
+        })
+        .collect()
+}
+
+fn bits(state: &State) -> Vec<u32> {
+    state.positions.iter().chain(&state.velocities).flat_map(|p| p.to_array().map(f32::to_bits)).collect()
+}
+
+/// The particles moved, some by at least a tenth of a free fall over the run (a step that did
+/// nothing would agree with anything).
+fn assert_moved(sim: &Simulation, state: &State) {
+    let fall = sim.state.positions.iter().zip(&state.positions).map(|(a, b)| a.distance(*b)).fold(0.0, f32::max);
+    let t = STEPS as f32 * DT;
+    assert!(fall > 0.1 * 0.5 * 9.81 * t * t, "the cloth moved {fall} m in {t} s");
+}
+
+/// Runs `reference_step` from the fast path's state before each step, with its substeps.
+fn compare(
+    sim: &Simulation,
+    integrator: &mut dyn Integrator,
+    reference_step: impl Fn(&mut State, u32),
+    check: impl Fn(&State, &State, u32),
+) {
+    let states = fast(sim, integrator);
+    let mut before = sim.state.clone();
+    for (after, substeps) in &states {
+        let mut expected = before.clone();
+        reference_step(&mut expected, *substeps);
+        check(after, &expected, *substeps);
+        before = after.clone();
+    }
+    assert_moved(sim, &states.last().unwrap().0);
+}
+
+#[test]
+fn explicit_euler_on_a_mesh_is_the_reference_step_bit_for_bit() {
+    for (kind, symplectic) in [(IntegratorKind::SymplecticEuler, true), (IntegratorKind::ForwardEuler, false)] {
+        let mut sim = scene(true, kind);
+        sim.params.auto_substeps = true;
+        let mut integrator = kind.create();
+        compare(
+            &sim,
+            integrator.as_mut(),
+            |state, substeps| reference::explicit_step(&sim.model, state, &sim.control, symplectic, DT, substeps),
+            |fast, reference, _| assert_eq!(bits(fast), bits(reference), "{kind}"),
+        );
+    }
+}
+
+#[test]
+fn xpbd_on_a_mesh_is_the_reference_step_bit_for_bit() {
+    for iterations in [1, 3] {
+        let mut sim = scene(true, IntegratorKind::Xpbd);
+        sim.params.substeps = 4;
+        sim.params.iterations = iterations;
+        let mut integrator = IntegratorKind::Xpbd.create();
+        compare(
+            &sim,
+            integrator.as_mut(),
+            |state, substeps| reference::xpbd_step(&sim.model, state, &sim.control, DT, substeps, iterations),
+            |fast, reference, _| assert_eq!(bits(fast), bits(reference), "{iterations} iterations"),
+        );
+    }
+}
+
+/// Symplectic Euler on a grid (vectorised spring passes) against the reference, one step at a
+/// time from the same state. The passes add each particle's spring forces in another order:
+/// with k ≤ 12 springs at a particle, the sums differ by at most k ε Σ|f| (ε = 2⁻²⁴ per
+/// rounding, Higham's bound for recursive summation), an acceleration error δa = k ε Σ|f| / m.
+/// Over the n substeps of one step, an error δa in each moves a particle by at most
+/// Σ_{j≤n} j h² δa ≤ n² h² δa (the double integral, ignoring the springs' restoring pull,
+/// which only bounds it further), plus the position's own rounding (2 ulp per substep).
+#[test]
+fn symplectic_euler_on_a_grid_agrees_with_the_reference_within_rounding() {
+    let mut sim = scene(false, IntegratorKind::SymplecticEuler);
+    sim.params.auto_substeps = true;
+    let mut integrator = IntegratorKind::SymplecticEuler.create();
+    let model = &sim.model;
+    compare(
+        &sim,
+        integrator.as_mut(),
+        |state, substeps| reference::explicit_step(model, state, &sim.control, true, DT, substeps),
+        |fast, reference, substeps| {
+            let (n, h) = (substeps as f32, DT / substeps as f32);
+            // Σ|f| at a particle: each spring's force at most ks |l − L| + kd |l'|, taken at
+            // the reference's end state (the largest over the step's substeps is within a few
+            // per cent of it on this slow swing; a factor 2 covers it).
+            let mut load = vec![0.0f32; model.particle_count()];
+            for s in &model.springs {
+                let m = model.materials.get(s.kind);
+                let (a, b) = (s.a as usize, s.b as usize);
+                let d = reference.positions[b] - reference.positions[a];
+                let rate = (reference.velocities[b] - reference.velocities[a]).dot(d.normalize_or_zero());
+                let f = 2.0 * (m.stiffness * (d.length() - s.rest).abs() + m.damping * rate.abs());
+                load[a] += f;
+                load[b] += f;
+            }
+            for (i, load) in load.iter().enumerate() {
+                let da = 12.0 * f32::EPSILON / 2.0 * load / model.mass[i];
+                let ulp = 2.0 * n * f32::EPSILON * reference.positions[i].abs().max_element();
+                let bound = n * n * h * h * da + ulp;
+                let gap = fast.positions[i].distance(reference.positions[i]);
+                assert!(gap <= bound, "particle {i}: {gap:e} m apart, bound {bound:e} m");
+            }
+        },
+    );
+}
