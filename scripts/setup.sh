@@ -14,6 +14,10 @@ if command -v rustup >/dev/null; then
       rustup component add "$component"
     fi
   done
+  # The nightly toolchain's Miri checks the unsafe code (scripts/unsafe-checks.sh).
+  if ! cargo +nightly miri --version >/dev/null 2>&1; then
+    rustup toolchain install nightly --profile minimal --component miri,rust-src
+  fi
 fi
 # System packages: Mesa's software Vulkan (wgpu needs an adapter for offscreen renders and
 # the app), and Xvfb, xauth, ImageMagick and xdotool for the real-window test.
