@@ -16,7 +16,7 @@ use glam::Vec3;
 use crate::contact;
 use crate::control::Control;
 use crate::forces::{self, ForceBuffers, ForceSet};
-use crate::integrators::{constraint_delta, resting_speed};
+use crate::integrators::{constraint_delta, grab_delta, resting_speed};
 use crate::model::Model;
 use crate::state::State;
 
@@ -112,8 +112,7 @@ pub fn xpbd_step(model: &Model, state: &mut State, control: &Control, dt: f32, s
             if let Some(grab) = control.grab.filter(|g| model.inv_mass.get(g.particle as usize).is_some_and(|&w| w > 0.0)) {
                 let i = grab.particle as usize;
                 let w = model.inv_mass[i];
-                let (k, c) = (grab.stiffness * h * h, grab.damping * h);
-                let delta = -(k * (x[i] - grab.target) + grab_lambda + c * (x[i] - previous[i])) / ((k + c) * w + 1.0);
+                let delta = grab_delta(&grab, x[i], previous[i], grab_lambda, w, h);
                 grab_lambda += delta;
                 x[i] += delta * w;
             }

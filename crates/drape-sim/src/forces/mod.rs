@@ -1,7 +1,8 @@
 //! Force computation: each element's force into a buffer, then a per-particle gather.
 //!
-//! The first stage of every integrator's loop (compute forces, integrate, collide, apply constraints): gravity, viscous air damping, spring-
-//! dampers, aerodynamic drag and the grab spring.
+//! The first stage of every integrator's loop (compute forces, integrate, collide, apply
+//! constraints): gravity, viscous air damping, spring-dampers, aerodynamic drag and the grab
+//! spring.
 
 pub mod drag;
 pub mod grid;

@@ -25,7 +25,7 @@ mod xpbd_passes;
 pub use explicit_euler::{ExplicitEuler, explicit_step_bound, symplectic_step_bound};
 pub use implicit::{Implicit, Method};
 pub use xpbd::Xpbd;
-pub(crate) use xpbd::constraint_delta;
+pub(crate) use xpbd::{constraint_delta, grab_delta};
 
 use std::fmt;
 use std::str::FromStr;

@@ -415,8 +415,18 @@ impl Constraint {
     }
 }
 
-/// Pulls the grabbed particle towards its target: a zero-length spring of stiffness k and
-/// damping c, as a vector XPBD constraint C = x − target.
+/// The change of the grab's multiplier for one projection of the grabbed particle at `x`
+/// (at `previous` when the substep began, inverse mass `w`, multiplier so far `lambda`): a
+/// zero-length spring of stiffness k and damping c as the vector XPBD constraint
+/// C = x − target, Δλ = −(k h² C + λ + c h (x − x_prev)) / ((k h² + c h) w + 1); the particle
+/// moves by w Δλ.
+#[inline]
+pub(crate) fn grab_delta(grab: &Grab, x: Vec3, previous: Vec3, lambda: Vec3, w: f32, h: f32) -> Vec3 {
+    let (k, c) = (grab.stiffness * h * h, grab.damping * h);
+    -(k * (x - grab.target) + lambda + c * (x - previous)) / ((k + c) * w + 1.0)
+}
+
+/// Pulls the grabbed particle towards its target ([`grab_delta`]).
 ///
 /// # Safety
 /// No one else may touch the grabbed particle meanwhile.
@@ -426,10 +436,9 @@ unsafe fn project_grab(grab: &Grab, p: SharedParticles, lambda: &mut Vec3, h: f3
     if w == 0.0 {
         return;
     }
-    let (k, c) = (grab.stiffness * h * h, grab.damping * h);
     // SAFETY: i is in bounds (checked above) and ours (the caller's contract).
     let (x, previous) = unsafe { (p.x.get(i), p.previous.get(i)) };
-    let delta = -(k * (x - grab.target) + *lambda + c * (x - previous)) / ((k + c) * w + 1.0);
+    let delta = grab_delta(grab, x, previous, *lambda, w, h);
     *lambda += delta;
     // SAFETY: as above.
     unsafe { p.x.set(i, x + delta * w) };
