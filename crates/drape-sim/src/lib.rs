@@ -16,6 +16,10 @@
 //! [`parallel`] does use atomics, for its tickets and stamps: which part runs when, never what
 //! it computes.)
 //!
+//! **Reading the code**: the loop every integrator follows — compute forces, integrate,
+//! collide, apply constraints — is written plainly once per method in [`mod@reference`]; the
+//! fast paths in [`integrators`] are tested against it.
+//!
 //! ```
 //! use drape_sim::{GridSpec, IntegratorKind, PinSpec, Simulation};
 //! let cloth = GridSpec::default().build().unwrap();

@@ -7,14 +7,18 @@
 //! derived tolerance where they sum the spring forces in another order (a grid's vectorised
 //! passes).
 //!
-//! The implicit methods (backward Euler, BDF2) are not here: their step is a Newton solve
-//! whose reference is its own convergence test (`tests/fidelity.rs` compares them with the
-//! converged explicit solution instead).
+//! Backward Euler's reference solves its linear system with plain conjugate gradients in
+//! f64 (no preconditioner, no struct-of-arrays): the fast path (multigrid-preconditioned, f32)
+//! agrees within the two solves' residuals and the rounding of the system, a bound the test
+//! derives from [`LinearSolve`]. BDF2 has no plain reference step (its Newton iterations to a
+//! tolerance are tested against a tightly converged run and the converged explicit solution
+//! in `tests/fidelity.rs`).
 
-use glam::Vec3;
+use glam::{DVec3, Mat3, Vec3};
 
 use crate::contact;
 use crate::control::Control;
+use crate::forces::spring::{SpringFrame, damping_block, outer, stiffness_block};
 use crate::forces::{self, ForceBuffers, ForceSet};
 use crate::integrators::{constraint_delta, grab_delta, resting_speed};
 use crate::model::Model;
@@ -125,4 +129,159 @@ pub fn xpbd_step(model: &Model, state: &mut State, control: &Control, dt: f32, s
         }
         contact::resolve(env, &model.fixed, x, v, resting_speed(model, h));
     }
+}
+
+/// What the linear solve of a [`backward_euler_step`] substep (the last one) worked with, for
+/// bounding how far another solve of the same system may land from it.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LinearSolve {
+    /// CG iterations taken.
+    pub iterations: u32,
+    /// ‖b‖₂ of the system A Δx = b.
+    pub rhs_norm: f64,
+    /// ‖Δx‖₂ of the solution.
+    pub solution_norm: f64,
+    /// max over the rows of Σ|A_ij| (≥ ‖A‖₂, A being symmetric).
+    pub matrix_norm: f64,
+    /// min over the free particles of m (≤ λ_min(A): A = M (1 + h c) + positive semi-definite
+    /// terms).
+    pub smallest_mass: f64,
+    /// ‖b − A Δx‖₂ / ‖b‖₂ reached.
+    pub relative_residual: f64,
+}
+
+/// `substeps` linearised backward Euler substeps over `dt` (Baraff & Witkin 1998): with
+/// forces f at x_n (the free particles' velocities taken as zero, as damping is linear in v;
+/// drag at v_n, linearised about it), stiffness K = −∂f/∂x and damping D = −∂f/∂v,
+/// solve (M (1 + h c_air) + h D + h² K) Δx = h² f + h M v_n for the free particles, then
+/// x = x_n + Δx, v = Δx / h; fixed particles move with their velocity. Then contacts. The
+/// linear solve stops at a relative residual `tolerance` (plain CG, at most 100 000
+/// iterations).
+pub fn backward_euler_step(model: &Model, state: &mut State, control: &Control, dt: f32, substeps: u32, tolerance: f64) -> LinearSolve {
+    let h = dt / substeps.max(1) as f32;
+    let mut report = LinearSolve::default();
+    for _ in 0..substeps.max(1) {
+        let (system, b) = backward_euler_system(model, &state.positions, &state.velocities, control, h);
+        let (dx, solve) = system.solve(&b, tolerance);
+        report = solve;
+        let State { positions: x, velocities: v, .. } = &mut *state;
+        for i in 0..model.particle_count() {
+            if model.fixed[i] {
+                x[i] += v[i] * h;
+            } else {
+                x[i] += dx[i];
+                v[i] = dx[i] / h;
+            }
+        }
+        contact::resolve(&model.environment, &model.fixed, x, v, resting_speed(model, h));
+    }
+    report
+}
+
+/// Backward Euler's system at (x, v) for a substep h, and its right-hand side.
+fn backward_euler_system<'a>(model: &'a Model, x: &[Vec3], v: &[Vec3], control: &Control, h: f32) -> (System<'a>, Vec<Vec3>) {
+    let n = model.particle_count();
+    let env = &model.environment;
+    // The iterate x = x_n is the velocity (x − x_n) / h = 0 for the free particles.
+    let u: Vec<Vec3> = (0..n).map(|i| if model.fixed[i] { v[i] } else { Vec3::ZERO }).collect();
+    let mut f: Vec<Vec3> = (0..n).map(|i| forces::body_force(env, model.mass[i], u[i])).collect();
+    let mut diagonal: Vec<Mat3> = (0..n).map(|i| Mat3::from_diagonal(Vec3::splat(model.mass[i] * (1.0 + h * env.air.damping)))).collect();
+    let mut springs = Vec::with_capacity(model.springs.len());
+    for (s, spring) in model.springs.iter().enumerate() {
+        let (a, b) = (spring.a as usize, spring.b as usize);
+        let m = model.materials.get(spring.kind);
+        let force = forces::spring_force(model, s, |i| x[i], |i| u[i]);
+        (f[a], f[b]) = (f[a] + force, f[b] - force);
+        let frame = SpringFrame::new(x[a], x[b]);
+        let block = damping_block(frame, m.damping) * h + stiffness_block(frame, spring.rest, m.stiffness) * (h * h);
+        diagonal[a] += block;
+        diagonal[b] += block;
+        springs.push((a, b, block));
+    }
+    if forces::drag_on(model) {
+        for (t, corners) in model.triangles.iter().enumerate() {
+            let Some(drag) = forces::drag_terms(model, t, control.wind_velocity, |i| x[i], |i| v[i]) else { continue };
+            let (normal, c) = (drag.normal, drag.damping / 3.0);
+            for i in corners.map(|i| i as usize) {
+                // f(v_n) − D (v − v_n) at v = 0: the corner's share of the force plus D v_n.
+                f[i] += drag.force / 3.0 + c * normal.dot(v[i]) * normal;
+                diagonal[i] += outer(normal) * (h * c);
+            }
+        }
+    }
+    if let Some(grab) = control.grab.filter(|g| !model.fixed[g.particle as usize]) {
+        let i = grab.particle as usize;
+        f[i] += forces::grab_force(&grab, x[i], u[i]);
+        diagonal[i] += Mat3::from_diagonal(Vec3::splat(h * grab.damping + h * h * grab.stiffness));
+    }
+    let b = (0..n).map(|i| if model.fixed[i] { Vec3::ZERO } else { f[i] * (h * h) + v[i] * (model.mass[i] * h) }).collect();
+    (System { model, diagonal, springs }, b)
+}
+
+/// A = diag blocks + Σ over springs of their block B on (a, a), (b, b) and −B on (a, b), (b, a),
+/// restricted to the free particles.
+struct System<'a> {
+    model: &'a Model,
+    diagonal: Vec<Mat3>,
+    springs: Vec<(usize, usize, Mat3)>,
+}
+
+impl System<'_> {
+    /// A p for p zero on the fixed particles.
+    fn times(&self, p: &[DVec3]) -> Vec<DVec3> {
+        let mut q: Vec<DVec3> = self.diagonal.iter().zip(p).map(|(d, p)| d.as_dmat3() * *p).collect();
+        for &(a, b, block) in &self.springs {
+            let block = block.as_dmat3();
+            q[a] -= block * p[b];
+            q[b] -= block * p[a];
+        }
+        for (q, &fixed) in q.iter_mut().zip(&self.model.fixed) {
+            if fixed {
+                *q = DVec3::ZERO;
+            }
+        }
+        q
+    }
+
+    /// Δx with A Δx = b to a relative residual `tolerance` by plain conjugate gradients.
+    fn solve(&self, b: &[Vec3], tolerance: f64) -> (Vec<Vec3>, LinearSolve) {
+        let dot = |a: &[DVec3], b: &[DVec3]| a.iter().zip(b).map(|(a, b)| a.dot(*b)).sum::<f64>();
+        let b: Vec<DVec3> = b.iter().map(|b| b.as_dvec3()).collect();
+        let mut x = vec![DVec3::ZERO; b.len()];
+        let (mut r, mut p) = (b.clone(), b.clone());
+        let (b2, mut r2) = (dot(&b, &b), dot(&b, &b));
+        let mut iterations = 0;
+        while r2 > tolerance * tolerance * b2 && iterations < 100_000 {
+            let q = self.times(&p);
+            let alpha = r2 / dot(&p, &q);
+            x.iter_mut().zip(&p).for_each(|(x, p)| *x += *p * alpha);
+            r.iter_mut().zip(&q).for_each(|(r, q)| *r -= *q * alpha);
+            let next = dot(&r, &r);
+            p.iter_mut().zip(&r).for_each(|(p, r)| *p = *r + *p * (next / r2));
+            r2 = next;
+            iterations += 1;
+        }
+        let free = |i: &usize| !self.model.fixed[*i];
+        // Row sums of |A| (couplings to fixed particles included: a bound only grows).
+        let mut rows: Vec<f64> = self.diagonal.iter().map(|d| row_sum(*d)).collect();
+        for &(a, b, block) in &self.springs {
+            rows[a] += row_sum(block);
+            rows[b] += row_sum(block);
+        }
+        let report = LinearSolve {
+            iterations,
+            rhs_norm: b2.sqrt(),
+            solution_norm: dot(&x, &x).sqrt(),
+            matrix_norm: (0..b.len()).filter(free).map(|i| rows[i]).fold(0.0, f64::max),
+            smallest_mass: (0..b.len()).filter(free).map(|i| self.model.mass[i] as f64).fold(f64::INFINITY, f64::min),
+            relative_residual: if b2 > 0.0 { (r2 / b2).sqrt() } else { 0.0 },
+        };
+        (x.iter().map(|x| x.as_vec3()).collect(), report)
+    }
+}
+
+/// The largest absolute row sum of a 3 × 3 block.
+fn row_sum(m: Mat3) -> f64 {
+    let t = m.as_dmat3().abs().transpose();
+    [t.x_axis, t.y_axis, t.z_axis].map(|row| row.x + row.y + row.z).into_iter().fold(0.0, f64::max)
 }

@@ -31,6 +31,7 @@ fn scene(mesh: bool, kind: IntegratorKind) -> Simulation {
     };
     let mut sim = sim_of(blueprint, PinSpec::Indices(vec![0, N as u32 - 1]), kind);
     let env = &mut sim.model.environment;
+    env.air.damping = 0.5;
     env.ground.enabled = true;
     env.sphere.enabled = true;
     env.sphere.center = Vec3::new(0.0, 0.0, 0.2);
@@ -153,4 +154,67 @@ fn symplectic_euler_on_a_grid_agrees_with_the_reference_within_rounding() {
             }
         },
     );
+}
+
+/// Backward Euler (multigrid-preconditioned CG in f32) against the reference (plain CG in
+/// f64), one step at a time from the same state. Both solve A Δx = b, A ≥ M symmetric positive
+/// definite (so ‖A⁻¹‖₂ ≤ 1 / m_min), to relative residuals τ_f (of max(‖b‖, floor), floor the
+/// cloth's weight times h²) and τ_r; their systems differ by rounding: 8ε per entry of A and
+/// of b, and the fast path's iterate x_n + h v_n − h v_n is x_n only to 4ε|h v_n|, which
+/// changes b by at most ‖A‖ 4ε‖h v_n‖. So
+/// ‖Δx_f − Δx_r‖ ≤ (τ_f max(‖b‖, floor) + τ_r ‖b‖ + 8ε (‖b‖ + ‖A‖ ‖Δx‖) + 4ε ‖A‖ ‖h v_n‖) / m_min,
+/// plus the positions' own rounding (4 ulp); velocities Δx / h differ by that bound over h
+/// plus 8 ulp of the speeds.
+#[test]
+fn backward_euler_agrees_with_the_reference_within_the_solves_and_rounding() {
+    let (tolerance, reference_tolerance) = (1e-6f32, 1e-9);
+    for mesh in [true, false] {
+        let mut sim = scene(mesh, IntegratorKind::BackwardEuler);
+        (sim.params.substeps, sim.params.cg_tolerance, sim.params.cg_max_iterations) = (1, tolerance, 10_000);
+        let mut integrator = IntegratorKind::BackwardEuler.create();
+        let weight = sim
+            .model
+            .mass
+            .iter()
+            .zip(&sim.model.fixed)
+            .filter(|(_, f)| !**f)
+            .map(|(&m, _)| (m * 9.81) as f64)
+            .map(|w| w * w)
+            .sum::<f64>()
+            .sqrt();
+        let mut state = sim.state.clone();
+        let speed = |v: &[Vec3]| v.iter().map(|v| v.length_squared() as f64).sum::<f64>().sqrt();
+        for step in 0..STEPS {
+            let speed_before = speed(&state.velocities);
+            let mut expected = state.clone();
+            let solve = reference::backward_euler_step(&sim.model, &mut expected, &sim.control, DT, 1, reference_tolerance);
+            let stats = integrator.step(&sim.model, &mut state, &sim.control, &sim.params, DT);
+            assert!(stats.residual <= tolerance && solve.relative_residual <= reference_tolerance, "both solves converged");
+            let eps = f32::EPSILON as f64;
+            let h = DT as f64;
+            let floor = h * h * weight;
+            let dx_bound = (tolerance as f64 * solve.rhs_norm.max(floor)
+                + reference_tolerance * solve.rhs_norm
+                + 8.0 * eps * (solve.rhs_norm + solve.matrix_norm * solve.solution_norm)
+                + 4.0 * eps * solve.matrix_norm * h * speed_before)
+                / solve.smallest_mass;
+            for i in 0..sim.model.particle_count() {
+                let (x, y) = (state.positions[i], expected.positions[i]);
+                let x_bound = dx_bound + 4.0 * eps * y.abs().max_element() as f64;
+                assert!(
+                    (x.distance(y) as f64) <= x_bound,
+                    "{mesh} step {step} particle {i}: {:e} m apart, bound {x_bound:e}",
+                    x.distance(y)
+                );
+                let (v, w) = (state.velocities[i], expected.velocities[i]);
+                let v_bound = dx_bound / h + 8.0 * eps * v.length().max(w.length()) as f64;
+                assert!(
+                    (v.distance(w) as f64) <= v_bound,
+                    "{mesh} step {step} particle {i}: {:e} m/s apart, bound {v_bound:e}",
+                    v.distance(w)
+                );
+            }
+        }
+        assert_moved(&sim, &state);
+    }
 }
