@@ -89,7 +89,7 @@ fn build(case: &Case, kind: IntegratorKind) -> Simulation {
 }
 
 /// Checks what must hold after every successful step.
-fn check_invariants(sim: &Simulation, pinned: &[(u32, Vec3)]) -> Result<(), TestCaseError> {
+fn check_invariants(sim: &Simulation, pinned: &[u32]) -> Result<(), TestCaseError> {
     let env = &sim.model.environment;
     for (i, p) in sim.state.positions.iter().enumerate() {
         prop_assert!(p.is_finite() && sim.state.velocities[i].is_finite());
@@ -103,8 +103,12 @@ fn check_invariants(sim: &Simulation, pinned: &[(u32, Vec3)]) -> Result<(), Test
             prop_assert!(!inside, "particle {} inside the {} at {}", i, c.shape_name(), p);
         }
     }
-    for &(i, start) in pinned {
-        prop_assert_eq!(sim.state.positions[i as usize], start, "pin {} moved without a command", i);
+    // `Simulation::step` writes the pins' positions onto their targets after the integrator,
+    // so their positions prove nothing; their velocities it leaves as the integrator made them.
+    // Pins whose targets stayed put start each step at rest, and an integrator that moves
+    // fixed particles kinematically (no force on them, no contact) leaves them at rest.
+    for &i in pinned {
+        prop_assert_eq!(sim.state.velocities[i as usize], Vec3::ZERO, "the integrator accelerated pin {}", i);
     }
     Ok(())
 }
@@ -137,7 +141,7 @@ proptest! {
     fn unconditionally_stable_methods_stay_finite_and_outside_colliders(case in cases()) {
         for kind in [IntegratorKind::BackwardEuler, IntegratorKind::Bdf2, IntegratorKind::Xpbd] {
             let mut sim = build(&case, kind);
-            let pinned: Vec<(u32, Vec3)> = sim.control.pins.iter().map(|p| (p.particle, p.target)).collect();
+            let pinned: Vec<u32> = sim.control.pins.iter().map(|p| p.particle).collect();
             let sphere = &sim.model.environment.sphere;
             let colliders = &sim.model.environment.colliders;
             let starts_inside = sim.state.positions.iter().any(|p| {
@@ -169,7 +173,7 @@ proptest! {
     fn explicit_methods_stay_finite_or_report_the_failing_step(case in cases()) {
         for kind in [IntegratorKind::ForwardEuler, IntegratorKind::SymplecticEuler] {
             let mut sim = build(&case, kind);
-            let pinned: Vec<(u32, Vec3)> = sim.control.pins.iter().map(|p| (p.particle, p.target)).collect();
+            let pinned: Vec<u32> = sim.control.pins.iter().map(|p| p.particle).collect();
             for step in 0..200u64 {
                 let before = sim.state.clone();
                 match sim.step(case.dt) {
