@@ -12,7 +12,7 @@ mod shapes;
 
 use glam::Vec3;
 
-pub use mesh::{MeshCollider, MeshError};
+pub use mesh::{MAX_TRIANGLES, MeshCollider, MeshError};
 
 use crate::environment::ContactMaterial;
 

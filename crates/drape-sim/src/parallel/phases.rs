@@ -9,7 +9,7 @@ use std::ops::Range;
 use super::piece;
 use super::sync::{AtomicBool, AtomicUsize, Ordering, fence, spin_loop, yield_now};
 
-/// Most parts per phase that [`phases_local`] tracks one by one ([`parts_for`] stays below).
+/// Most parts per phase that [`phases_local`] tracks one by one ([`super::parts_for`] stays below).
 pub const MAX_PARTS: usize = if cfg!(loom) { 4 } else { 1024 };
 
 /// Runs `count` phases of `parts` parts each, in order: every part of a phase finishes
