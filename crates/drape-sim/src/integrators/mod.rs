@@ -70,12 +70,10 @@ pub struct IntegrationParameters {
 /// Default [`IntegrationParameters::tolerance`].
 pub const DEFAULT_TOLERANCE: f32 = 0.003;
 
-/// Default [`IntegrationParameters::max_iterations`]. Measured on the benchmark over 2.5 s:
-/// against 8, 16 takes 5–44 % fewer Newton and CG iterations at N = 32, 64, 128, because
-/// doubling the substeps costs more than a few more iterations (mean substeps per frame
-/// 1.0–1.15 instead of 1.0–4.1); larger budgets change nothing more. The price: the shorter
-/// substeps of the old budget damped the stretch waves of this undamped cloth less (peak
-/// stretch at N = 128 5.2 % against 6.8 %, the converged reference's 9.5 %).
+/// Default [`IntegrationParameters::max_iterations`]: a substep that runs out doubles the
+/// following substeps, which costs more than a few more iterations, so the budget is set
+/// where larger ones stopped saving work on the benchmark (figures in the commit log). The
+/// price: fewer, longer substeps damp an undamped cloth's stretch waves more.
 pub const DEFAULT_MAX_ITERATIONS: u32 = 16;
 
 impl Default for IntegrationParameters {

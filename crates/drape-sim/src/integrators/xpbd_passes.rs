@@ -6,18 +6,14 @@
 //! - **Along columns**: the families with dc = 0 (structural (1, 0), bending (2, 0)), row after
 //!   row from the first to the last (lexicographic order), each row's structural springs
 //!   before its bending ones. A sweep in this order carries a correction along a whole
-//!   column, where a red-black order of rows moves it one spring per sweep: a 1-D model chain
-//!   of 64 particles hanging under its own weight (ks = 5000 N/m, 0.2 kg, 8 substeps of
-//!   1/60 s with one sweep each, 5 s) is left stretched 17 % in this order, either way along
-//!   the chain, and 31 % in red-black order; a cloth pinned at its last row instead of its
-//!   first hangs alike (a test). Every column is a chain of these springs independent of the
-//!   others, so the pass is a pipeline: the rows are split into blocks and the columns into
-//!   [`CHUNKS`] chunks, and the part for (block b, chunk k) runs once the part for
-//!   (block b − 1, chunk k) is done ([`parallel::phases_chained`]). Each block's rows are the
-//!   rows its thread holds in the other passes, so no data moves between cores. Measured on the benchmark cloth (two corners of row 0 pinned), mean of the final
-//!   stretch at 1.5–2.5 s and its peak over 2.5 s: 3N/32 substeps in this order give
-//!   4.1 % / 8.5 % at N = 64, 4.4 % / 10.5 % at 128 and 5.4 % / 10.9 % at 256, where
-//!   red-black rows with N/8 substeps gave 4.3 % / 11.3 %, 4.7 % / 15.8 % and 5.4 % / 18.7 %.
+//!   column, where a red-black order of rows moves it one spring per sweep, so a hanging
+//!   cloth is left less stretched for fewer substeps (figures in the README's XPBD notes);
+//!   either way along the column: a cloth pinned at its last row instead of its first hangs
+//!   alike (a test). Every column is a chain of these springs independent of the others, so
+//!   the pass is a pipeline: the rows are split into blocks and the columns into [`CHUNKS`]
+//!   chunks, and the part for (block b, chunk k) runs once the part for (block b − 1, chunk k)
+//!   is done ([`parallel::phases_chained`]). Each block's rows are the rows its thread holds
+//!   in the other passes, so no data moves between cores.
 //! - **By row classes** for the other families (along rows, and the shear families): rows
 //!   whose springs share no particle — every row for dr = 0 (along a row the springs split
 //!   into two column classes, taken one after the other within the row), rows with ⌊r / dr⌋

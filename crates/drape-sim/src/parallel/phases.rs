@@ -36,9 +36,9 @@ pub fn phases(count: usize, parts: usize, run: impl Fn(usize, usize) + Sync) {
 ///
 /// Each thread has a home block of consecutive parts and runs them phase after phase, so
 /// that its data stays in its own core's cache (handing parts out in turn to whichever
-/// thread comes first moves half of the data between cores every phase: on two cores that
-/// made the explicit integrators' force pass 40 % and their integration 2.7 times costlier
-/// in cycles than on one thread). A thread whose next part must wait runs the earliest part
+/// thread comes first moves half of the data between cores every phase, which made the
+/// explicit integrators' passes markedly costlier in cycles on two cores than on one). A
+/// thread whose next part must wait runs the earliest part
 /// no thread has taken yet in the meantime, so a thread that is late or never starts only
 /// costs balance, never progress: the calling thread alone completes every phase, and
 /// nothing deadlocks whatever else the pool is doing. A part that panics abandons the run.
