@@ -52,7 +52,7 @@ use glam::Vec3;
 use super::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
 use crate::contact;
 use crate::control::Control;
-use crate::forces::{self, grab_force};
+use crate::forces;
 use crate::model::{Layout, Model};
 use crate::parallel;
 use crate::soa::Soa;
@@ -420,13 +420,10 @@ impl Implicit {
                 continue;
             }
             let m = model.mass[i];
-            let mut f = force.get(i) + env.gravity * m - env.air.damping * m * v.get(i);
-            if drag {
-                f += self.drag_force[i];
-            }
-            if let Some(g) = grab.filter(|g| g.particle as usize == i) {
-                f += grab_force(&g, x.get(i), v.get(i));
-            }
+            // The drag here is per particle (with backward Euler's D v_n), so it is added apart.
+            let elements = forces::element_forces(model, i, force.get(i), None, grab.as_ref(), x.get(i), v.get(i));
+            let drag_force = if drag { self.drag_force[i] } else { Vec3::ZERO };
+            let f = forces::body_force(env, m, v.get(i)) + elements + drag_force;
             self.rhs.set(i, f * (he * he) - offset.get(i) * m);
         }
         if let Some(hierarchy) = &mut self.hierarchy {
