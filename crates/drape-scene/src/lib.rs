@@ -7,6 +7,7 @@
 
 mod colliders;
 pub mod error;
+pub mod keys;
 mod locate;
 pub mod mesh_file;
 pub mod schema;

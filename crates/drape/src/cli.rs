@@ -79,7 +79,7 @@ pub struct RunArgs {
     /// Mesh formats to write with --out: obj and ply one file per frame, gltf one animated
     /// animation.glb; comma-separated.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "obj")]
-    pub format: Vec<crate::export::Format>,
+    pub format: Vec<drape_run::Format>,
     /// Write the JSON summary to this file ("-" for standard output).
     #[arg(long, value_name = "FILE")]
     pub summary: Option<PathBuf>,

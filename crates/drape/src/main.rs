@@ -3,17 +3,14 @@
 mod app;
 mod cli;
 mod commands;
-mod export;
 mod look;
-mod progress;
-mod summary;
 
 use std::process::ExitCode;
 
 use clap::Parser;
 
 use cli::{Cli, Command};
-use progress::Verbosity;
+use drape_run::Verbosity;
 
 fn main() -> ExitCode {
     quiet_vulkan_device_select();
@@ -55,7 +52,7 @@ fn main() -> ExitCode {
 }
 
 /// How close a BDF2 run came to its tolerance, for the closing line.
-fn accuracy_note(summary: &summary::Summary) -> String {
+fn accuracy_note(summary: &drape_run::Summary) -> String {
     match &summary.accuracy {
         Some(a) if a.unconverged_steps == 0 => {
             format!("; estimated error at most {:.2e} (tolerance {:.2e})", a.worst_residual, a.tolerance)
@@ -70,7 +67,7 @@ fn accuracy_note(summary: &summary::Summary) -> String {
 
 /// Prints the outcome of a simulating command and picks the exit code: 0 done, 1 unstable,
 /// 2 bad input or I/O error, 130 interrupted.
-fn report(result: anyhow::Result<summary::Summary>, verbosity: Verbosity) -> ExitCode {
+fn report(result: anyhow::Result<drape_run::Summary>, verbosity: Verbosity) -> ExitCode {
     match result {
         Ok(summary) if summary.interrupted => {
             eprintln!("interrupted at t = {:.3} s after {} frames; the files written are complete", summary.sim_seconds, summary.frames);

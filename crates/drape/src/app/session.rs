@@ -273,7 +273,7 @@ impl Session {
     /// Saves the current scene as TOML at `path` (written whole or not at all).
     pub fn save_scene(&mut self, path: &Path) {
         let text = format!("# Saved by Drape\n{}", self.current_scene().to_toml());
-        match crate::export::atomic::write(path, |w| w.write_all(text.as_bytes())) {
+        match drape_run::export::atomic::write(path, |w| w.write_all(text.as_bytes())) {
             Ok(()) => self.messages.info(format!("Saved {}", path.display())),
             Err(e) => self.messages.error(format!("{e:#}")),
         }

@@ -16,8 +16,8 @@ use drape_sim::{IntegratorKind, Simulation};
 use serde::Serialize;
 
 use crate::cli::BenchArgs;
-use crate::export::atomic;
-use crate::progress::{Progress, Verbosity};
+use drape_run::export::atomic;
+use drape_run::progress::{Progress, Verbosity};
 
 /// One run's result.
 #[derive(Debug, Serialize)]

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use crate::progress::Verbosity;
+use drape_run::Verbosity;
 
 /// Validates each file (and builds it, which loads meshes); returns how many failed.
 pub fn check(scenes: &[PathBuf], verbosity: Verbosity) -> usize {

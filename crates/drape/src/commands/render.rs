@@ -8,13 +8,12 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use drape_render::{Gpu, Overlay, RenderTarget, Renderer};
 
-use super::driver::{self, Timeline};
-use super::run::{summarise, write_summary};
+use drape_run::export::atomic;
+use drape_run::{Summary, Timeline, Verbosity, summarise, write_summary};
+
+use super::driver;
 use crate::cli::RenderArgs;
-use crate::export::atomic;
 use crate::look;
-use crate::progress::Verbosity;
-use crate::summary::Summary;
 
 /// Renders the frames; with `--video`, encodes them with ffmpeg afterwards.
 pub fn render(args: &RenderArgs, verbosity: Verbosity) -> Result<Summary> {
@@ -39,7 +38,7 @@ pub fn render(args: &RenderArgs, verbosity: Verbosity) -> Result<Summary> {
 
     let timeline = Timeline::new(args.time.duration, args.time.fps, scene.solver.dt as f64);
     timeline.note_adjusted(scene.solver.dt, args.time.fps, verbosity);
-    let outcome = driver::drive(&mut sim, &timeline, verbosity, |sim, frame| {
+    let outcome = drape_run::frames::drive(&mut sim, &timeline, verbosity, &driver::interrupted, |sim, frame| {
         renderer.draw(&gpu.device, &gpu.queue, &target, sim, &view, &Overlay::default());
         let png = encode_png(&target.read(&gpu.device, &gpu.queue)?)?;
         atomic::write(&args.out.join(format!("frame_{frame:05}.png")), |w| w.write_all(&png))

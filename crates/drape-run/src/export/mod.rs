@@ -1,4 +1,4 @@
-//! Writing results to disk: per-frame OBJ and PLY, one animated glTF, PNG frames.
+//! Writing results to disk: per-frame OBJ and PLY, one animated glTF.
 
 pub mod atomic;
 pub mod gltf;
@@ -11,7 +11,8 @@ use anyhow::{Result, bail};
 use drape_sim::Simulation;
 
 /// A mesh format `drape run --format` can write.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Format {
     /// Wavefront OBJ, one file per frame.
     Obj,
@@ -19,6 +20,32 @@ pub enum Format {
     Ply,
     /// One glTF 2.0 binary (`animation.glb`) with every frame as a morph target.
     Gltf,
+}
+
+impl Format {
+    /// Every format, in the order `--format` lists them.
+    pub const ALL: [Format; 3] = [Format::Obj, Format::Ply, Format::Gltf];
+
+    /// The name `--format` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Obj => "obj",
+            Format::Ply => "ply",
+            Format::Gltf => "gltf",
+        }
+    }
+}
+
+impl std::str::FromStr for Format {
+    type Err = String;
+
+    /// Parses a name `--format` takes ("obj", "ply" or "gltf", any case).
+    fn from_str(name: &str) -> Result<Self, String> {
+        Format::ALL.into_iter().find(|f| f.name().eq_ignore_ascii_case(name)).ok_or_else(|| {
+            let names: Vec<&str> = Format::ALL.iter().map(|f| f.name()).collect();
+            format!("unknown export format {name:?}: expected one of {}", names.join(", "))
+        })
+    }
 }
 
 /// Writes the frames of a run in the chosen formats, each file whole or not at all.
@@ -82,7 +109,7 @@ impl Exporter {
 
     /// Writes what is collected over the whole run (the glTF file).
     pub fn finish(&self, sim: &Simulation) -> Result<()> {
-        if let Some(recorder) = self.gltf.as_ref().filter(|r| r.len() > 0) {
+        if let Some(recorder) = self.gltf.as_ref().filter(|r| !r.is_empty()) {
             let bytes = recorder.to_glb(&sim.model, &self.name);
             atomic::write(&self.dir.join("animation.glb"), |w| w.write_all(&bytes))?;
         }

@@ -45,6 +45,11 @@ impl GltfRecorder {
         self.times.len()
     }
 
+    /// Whether no frame has been recorded.
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+
     /// The `.glb` bytes.
     pub fn to_glb(&self, model: &Model, name: &str) -> Vec<u8> {
         let mut b = Builder::default();
