@@ -122,6 +122,11 @@ impl Scene {
         }
     }
 
+    /// Which particles `cloth.pin` fixes.
+    pub fn pin_spec(&self) -> drape_sim::PinSpec {
+        validate::pin_spec(&self.cloth.pin)
+    }
+
     /// The cloth's fabric, if it names a built-in one.
     pub fn fabric(&self) -> Option<Fabric> {
         self.cloth.fabric.as_deref().and_then(Fabric::named)
@@ -174,7 +179,7 @@ impl Scene {
                 mesh.build().map_err(|e| fail("cloth.path", e.to_string()))?
             }
         };
-        let pins = validate::pin_spec(&c.pin);
+        let pins = self.pin_spec();
         let mut sim =
             Simulation::new(blueprint, &pins, c.velocity, self.solver.integrator).map_err(|e| fail("cloth.pin", e.to_string()))?;
         self.apply_settings(&mut sim);
