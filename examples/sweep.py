@@ -10,8 +10,8 @@ the end.
 
 `ray.init()` with no address starts a local cluster with one worker per core; with
 `--address` (or RAY_ADDRESS) the same script submits to an existing cluster unchanged. Each
-worker steps its simulation on one thread (RAYON_NUM_THREADS=1): the parallelism is across
-tasks. Output files go to --out, which on a real cluster must be a folder every node can
+worker steps its simulation on one thread (drape.set_threads(1) in the task): the
+parallelism is across tasks. Output files go to --out, which on a real cluster must be a folder every node can
 write (a shared file system), or each node keeps its own.
 """
 
@@ -40,8 +40,17 @@ def combinations(grid: Dict[str, Sequence[Any]]) -> List[Dict[str, Any]]:
     return [dict(zip(keys, values)) for values in itertools.product(*(grid[k] for k in keys))]
 
 
-def simulate(scene_toml: str, keys: Dict[str, Any], duration: float, fps: float, out: Optional[str], name: str) -> Dict[str, Any]:
-    """One run: the scene with `keys` set, simulated and (with `out`) saved as `name`.npz."""
+def simulate(
+    scene_toml: str, keys: Dict[str, Any], duration: float, fps: float, out: Optional[str], name: str, one_thread: bool = False
+) -> Dict[str, Any]:
+    """One run: the scene with `keys` set, simulated and (with `out`) saved as `name`.npz.
+    `one_thread` (Ray tasks) steps on one thread: settable until this process first steps a
+    simulation, which in a Ray worker is its first task."""
+    if one_thread:
+        try:
+            drape.set_threads(1)
+        except RuntimeError:
+            pass  # this worker's pool is already running: an earlier task set it
     started = time.perf_counter()
     row: Dict[str, Any] = dict(keys)
     try:
@@ -92,18 +101,15 @@ def sweep(
     import ray
 
     if not ray.is_initialized():
-        ray.init(
-            address=address,
-            runtime_env={"env_vars": {"RAYON_NUM_THREADS": "1"}},
-            include_dashboard=False,
-            log_to_driver=False,
-        )
+        # No runtime_env: the tasks then run in the workers Ray starts with the cluster,
+        # rather than in new ones started for an environment of their own.
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
     if __name__ != "__main__":
         # Imported as a module (a notebook, a test): ship this module's code to the workers by
         # value, since they cannot import it from where it was imported.
         ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
     task = ray.remote(num_cpus=1)(simulate)
-    return ray.get([task.remote(text, keys, duration, fps, out, name) for keys, name in zip(runs, names)])
+    return ray.get([task.remote(text, keys, duration, fps, out, name, True) for keys, name in zip(runs, names)])
 
 
 def table(rows: Iterable[Dict[str, Any]]) -> str:

@@ -39,7 +39,7 @@ def main():
     scene.set("cloth.resolution", [args.size, args.size])
     one_by_one = timed(lambda: sweep.sweep(GRID, scene, args.duration, 60.0, sequential=True))
     started = time.perf_counter()
-    ray.init(runtime_env={"env_vars": {"RAYON_NUM_THREADS": "1"}}, include_dashboard=False, log_to_driver=False)
+    ray.init(include_dashboard=False, log_to_driver=False)
     init = time.perf_counter() - started
     cold = timed(lambda: sweep.sweep(GRID, scene, args.duration, 60.0))
     warm = timed(lambda: sweep.sweep(GRID, scene, args.duration, 60.0))

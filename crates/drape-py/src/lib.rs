@@ -15,6 +15,21 @@ mod simulation;
 
 use pyo3::prelude::*;
 
+/// Sets how many threads simulations step on (default: one per core, or the
+/// ``RAYON_NUM_THREADS`` environment variable). It must come before the process's first step;
+/// afterwards the thread pool is running and this raises ``RuntimeError``.
+#[pyfunction]
+fn set_threads(threads: usize) -> PyResult<()> {
+    if !(1..=1024).contains(&threads) {
+        return Err(errors::bad_argument("threads", format!("must be between 1 and 1024, got {threads}")));
+    }
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build_global().map_err(|e| {
+        pyo3::exceptions::PyRuntimeError::new_err(format!(
+            "the thread pool is already running ({e}): call drape.set_threads before the first step"
+        ))
+    })
+}
+
 /// The extension module `drape._drape`; `drape/__init__.py` re-exports it.
 #[pymodule]
 fn _drape(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -22,6 +37,7 @@ fn _drape(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scene::PyScene>()?;
     m.add_class::<simulation::PySimulation>()?;
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
+    m.add_function(wrap_pyfunction!(set_threads, m)?)?;
     m.add("SceneError", py.get_type::<errors::SceneError>())?;
     m.add("UnstableError", py.get_type::<errors::UnstableError>())?;
     m.add("INTEGRATORS", drape_sim::IntegratorKind::ALL.map(|k| k.name()).to_vec())?;

@@ -210,3 +210,11 @@ def test_stepping_releases_the_gil():
     # With the GIL held the other thread would not tick at all during the run.
     assert elapsed > 0.1, "the run is too short to tell"
     assert during >= 10, f"the Python thread ticked {during} times during a {elapsed:.2f} s run"
+
+
+def test_threads_can_be_set_only_before_the_first_step():
+    with pytest.raises(ValueError, match="between 1 and 1024"):
+        drape.set_threads(0)
+    small(48).simulation().step()  # large enough to start the thread pool
+    with pytest.raises(RuntimeError, match="before the first step"):
+        drape.set_threads(1)

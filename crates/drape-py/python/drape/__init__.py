@@ -24,6 +24,7 @@ from ._drape import (
     UnstableError,
     __version__,
     run,
+    set_threads,
 )
 from .dataset import NODE_TYPE_HANDLE, NODE_TYPE_NORMAL, dataset, load_npz, save_npz
 
@@ -41,4 +42,5 @@ __all__ = [
     "load_npz",
     "run",
     "save_npz",
+    "set_threads",
 ]

@@ -134,3 +134,6 @@ def run(
     verbose: bool = False,
 ) -> Any:
     """Frames as a (frames + 1, n, 3) array without ``out``; the summary dict with it."""
+
+def set_threads(threads: int) -> None:
+    """Threads simulations step on; before the process's first step only (else RuntimeError)."""
