@@ -12,7 +12,8 @@ python3 -m venv "$venv"
 "$venv/bin/pip" install -q --disable-pip-version-check -r crates/drape-py/requirements-test.txt
 "$venv/bin/maturin" build --release --quiet -m crates/drape-py/Cargo.toml --out target/wheels
 "$venv/bin/pip" install -q --disable-pip-version-check --no-deps target/wheels/drape-*.whl
-cargo build --quiet -p drape
+# The binary `cargo test --workspace` builds (same features: no rebuild after it).
+cargo test --workspace --no-run --quiet
 export DRAPE_CLI="$PWD/target/debug/drape"
 # Run from outside the source tree so that the installed wheel is what gets imported.
 cd target

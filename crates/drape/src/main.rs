@@ -1,9 +1,7 @@
 //! `drape`: the interactive app (no subcommand) and the command line.
 
-mod app;
 mod cli;
 mod commands;
-mod look;
 
 use std::process::ExitCode;
 
@@ -107,7 +105,7 @@ fn report(result: anyhow::Result<drape_run::Summary>, verbosity: Verbosity) -> E
 }
 
 fn open_app(scene: Option<std::path::PathBuf>) -> ExitCode {
-    match app::run(scene) {
+    match commands::load_scene(scene.as_deref()).and_then(drape_app::run_native) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");

@@ -88,8 +88,8 @@ fn contact_line(env: &drape_sim::Environment) -> String {
 /// A texture file named by the scene must be a readable PNG/JPEG within the size limit (only
 /// its header is read).
 fn check_texture(file: &drape_scene::SceneFile) -> Result<(), drape_render::TextureError> {
-    match crate::look::texture_choice(&file.scene.view.texture, &file.base_dir) {
-        crate::look::TextureChoice::File(path) => drape_render::texture::probe_texture(&path).map(|_| ()),
-        crate::look::TextureChoice::Builtin(_) => Ok(()),
+    match drape_app::look::texture_choice(&file.scene.view.texture, &file.base_dir) {
+        drape_app::look::TextureChoice::File(path) => drape_render::texture::probe_texture(&path).map(|_| ()),
+        drape_app::look::TextureChoice::Builtin(_) => Ok(()),
     }
 }

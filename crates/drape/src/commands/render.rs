@@ -13,7 +13,7 @@ use drape_run::{Summary, Timeline, Verbosity, summarise, write_summary};
 
 use super::driver;
 use crate::cli::RenderArgs;
-use crate::look;
+use drape_app::look;
 
 /// Renders the frames; with `--video`, encodes them with ffmpeg afterwards.
 pub fn render(args: &RenderArgs, verbosity: Verbosity) -> Result<Summary> {

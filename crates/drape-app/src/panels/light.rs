@@ -3,8 +3,8 @@
 use egui::Ui;
 
 use super::{slider, vec3_edit};
-use crate::app::hue_wheel::hue_wheel;
-use crate::app::session::Session;
+use crate::hue_wheel::hue_wheel;
+use crate::session::Session;
 
 /// The Light section.
 pub fn ui(ui: &mut Ui, session: &mut Session) {

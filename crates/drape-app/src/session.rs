@@ -1,8 +1,8 @@
 //! Everything the app knows apart from the GPU: the scene, the running simulation, the view,
 //! and what the user is doing. Panels and input edit a `Session`; tests drive it directly.
 
-use std::path::Path;
-use std::time::Instant;
+use std::path::{Path, PathBuf};
+use web_time::Instant;
 
 use drape_render::{BuiltinTexture, ViewSettings};
 use drape_scene::{Scene, SceneFile};
@@ -270,12 +270,13 @@ impl Session {
         scene
     }
 
-    /// Saves the current scene as TOML at `path` (written whole or not at all).
+    /// Saves the current scene as TOML at `path` (written whole or not at all; in the
+    /// browser, downloaded under the path's file name).
     pub fn save_scene(&mut self, path: &Path) {
         let text = format!("# Saved by Drape\n{}", self.current_scene().to_toml());
-        match drape_run::export::atomic::write(path, |w| w.write_all(text.as_bytes())) {
-            Ok(()) => self.messages.info(format!("Saved {}", path.display())),
-            Err(e) => self.messages.error(format!("{e:#}")),
+        match crate::platform::save_text(path, &text) {
+            Ok(done) => self.messages.info(done),
+            Err(e) => self.messages.error(e),
         }
     }
 
@@ -285,6 +286,22 @@ impl Session {
             Some(p) => SceneFile::load(p).map_err(|e| e.to_string()),
             None => Ok(SceneFile::built_in()),
         };
+        self.replace_with(file);
+    }
+
+    /// Opens a scene given as TOML text (a file dropped on the browser page, a built-in
+    /// preset); `origin` names it in messages, exactly as a file of that name would be
+    /// reported. Mesh paths in it resolve against the working folder.
+    pub fn open_scene_text(&mut self, text: &str, origin: &str) {
+        let file = Scene::parse(text, origin)
+            .map(|scene| SceneFile { scene, origin: origin.to_string(), base_dir: PathBuf::from(".") })
+            .map_err(|e| e.to_string());
+        self.replace_with(file);
+    }
+
+    /// Switches to a session on `file`, keeping the messages and grab mode; on an error,
+    /// nothing changes but the message.
+    fn replace_with(&mut self, file: Result<SceneFile, String>) {
         match file.and_then(Session::new) {
             Ok(mut fresh) => {
                 fresh.messages = std::mem::take(&mut self.messages);
@@ -293,6 +310,19 @@ impl Session {
                 *self = fresh;
             }
             Err(e) => self.messages.error(e),
+        }
+    }
+
+    /// Uses the PNG or JPEG `bytes` (a file named `name` dropped or picked) as the texture;
+    /// an unreadable image leaves the current texture and says why.
+    pub fn set_texture_bytes(&mut self, bytes: &[u8], name: &str) {
+        match drape_render::texture::decode_texture(bytes, name) {
+            Ok(image) => {
+                self.pending_texture = Some(image);
+                self.texture = TextureChoice::File(PathBuf::from(name));
+                self.messages.info(format!("Texture {name}"));
+            }
+            Err(e) => self.messages.error(e.to_string()),
         }
     }
 

@@ -3,7 +3,7 @@
 use egui::Ui;
 
 use super::{slider, vec3_edit};
-use crate::app::session::{ControlTarget, Session};
+use crate::session::{ControlTarget, Session};
 
 /// The Colliders section.
 pub fn ui(ui: &mut Ui, session: &mut Session) {

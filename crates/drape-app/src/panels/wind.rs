@@ -3,7 +3,7 @@
 use egui::Ui;
 
 use super::{slider, vec3_edit};
-use crate::app::session::Session;
+use crate::session::Session;
 
 /// The Wind section.
 pub fn ui(ui: &mut Ui, session: &mut Session) {

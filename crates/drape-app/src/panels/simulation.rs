@@ -4,7 +4,7 @@ use drape_sim::IntegratorKind;
 use egui::Ui;
 use egui_plot::{Legend, Line, Plot, PlotPoints};
 
-use crate::app::session::Session;
+use crate::session::Session;
 
 /// Frame statistics measured by the app.
 #[derive(Clone, Copy, Debug, Default)]

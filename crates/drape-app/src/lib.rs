@@ -1,66 +1,34 @@
-//! The interactive app: a 3D viewport and a control panel (eframe + egui on wgpu).
+//! # drape-app: Drape's interactive app
+//!
+//! A 3D viewport and a control panel (eframe + egui on wgpu), the same code on the desktop
+//! ([`run_native`], the `drape` binary) and in the browser (the `drape-web` crate).
 
+mod dropped;
 mod history;
 mod hue_wheel;
 mod input;
+pub mod look;
 mod messages;
+#[cfg(not(target_arch = "wasm32"))]
+mod native;
 pub mod panels;
+mod platform;
 pub mod session;
 mod viewport;
 
-use std::path::PathBuf;
-use std::sync::{Arc, Mutex};
-use std::time::Instant;
+use web_time::Instant;
 
 use drape_render::Overlay;
 use drape_render::gpu::DeviceWatch;
 use egui::{Color32, RichText};
 
+#[cfg(not(target_arch = "wasm32"))]
+pub use native::run_native;
+
 use messages::Level;
 use panels::simulation::FrameStats;
 use session::Session;
 use viewport::Viewport;
-
-/// Opens the window on `scene` (the built-in default when `None`).
-pub fn run(scene: Option<PathBuf>) -> anyhow::Result<()> {
-    let file = crate::commands::load_scene(scene.as_deref())?;
-    let session = Session::new(file).map_err(anyhow::Error::msg)?;
-    let watch = DeviceWatch::default();
-    let app_watch = watch.clone();
-    let options = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default().with_title("Drape").with_inner_size([1280.0, 800.0]).with_min_inner_size([640.0, 420.0]),
-        renderer: eframe::Renderer::Wgpu,
-        ..Default::default()
-    };
-    // On a lost device egui's own renderer may panic while painting the last frame. Panics
-    // during the run are therefore held (message, place, backtrace) until it is clear
-    // whether the device was lost: then the loss is reported as an error; otherwise the
-    // panic is printed as usual and goes on.
-    let held: Arc<Mutex<Option<String>>> = Arc::default();
-    let hook_held = held.clone();
-    std::panic::set_hook(Box::new(move |info| {
-        let text = format!("{info}\n{}", std::backtrace::Backtrace::capture());
-        if let Ok(mut slot) = hook_held.lock() {
-            slot.get_or_insert(text);
-        }
-    }));
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        eframe::run_native("Drape", options, Box::new(move |cc| Ok(Box::new(DrapeApp::new(cc, session, app_watch)?))))
-    }));
-    let _ = std::panic::take_hook(); // back to the default hook
-    match (result, watch.check()) {
-        (_, Some(reason)) => {
-            Err(anyhow::anyhow!("the GPU device was lost ({reason}); Drape closed its window (nothing was saved or changed on disk)"))
-        }
-        (Ok(run), None) => run.map_err(|e| anyhow::anyhow!("cannot open the window: {e}")),
-        (Err(panic), None) => {
-            if let Some(text) = held.lock().ok().and_then(|slot| slot.clone()) {
-                eprintln!("{text}");
-            }
-            std::panic::resume_unwind(panic)
-        }
-    }
-}
 
 /// Test hook: destroy the GPU device after this many frames, to exercise device loss.
 const LOSE_DEVICE_VARIABLE: &str = "DRAPE_LOSE_DEVICE_AFTER_FRAMES";
@@ -70,7 +38,8 @@ pub struct DrapeApp {
     session: Session,
     viewport: Viewport,
     drag: input::Drag,
-    presets: Vec<PathBuf>,
+    presets: Vec<panels::scenes::Preset>,
+    dropped: dropped::Dropped,
     last_frame: Instant,
     fps: f32,
     /// Notices a lost GPU device.
@@ -84,7 +53,9 @@ pub struct DrapeApp {
 }
 
 impl DrapeApp {
-    fn new(
+    /// The app on `session`, drawing through eframe's wgpu renderer; `watch` notices a lost
+    /// device.
+    pub fn new(
         cc: &eframe::CreationContext<'_>,
         session: Session,
         watch: DeviceWatch,
@@ -100,6 +71,7 @@ impl DrapeApp {
             viewport: Viewport::new(state),
             drag: input::Drag::default(),
             presets: panels::scenes::presets(),
+            dropped: dropped::Dropped::default(),
             last_frame: Instant::now(),
             fps: 0.0,
         })
@@ -119,11 +91,17 @@ impl eframe::App for DrapeApp {
             return;
         }
         input::keyboard(&ctx, &mut self.session);
+        self.dropped.handle(&ctx, &mut self.session);
         self.session.advance(real_dt);
         self.session.messages.expire();
 
         let stats = FrameStats { fps: self.fps, render_ms: self.viewport.render_ms };
-        egui::Panel::right("controls").resizable(true).default_size(350.0).show(ui, |ui| {
+        // The panel keeps at least half of a narrow window (a phone, a small browser tab) for
+        // the viewport.
+        let width = ui.available_width();
+        let panel =
+            egui::Panel::right("controls").resizable(true).default_size(350.0f32.min(0.45 * width)).max_size(0.5 * width.max(400.0));
+        panel.show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| control_panel(ui, &mut self.session, stats, &self.presets));
         });
         egui::CentralPanel::default().frame(egui::Frame::NONE).show(ui, |ui| {
@@ -145,7 +123,7 @@ impl eframe::App for DrapeApp {
 }
 
 impl DrapeApp {
-    /// True (and the window asked to close, the reason kept for [`run`] to report) once the GPU
+    /// True (and the window asked to close, the reason kept for `run_native` to report) once the GPU
     /// device is lost: nothing can be drawn any more, and drawing on a dead device must not
     /// be attempted.
     fn device_lost(&mut self, ctx: &egui::Context, frame: &eframe::Frame) -> bool {
@@ -167,7 +145,7 @@ impl DrapeApp {
 }
 
 /// The right-hand panel.
-pub fn control_panel(ui: &mut egui::Ui, session: &mut Session, stats: FrameStats, presets: &[PathBuf]) {
+pub fn control_panel(ui: &mut egui::Ui, session: &mut Session, stats: FrameStats, presets: &[panels::scenes::Preset]) {
     ui.heading("Drape");
     let section = |ui: &mut egui::Ui, title: &str, open: bool, body: &mut dyn FnMut(&mut egui::Ui)| {
         egui::CollapsingHeader::new(RichText::new(title).strong()).default_open(open).show(ui, |ui| body(ui));

@@ -8,7 +8,7 @@ use drape_sim::{PinSpec, SpringKind};
 use egui::Ui;
 
 use super::slider;
-use crate::app::session::{ControlTarget, Session, TextureChoice};
+use crate::session::{ControlTarget, Session, TextureChoice};
 
 /// The Cloth section.
 pub fn ui(ui: &mut Ui, session: &mut Session) {
@@ -105,12 +105,16 @@ fn texture_ui(ui: &mut Ui, session: &mut Session) {
             }
         }
     });
-    ui.horizontal(|ui| {
-        ui.add(egui::TextEdit::singleline(&mut session.texture_path).hint_text("image.png or .jpg").desired_width(150.0));
-        if ui.button("Load image").on_hover_text("Load a PNG or JPEG file as the cloth texture").clicked() {
-            choice = Some(TextureChoice::File(PathBuf::from(session.texture_path.trim())));
-        }
-    });
+    if crate::platform::HAS_FILES {
+        ui.horizontal(|ui| {
+            ui.add(egui::TextEdit::singleline(&mut session.texture_path).hint_text("image.png or .jpg").desired_width(150.0));
+            if ui.button("Load image").on_hover_text("Load a PNG or JPEG file as the cloth texture").clicked() {
+                choice = Some(TextureChoice::File(PathBuf::from(session.texture_path.trim())));
+            }
+        });
+    } else {
+        ui.small("Drop a PNG or JPEG on the page to use it as the texture.");
+    }
     if let Some(choice) = choice {
         session.set_texture(choice);
     }

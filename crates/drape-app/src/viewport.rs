@@ -21,7 +21,7 @@ impl Viewport {
 
     /// Draws the session into a target of `size` physical pixels and returns the egui texture.
     pub fn draw(&mut self, state: &RenderState, session: &mut Session, overlay: &Overlay, size: (u32, u32)) -> egui::TextureId {
-        let started = std::time::Instant::now();
+        let started = web_time::Instant::now();
         if let Some(image) = session.pending_texture.take() {
             self.renderer.set_texture(&state.device, &state.queue, &image);
         }

@@ -1,6 +1,8 @@
 //! Notices shown to the user: errors stay until dismissed, information fades.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use web_time::Instant;
 
 /// How serious a notice is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

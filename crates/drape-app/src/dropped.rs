@@ -1,0 +1,129 @@
+//! Files dropped on the window (desktop) or on the page (browser): a scene file opens, a PNG
+//! or JPEG becomes the cloth's texture. The desktop opens the file by its path (so a scene's
+//! mesh paths resolve next to it); the browser reads its bytes, which it can only do
+//! asynchronously, so they arrive a frame or two later.
+
+use crate::session::Session;
+
+/// What kind of file a name is.
+enum Kind {
+    Scene,
+    Image,
+    Other,
+}
+
+fn kind(name: &str) -> Kind {
+    let lower = name.to_ascii_lowercase();
+    if lower.ends_with(".toml") {
+        Kind::Scene
+    } else if [".png", ".jpg", ".jpeg"].iter().any(|e| lower.ends_with(e)) {
+        Kind::Image
+    } else {
+        Kind::Other
+    }
+}
+
+fn unsupported(session: &mut Session, name: &str) {
+    session.messages.error(format!("{name}: Drape opens scene files (.toml) and PNG or JPEG textures"));
+}
+
+/// Files read in the browser, waiting for the next frame: name and contents (or why not).
+#[cfg(target_arch = "wasm32")]
+type Arrived = std::rc::Rc<std::cell::RefCell<Vec<(String, Result<Vec<u8>, String>)>>>;
+
+/// Dropped files, and (in the browser) their bytes on the way.
+#[derive(Default)]
+pub struct Dropped {
+    #[cfg(target_arch = "wasm32")]
+    arrived: Arrived,
+}
+
+impl Dropped {
+    /// Opens what was dropped (desktop) or what has been read since the last frame (browser).
+    pub fn handle(&mut self, ctx: &egui::Context, session: &mut Session) {
+        for file in ctx.input(|i| i.raw.dropped_files.clone()) {
+            self.take(file, session);
+        }
+        #[cfg(target_arch = "wasm32")]
+        for (name, bytes) in self.arrived.borrow_mut().drain(..) {
+            match bytes {
+                Ok(bytes) => open_bytes(session, &name, &bytes),
+                Err(e) => session.messages.error(format!("{name}: {e}")),
+            }
+        }
+    }
+
+    #[cfg(not(target_arch = "wasm32"))]
+    fn take(&mut self, file: egui::DroppedFileHandle, session: &mut Session) {
+        open_path(session, file.path());
+    }
+
+    #[cfg(target_arch = "wasm32")]
+    fn take(&mut self, file: egui::DroppedFileHandle, _session: &mut Session) {
+        let arrived = self.arrived.clone();
+        wasm_bindgen_futures::spawn_local(async move {
+            let bytes = file.bytes_async().await;
+            arrived.borrow_mut().push((file.path().display().to_string(), bytes));
+        });
+    }
+}
+
+/// Opens the file at `path` by what its name says it is.
+#[cfg(not(target_arch = "wasm32"))]
+fn open_path(session: &mut Session, path: &std::path::Path) {
+    match kind(&path.to_string_lossy()) {
+        Kind::Scene => session.open_scene(Some(path)),
+        Kind::Image => session.set_texture(crate::session::TextureChoice::File(path.to_path_buf())),
+        Kind::Other => unsupported(session, &path.display().to_string()),
+    }
+}
+
+/// Opens a file named `name` with contents `bytes` by what its name says it is (the browser's
+/// way; the desktop opens by path, and its tests call this).
+#[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
+pub fn open_bytes(session: &mut Session, name: &str, bytes: &[u8]) {
+    match kind(name) {
+        Kind::Scene => match std::str::from_utf8(bytes) {
+            Ok(text) => session.open_scene_text(text, name),
+            Err(_) => session.messages.error(format!("{name}: a scene file is TOML text, and this is not text")),
+        },
+        Kind::Image => session.set_texture_bytes(bytes, name),
+        Kind::Other => unsupported(session, name),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use drape_scene::SceneFile;
+
+    use super::open_bytes;
+    use crate::session::{Session, TextureChoice};
+
+    #[test]
+    fn a_dropped_scene_opens_and_a_bad_one_reports_the_files_line_and_key() {
+        let mut session = Session::new(SceneFile::built_in()).unwrap();
+        open_bytes(&mut session, "flag.toml", include_bytes!("../../../scenes/flag.toml"));
+        assert_eq!(session.file.origin, "flag.toml");
+        let name = session.file.scene.name.clone();
+        open_bytes(&mut session, "bad.toml", b"[cloth]\nmass = -1.0\n");
+        assert_eq!(session.file.scene.name, name, "a bad scene changes nothing");
+        let last = session.messages.list.last().unwrap();
+        assert_eq!(last.text, "bad.toml:2:1: `cloth.mass`: must be greater than 0 and at most 10000, got -1");
+    }
+
+    #[test]
+    fn a_dropped_image_becomes_the_texture_and_other_files_are_refused() {
+        let mut session = Session::new(SceneFile::built_in()).unwrap();
+        let mut png = Vec::new();
+        image::RgbaImage::from_pixel(4, 4, image::Rgba([10, 200, 30, 255]))
+            .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+            .unwrap();
+        open_bytes(&mut session, "green.png", &png);
+        assert_eq!(session.texture, TextureChoice::File("green.png".into()));
+        assert!(session.pending_texture.is_some());
+        open_bytes(&mut session, "notes.txt", b"hello");
+        assert!(session.messages.list.last().unwrap().text.contains("scene files (.toml) and PNG or JPEG"));
+        open_bytes(&mut session, "broken.png", b"not a png");
+        assert!(session.messages.list.last().unwrap().text.contains("broken.png"));
+    }
+}

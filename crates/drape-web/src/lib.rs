@@ -1,0 +1,13 @@
+//! # drape-web: Drape in the browser
+//!
+//! The same app as the desktop ([`drape_app::DrapeApp`]) started by eframe's web runner on the
+//! page's `<canvas id="drape">`, drawing with wgpu (WebGPU where the browser has it, WebGL2
+//! otherwise). `scripts/web.sh build` compiles it to WebAssembly and writes the site into
+//! `dist/`. The physics runs on the page's one thread (rayon's pool is a single thread in
+//! WebAssembly without threads), giving the native one-thread run's results.
+//!
+//! The page (`web/index.html`) shows what went wrong when the app cannot start — no
+//! WebGPU or WebGL2, or a panic — in its `#status` element instead of a blank canvas.
+
+#[cfg(target_arch = "wasm32")]
+mod web;
