@@ -14,14 +14,20 @@ if command -v rustup >/dev/null; then
       rustup component add "$component"
     fi
   done
+  # The web build (scripts/web.sh) compiles to WebAssembly.
+  if ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
+    rustup target add wasm32-unknown-unknown
+  fi
   # The nightly toolchain's Miri checks the unsafe code (scripts/unsafe-checks.sh).
   if ! cargo +nightly miri --version >/dev/null 2>&1; then
     rustup toolchain install nightly --profile minimal --component miri,rust-src
   fi
 fi
 # System packages: Mesa's software Vulkan (wgpu needs an adapter for offscreen renders and
-# the app), and Xvfb, xauth, ImageMagick and xdotool for the real-window test.
-packages="mesa-vulkan-drivers xvfb xauth imagemagick xdotool"
+# the app), Xvfb, xauth, ImageMagick and xdotool for the real-window test, Chromium for the
+# web build's browser test (scripts/web.sh test). Python 3 with venv and pip (the Python
+# package's tests) and Node.js with npm (the browser test's driver) come with the machine.
+packages="mesa-vulkan-drivers xvfb xauth imagemagick xdotool chromium"
 missing=""
 for p in $packages; do
   dpkg -s "$p" >/dev/null 2>&1 || missing="$missing $p"

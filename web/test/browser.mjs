@@ -2,6 +2,7 @@
 // the canvas shows the cloth, holding D moves the pins, a narrow window still draws.
 // Usage: node web/test/browser.mjs DIST_DIR   (scripts/web.sh test). Screenshots go to
 // target/web-test/.
+import { execFileSync } from "node:child_process";
 import { createServer } from "node:http";
 import { readFile, mkdir, writeFile } from "node:fs/promises";
 import { extname, join, resolve } from "node:path";
@@ -52,6 +53,25 @@ function redPixels(png) {
   return { count, meanX: count ? sumX / count : NaN, width: image.width };
 }
 
+/** x, y, z of every vertex of a binary little-endian PLY written by `drape run --format ply`. */
+function plyPositions(bytes) {
+  const end = bytes.indexOf("end_header\n") + "end_header\n".length;
+  const header = bytes.subarray(0, end).toString();
+  const count = Number(/element vertex (\d+)/.exec(header)[1]);
+  const vertexPart = header.split("element vertex")[1].split("element")[0];
+  const properties = vertexPart.split("\n").filter((l) => l.startsWith("property float"));
+  if (!header.includes("binary_little_endian") || properties.length !== vertexPart.split("\n").filter((l) => l.startsWith("property")).length) {
+    throw new Error("unexpected PLY layout");
+  }
+  const stride = 4 * properties.length;
+  const view = new DataView(bytes.buffer, bytes.byteOffset + end);
+  const out = [];
+  for (let i = 0; i < count; i++) {
+    for (let k = 0; k < 3; k++) out.push(view.getFloat32(i * stride + 4 * k, true));
+  }
+  return out;
+}
+
 const failures = [];
 const check = (ok, what) => {
   console.log(`${ok ? "ok  " : "FAIL"} ${what}`);
@@ -98,7 +118,53 @@ try {
   const narrow = await page.screenshot();
   await writeFile(join(shots, "narrow.png"), narrow);
   check(redPixels(narrow).count > 100, "a narrow window still shows the cloth");
+  // A bad scene file dropped on the page: the desktop's message, naming file, line and key.
+  await page.setViewportSize({ width: 1280, height: 800 });
+  await page.evaluate(() => {
+    const data = new DataTransfer();
+    data.items.add(new File(["[cloth]\nmass = -1.0\n"], "bad.toml", { type: "text/plain" }));
+    const canvas = document.getElementById("drape");
+    for (const type of ["dragenter", "dragover", "drop"]) {
+      canvas.dispatchEvent(new DragEvent(type, { dataTransfer: data, bubbles: true, cancelable: true }));
+    }
+  });
+  const expected = "bad.toml:2:1: `cloth.mass`: must be greater than 0 and at most 10000, got -1";
+  const notice = await page
+    .waitForFunction((text) => document.getElementById("messages").textContent.includes(text), expected, { timeout: 10000 })
+    .then(() => true, () => false);
+  const shown = await page.$eval("#messages", (e) => e.textContent);
+  check(notice, `a dropped bad scene reports ${JSON.stringify(expected)} (page says ${JSON.stringify(shown)})`);
+  await writeFile(join(shots, "bad-scene.png"), await page.screenshot());
+  // The fast method's speed on the 64 x 64 benchmark cloth, physics only.
+  const ms = await page.evaluate(async () => (await import("./drape_web.js")).bench_fast_ms_per_frame(64, 2.0));
+  console.log(`info XPBD, 64 x 64 benchmark cloth: ${ms.toFixed(2)} ms of physics per 1/60 s frame in WebAssembly`);
+  check(ms <= 8, `the 64 x 64 benchmark's physics fits 8 ms per frame (${ms.toFixed(2)} ms)`);
+  if (process.env.DRAPE_CLI) {
+    // Bit for bit the native one-thread run: 60 frames of the 16 x 16 benchmark with XPBD.
+    const folder = join(shots, "native-frames");
+    execFileSync(process.env.DRAPE_CLI, ["run", "scenes/bench-hang.toml", "--integrator", "xpbd", "--resolution", "16",
+      "--duration", "1", "--fps", "60", "--out", folder, "--format", "ply", "--quiet"], { env: { ...process.env, RAYON_NUM_THREADS: "1" } });
+    const nativeFrame = plyPositions(await readFile(join(folder, "frame_00060.ply")));
+    const wasm = await page.evaluate(async () => Array.from((await import("./drape_web.js")).bench_fast_positions(16, 60)));
+    const same = nativeFrame.length === wasm.length && nativeFrame.every((v, i) => Object.is(v, wasm[i]));
+    check(same, `WebAssembly gives the native one-thread run's positions bit for bit (${wasm.length / 3} particles, 60 steps)`);
+    // The same run natively on one thread, in the same sitting (a figure, not a check).
+    const out = execFileSync(process.env.DRAPE_CLI, ["run", "scenes/bench-hang.toml", "--integrator", "xpbd", "--resolution", "64",
+      "--duration", "2", "--summary", "-", "--quiet"], { env: { ...process.env, RAYON_NUM_THREADS: "1" } });
+    const summary = JSON.parse(out);
+    const native = (summary.wall_seconds * 1e3) / (summary.frames - 1);
+    console.log(`info native, one thread (${process.env.DRAPE_CLI}): ${native.toFixed(2)} ms per frame; WebAssembly / native = ${(ms / native).toFixed(2)}`);
+  }
   check(errors.length === 0, `no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
+  // A preset chosen by the address.
+  const preset = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  await preset.goto(url + "?scene=flag");
+  const opened = await preset
+    .waitForFunction(() => document.getElementById("messages").textContent.startsWith("Opened"), null, { timeout: 60000 })
+    .then(() => preset.$eval("#messages", (e) => e.textContent), () => "");
+  check(opened.includes("Opened"), `?scene=flag opens the preset (${JSON.stringify(opened)})`);
+  await preset.waitForTimeout(1000);
+  await writeFile(join(shots, "preset-flag.png"), await preset.screenshot());
 } finally {
   await browser.close();
   server.close();

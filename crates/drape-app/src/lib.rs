@@ -40,6 +40,8 @@ pub struct DrapeApp {
     drag: input::Drag,
     presets: Vec<panels::scenes::Preset>,
     dropped: dropped::Dropped,
+    /// The notices last mirrored to the page ([`platform::mirror_notices`]).
+    mirrored: Vec<String>,
     last_frame: Instant,
     fps: f32,
     /// Notices a lost GPU device.
@@ -72,6 +74,7 @@ impl DrapeApp {
             drag: input::Drag::default(),
             presets: panels::scenes::presets(),
             dropped: dropped::Dropped::default(),
+            mirrored: Vec::new(),
             last_frame: Instant::now(),
             fps: 0.0,
         })
@@ -94,6 +97,11 @@ impl eframe::App for DrapeApp {
         self.dropped.handle(&ctx, &mut self.session);
         self.session.advance(real_dt);
         self.session.messages.expire();
+        let notices: Vec<String> = self.session.messages.list.iter().map(|m| m.text.clone()).collect();
+        if notices != self.mirrored {
+            platform::mirror_notices(&notices);
+            self.mirrored = notices;
+        }
 
         let stats = FrameStats { fps: self.fps, render_ms: self.viewport.render_ms };
         // The panel keeps at least half of a narrow window (a phone, a small browser tab) for

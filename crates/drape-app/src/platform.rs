@@ -33,3 +33,17 @@ pub fn save_text(path: &Path, text: &str) -> Result<String, String> {
     let _ = web_sys::Url::revoke_object_url(&url);
     Ok(format!("Downloaded {name}"))
 }
+
+/// Mirrors the notices on the screen into the page's `#messages` element (read by screen
+/// readers, as a live region, and by the browser test); the desktop shows them only on the
+/// canvas.
+#[cfg(target_arch = "wasm32")]
+pub fn mirror_notices(texts: &[String]) {
+    if let Some(element) = web_sys::window().and_then(|w| w.document()).and_then(|d| d.get_element_by_id("messages")) {
+        element.set_text_content(Some(&texts.join("\n")));
+    }
+}
+
+/// The desktop has no page to mirror notices into.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn mirror_notices(_texts: &[String]) {}

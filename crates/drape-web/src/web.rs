@@ -24,7 +24,10 @@ async fn run() -> Result<(), String> {
         .ok_or("the page has no <canvas id=\"drape\">")?
         .dyn_into::<web_sys::HtmlCanvasElement>()
         .map_err(|_| "#drape is not a canvas")?;
-    let session = Session::new(SceneFile::built_in())?;
+    let mut session = Session::new(SceneFile::built_in())?;
+    if let Some(name) = preset_asked(&document) {
+        open_preset(&mut session, &name);
+    }
     let runner = eframe::WebRunner::new();
     let started = runner
         .start(canvas, eframe::WebOptions::default(), Box::new(move |cc| Ok(Box::new(DrapeApp::new(cc, session, DeviceWatch::default())?))))
@@ -38,6 +41,57 @@ async fn run() -> Result<(), String> {
     hide_loading();
     watch_panics(runner);
     Ok(())
+}
+
+/// The preset the page's address asks for with `?scene=NAME`, if any.
+fn preset_asked(document: &web_sys::Document) -> Option<String> {
+    let search = document.location()?.search().ok()?;
+    let query = search.strip_prefix('?')?;
+    query.split('&').find_map(|pair| pair.strip_prefix("scene=")).map(|name| name.to_string())
+}
+
+/// Opens the built-in preset `name`, or says which there are.
+fn open_preset(session: &mut Session, name: &str) {
+    let presets = drape_app::panels::scenes::presets();
+    match presets.iter().find(|p| p.name() == name) {
+        Some(drape_app::panels::scenes::Preset::BuiltIn(name, text)) => session.open_scene_text(text, &format!("{name}.toml")),
+        _ => {
+            let names: Vec<String> = presets.iter().map(|p| p.name()).collect();
+            session.messages.error(format!("no preset scene {name:?}; the page has: {}", names.join(", ")));
+        }
+    }
+}
+
+/// Steps the benchmark cloth (`scenes/bench-hang.toml`) at `n` × `n` with the fast method
+/// (XPBD) for `seconds` at 60 frames per second and returns the physics milliseconds per
+/// frame: the browser test's speed figure, to compare with `drape run` natively on one thread.
+#[wasm_bindgen]
+pub fn bench_fast_ms_per_frame(n: u32, seconds: f64) -> Result<f64, JsValue> {
+    let mut file = SceneFile::bench();
+    file.scene.set_resolution(n as u64);
+    file.scene.solver.integrator = drape_sim::IntegratorKind::Xpbd;
+    let mut sim = file.simulation().map_err(|e| JsValue::from_str(&e.to_string()))?;
+    let frames = (seconds * 60.0).round().max(1.0) as u32;
+    let started = web_time::Instant::now();
+    for _ in 0..frames {
+        sim.step(1.0 / 60.0).map_err(|e| JsValue::from_str(&e.to_string()))?;
+    }
+    Ok(started.elapsed().as_secs_f64() * 1e3 / frames as f64)
+}
+
+/// The positions (x, y, z per particle, flattened) of the benchmark cloth at `n` × `n` with
+/// the fast method (XPBD) after `frames` steps of 1/60 s: the browser test compares them bit for
+/// bit with `drape run`'s on one thread natively.
+#[wasm_bindgen]
+pub fn bench_fast_positions(n: u32, frames: u32) -> Result<Vec<f32>, JsValue> {
+    let mut file = SceneFile::bench();
+    file.scene.set_resolution(n as u64);
+    file.scene.solver.integrator = drape_sim::IntegratorKind::Xpbd;
+    let mut sim = file.simulation().map_err(|e| JsValue::from_str(&e.to_string()))?;
+    for _ in 0..frames {
+        sim.step(1.0 / 60.0).map_err(|e| JsValue::from_str(&e.to_string()))?;
+    }
+    Ok(sim.state.positions.iter().flat_map(|p| p.to_array()).collect())
 }
 
 /// Writes `message` into the page's `#status` and shows it.
