@@ -167,6 +167,24 @@ try {
   await writeFile(join(shots, "preset-flag.png"), await preset.screenshot());
 } finally {
   await browser.close();
+}
+// A browser without WebGL (and so, headless here, without any GPU API) gets words, not a
+// blank canvas.
+const bare = await chromium.launch({
+  executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
+  args: [...FLAGS.filter((f) => !f.includes("swiftshader")), "--disable-webgl", "--disable-webgl2", "--disable-features=WebGPU"],
+  headless: true,
+});
+try {
+  const page = await bare.newPage({ viewport: { width: 800, height: 600 } });
+  await page.goto(url);
+  const said = await page
+    .waitForFunction(() => document.getElementById("status").className === "error", null, { timeout: 60000 })
+    .then(() => page.$eval("#status", (e) => e.textContent), () => "");
+  await writeFile(join(shots, "no-webgl.png"), await page.screenshot());
+  check(/WebGPU or WebGL2/.test(said), `without WebGL the page says why (${JSON.stringify(said)})`);
+} finally {
+  await bare.close();
   server.close();
 }
 if (failures.length) {

@@ -1,7 +1,8 @@
-//! Files dropped on the window (desktop) or on the page (browser): a scene file opens, a PNG
-//! or JPEG becomes the cloth's texture. The desktop opens the file by its path (so a scene's
-//! mesh paths resolve next to it); the browser reads its bytes, which it can only do
-//! asynchronously, so they arrive a frame or two later.
+//! Files dropped on the window (desktop) or on the page, or picked with the page's file
+//! chooser (browser): a scene file opens, a PNG or JPEG becomes the cloth's texture. The
+//! desktop opens the file by its path (so a scene's mesh paths resolve next to it); the
+//! browser reads its bytes, which it can only do asynchronously, so they arrive a frame or
+//! two later.
 
 use crate::session::Session;
 
@@ -27,45 +28,68 @@ fn unsupported(session: &mut Session, name: &str) {
     session.messages.error(format!("{name}: Drape opens scene files (.toml) and PNG or JPEG textures"));
 }
 
-/// Files read in the browser, waiting for the next frame: name and contents (or why not).
+/// A file read in the browser: its name and contents, or why it could not be read.
 #[cfg(target_arch = "wasm32")]
-type Arrived = std::rc::Rc<std::cell::RefCell<Vec<(String, Result<Vec<u8>, String>)>>>;
+type Read = (String, Result<Vec<u8>, String>);
 
-/// Dropped files, and (in the browser) their bytes on the way.
-#[derive(Default)]
-pub struct Dropped {
-    #[cfg(target_arch = "wasm32")]
-    arrived: Arrived,
+#[cfg(target_arch = "wasm32")]
+thread_local! {
+    /// Files read in the browser (dropped or picked), waiting for the next frame. The page
+    /// has one thread.
+    static ARRIVED: std::cell::RefCell<Vec<Read>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-impl Dropped {
-    /// Opens what was dropped (desktop) or what has been read since the last frame (browser).
-    pub fn handle(&mut self, ctx: &egui::Context, session: &mut Session) {
-        for file in ctx.input(|i| i.raw.dropped_files.clone()) {
-            self.take(file, session);
-        }
-        #[cfg(target_arch = "wasm32")]
-        for (name, bytes) in self.arrived.borrow_mut().drain(..) {
-            match bytes {
-                Ok(bytes) => open_bytes(session, &name, &bytes),
-                Err(e) => session.messages.error(format!("{name}: {e}")),
-            }
-        }
+/// Opens what was dropped this frame (desktop), or what has been read since the last frame
+/// (browser).
+pub fn handle(ctx: &egui::Context, session: &mut Session) {
+    for file in ctx.input(|i| i.raw.dropped_files.clone()) {
+        take(file, session);
     }
-
-    #[cfg(not(target_arch = "wasm32"))]
-    fn take(&mut self, file: egui::DroppedFileHandle, session: &mut Session) {
-        open_path(session, file.path());
-    }
-
     #[cfg(target_arch = "wasm32")]
-    fn take(&mut self, file: egui::DroppedFileHandle, _session: &mut Session) {
-        let arrived = self.arrived.clone();
-        wasm_bindgen_futures::spawn_local(async move {
-            let bytes = file.bytes_async().await;
-            arrived.borrow_mut().push((file.path().display().to_string(), bytes));
-        });
+    for (name, bytes) in ARRIVED.with_borrow_mut(std::mem::take) {
+        match bytes {
+            Ok(bytes) => open_bytes(session, &name, &bytes),
+            Err(e) => session.messages.error(format!("{name}: {e}")),
+        }
     }
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+fn take(file: egui::DroppedFileHandle, session: &mut Session) {
+    open_path(session, file.path());
+}
+
+#[cfg(target_arch = "wasm32")]
+fn take(file: egui::DroppedFileHandle, _session: &mut Session) {
+    wasm_bindgen_futures::spawn_local(async move {
+        let bytes = file.bytes_async().await;
+        ARRIVED.with_borrow_mut(|a| a.push((file.path().display().to_string(), bytes)));
+    });
+}
+
+/// Opens the page's file chooser for files of `accept` (an `<input type="file">` filter such
+/// as `.toml`); the chosen file is read and opened like a dropped one. Must be called from a
+/// click (browsers open choosers only on a user's gesture).
+#[cfg(target_arch = "wasm32")]
+pub fn pick(accept: &str) {
+    use wasm_bindgen::JsCast;
+    use wasm_bindgen::closure::Closure;
+    let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
+    let Ok(input) = document.create_element("input").map(|e| e.unchecked_into::<web_sys::HtmlInputElement>()) else { return };
+    input.set_type("file");
+    input.set_accept(accept);
+    let chooser = input.clone();
+    let on_change = Closure::once_into_js(move || {
+        let Some(file) = chooser.files().and_then(|list| list.get(0)) else { return };
+        wasm_bindgen_futures::spawn_local(async move {
+            let read = wasm_bindgen_futures::JsFuture::from(file.array_buffer()).await;
+            let bytes =
+                read.map(|buffer| js_sys::Uint8Array::new(&buffer).to_vec()).map_err(|_| "the browser could not read the file".to_string());
+            ARRIVED.with_borrow_mut(|a| a.push((file.name(), bytes)));
+        });
+    });
+    input.set_onchange(Some(on_change.unchecked_ref()));
+    input.click();
 }
 
 /// Opens the file at `path` by what its name says it is.

@@ -39,7 +39,6 @@ pub struct DrapeApp {
     viewport: Viewport,
     drag: input::Drag,
     presets: Vec<panels::scenes::Preset>,
-    dropped: dropped::Dropped,
     /// The notices last mirrored to the page ([`platform::mirror_notices`]).
     mirrored: Vec<String>,
     last_frame: Instant,
@@ -73,7 +72,6 @@ impl DrapeApp {
             viewport: Viewport::new(state),
             drag: input::Drag::default(),
             presets: panels::scenes::presets(),
-            dropped: dropped::Dropped::default(),
             mirrored: Vec::new(),
             last_frame: Instant::now(),
             fps: 0.0,
@@ -94,7 +92,7 @@ impl eframe::App for DrapeApp {
             return;
         }
         input::keyboard(&ctx, &mut self.session);
-        self.dropped.handle(&ctx, &mut self.session);
+        dropped::handle(&ctx, &mut self.session);
         self.session.advance(real_dt);
         self.session.messages.expire();
         let notices: Vec<String> = self.session.messages.list.iter().map(|m| m.text.clone()).collect();

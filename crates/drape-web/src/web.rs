@@ -34,7 +34,8 @@ async fn run() -> Result<(), String> {
         .await;
     if let Err(e) = started {
         return Err(format!(
-            "Drape could not start: {}. It needs WebGPU or WebGL2; this browser offers neither (or they are turned off).",
+            "Drape needs WebGPU or WebGL2 to draw the cloth, and this browser offers neither (or they are turned off). \
+             Try a current Firefox, Chrome, Edge or Safari. (Details: {})",
             e.as_string().unwrap_or_else(|| format!("{e:?}"))
         ));
     }

@@ -113,7 +113,11 @@ fn texture_ui(ui: &mut Ui, session: &mut Session) {
             }
         });
     } else {
-        ui.small("Drop a PNG or JPEG on the page to use it as the texture.");
+        #[cfg(target_arch = "wasm32")]
+        if ui.button("Load image…").on_hover_text("Use a PNG or JPEG from this computer as the cloth texture").clicked() {
+            crate::dropped::pick("image/png,image/jpeg,.png,.jpg,.jpeg");
+        }
+        ui.small("Or drop a PNG or JPEG on the page.");
     }
     if let Some(choice) = choice {
         session.set_texture(choice);

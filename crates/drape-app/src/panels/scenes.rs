@@ -80,8 +80,12 @@ pub fn ui(ui: &mut Ui, session: &mut Session, presets: &[Preset]) {
             session.save_scene(&path);
         }
     });
+    #[cfg(target_arch = "wasm32")]
+    if ui.button("Open file…").on_hover_text("Open a scene file (.toml) from this computer").clicked() {
+        crate::dropped::pick(".toml");
+    }
     if !platform::HAS_FILES {
-        ui.small("Drop a scene file (.toml) or a PNG/JPEG texture on the page to open it.");
+        ui.small("Or drop a scene file (.toml) or a PNG/JPEG texture on the page.");
     }
     egui::ComboBox::from_label("Presets").selected_text("choose…").show_ui(ui, |ui| {
         if ui.selectable_label(false, "built-in default").clicked() {
