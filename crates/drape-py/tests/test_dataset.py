@@ -61,3 +61,26 @@ def test_a_failed_write_leaves_no_file(tmp_path):
     with pytest.raises(ValueError):
         write_npz(tmp_path / "bad.npz", {"world_pos": np.zeros(3), "ragged": [[1.0], [1.0, 2.0]]})
     assert list(tmp_path.iterdir()) == []
+
+
+def test_parquet_holds_one_run_per_row_equal_to_the_npz(tmp_path):
+    pytest.importorskip("pyarrow", reason="Parquet needs pyarrow")
+    s = scene()
+    data = drape.save_parquet(tmp_path / "a.parquet", s, duration=0.3, fps=20)
+    other = scene()
+    other.set("wind.enabled", True)
+    drape.save_parquet(tmp_path / "b.parquet", other, duration=0.3, fps=20)
+    [alone] = drape.load_parquet(tmp_path / "a.parquet")
+    assert set(alone) == set(data)
+    for key, value in data.items():
+        if key == "scene_toml":
+            assert alone[key] == str(value)
+        else:
+            expected = np.asarray(value)
+            assert alone[key].shape == expected.shape and alone[key].dtype == expected.dtype, key
+            assert np.array_equal(alone[key], expected), key
+    both = drape.load_parquet(tmp_path)  # the folder as one table: a sweep's files together
+    assert len(both) == 2
+    assert {r["world_pos"].shape for r in both} == {data["world_pos"].shape}
+    assert not np.array_equal(both[0]["world_pos"], both[1]["world_pos"])
+    assert drape.to_arrow(data).num_rows == 1

@@ -9,7 +9,7 @@ arrays::
     sim = scene.simulation()
     frames = sim.run(2.0, fps=60)          # (121, n, 3) float32
     drape.run(scene, 2.0, 60, out="frames", formats=["ply"])
-    drape.save_npz("run.npz", scene, 2.0, 60)   # a MeshGraphNets-style dataset
+    drape.save_npz("run.npz", scene, 2.0, 60)   # a MeshGraphNets-style dataset (or save_parquet)
 
 Exceptions: :class:`SceneError` (a wrong scene: file, line, key and allowed range) and
 :class:`UnstableError` (a step that blew up; the state before it is kept).
@@ -26,7 +26,7 @@ from ._drape import (
     run,
     set_threads,
 )
-from .dataset import NODE_TYPE_HANDLE, NODE_TYPE_NORMAL, dataset, load_npz, save_npz
+from .dataset import NODE_TYPE_HANDLE, NODE_TYPE_NORMAL, dataset, load_npz, load_parquet, save_npz, save_parquet, to_arrow
 
 __all__ = [
     "FORMATS",
@@ -40,7 +40,10 @@ __all__ = [
     "__version__",
     "dataset",
     "load_npz",
+    "load_parquet",
     "run",
     "save_npz",
+    "save_parquet",
     "set_threads",
+    "to_arrow",
 ]

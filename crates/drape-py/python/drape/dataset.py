@@ -24,13 +24,17 @@ Fields (n particles, m triangles, k springs, F frames including frame 0):
 ``fps``, ``dt``     () float64      frames per second; the physics step actually used, s
 ``scene_toml``      () str          the full scene, as TOML (``drape.Scene.from_toml``)
 ==================  ==============  =====================================================
+
+The same fields go to Parquet (:func:`save_parquet`, with ``pyarrow``) as **one row per run**
+with a column per field (arrays as nested lists, their last axis a fixed-size list), so the
+files of a sweep concatenate into one table; :func:`load_parquet` gives back one dict per row.
 """
 
 from __future__ import annotations
 
 import os
 import tempfile
-from typing import Any, Dict, Union
+from typing import Any, Dict, List, Union
 
 import numpy as np
 
@@ -111,6 +115,91 @@ def write_npz(path: PathLike, data: Dict[str, Any]) -> None:
         if os.path.exists(temp):
             os.unlink(temp)
         raise
+
+
+def _pyarrow():
+    try:
+        import pyarrow
+        import pyarrow.parquet
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ImportError("Parquet needs pyarrow: pip install pyarrow (or pip install 'drape[parquet]')") from e
+    return pyarrow
+
+
+def _nested(pa, value: np.ndarray):
+    """One Arrow element holding `value`: nested lists, the last axis a fixed-size list."""
+    flat = pa.array(value.reshape(-1), type=pa.from_numpy_dtype(value.dtype))
+    dims = value.shape
+    if value.ndim >= 2:
+        flat = pa.FixedSizeListArray.from_arrays(flat, value.shape[-1])
+        dims = value.shape[:-1]
+    for axis in range(len(dims) - 1, -1, -1):
+        outer = int(np.prod(dims[:axis]))
+        flat = pa.ListArray.from_arrays(pa.array(np.arange(outer + 1, dtype=np.int32) * dims[axis]), flat)
+    return flat
+
+
+def _array(pa, values) -> np.ndarray:
+    """The NumPy array of one row's Arrow values (the inverse of `_nested`)."""
+    if pa.types.is_fixed_size_list(values.type):
+        return _array(pa, values.flatten()).reshape(len(values), values.type.list_size)
+    if pa.types.is_list(values.type):
+        inner = _array(pa, values.flatten())
+        return inner.reshape(len(values), -1, *inner.shape[1:])
+    return values.to_numpy(zero_copy_only=False)
+
+
+def to_arrow(data: Dict[str, Any]):
+    """The dataset `data` as a one-row ``pyarrow.Table``."""
+    pa = _pyarrow()
+    columns = {}
+    for key, value in data.items():
+        value = np.asarray(value)
+        columns[key] = pa.array([value.item()]) if value.ndim == 0 else _nested(pa, value)
+    return pa.table(columns)
+
+
+def save_parquet(path: PathLike, scene: Union[Scene, PathLike], duration: float = 2.0, fps: float = 60.0) -> Dict[str, Any]:
+    """Simulates ``scene`` and writes its dataset to ``path`` as a one-row Parquet file, whole
+    or not at all. Returns the fields."""
+    data = dataset(scene, duration, fps)
+    write_parquet(path, data)
+    return data
+
+
+def write_parquet(path: PathLike, data: Dict[str, Any]) -> None:
+    """Writes ``data`` to ``path`` as a one-row Parquet file through a temporary file beside it."""
+    pa = _pyarrow()
+    table = to_arrow(data)
+    path = os.fspath(path)
+    fd, temp = tempfile.mkstemp(prefix=".drape-", suffix=".parquet.tmp", dir=os.path.dirname(os.path.abspath(path)))
+    os.close(fd)
+    try:
+        pa.parquet.write_table(table, temp)
+        os.replace(temp, path)
+    except BaseException:
+        if os.path.exists(temp):
+            os.unlink(temp)
+        raise
+
+
+def load_parquet(path: PathLike) -> List[Dict[str, Any]]:
+    """Reads Parquet datasets (one file, or a folder of them as one table): one dict of NumPy
+    arrays per run, as :func:`load_npz` gives (``scene_toml`` a str)."""
+    pa = _pyarrow()
+    table = pa.parquet.read_table(os.fspath(path))
+    runs = []
+    for row in range(table.num_rows):
+        run: Dict[str, Any] = {}
+        for name in table.column_names:
+            column = table.column(name).combine_chunks()
+            if pa.types.is_list(column.type):
+                run[name] = _array(pa, column[row].values)
+            else:
+                item = column[row].as_py()
+                run[name] = item if isinstance(item, str) else np.asarray(item, dtype=column.type.to_pandas_dtype())
+        runs.append(run)
+    return runs
 
 
 def load_npz(path: PathLike) -> Dict[str, Any]:
