@@ -95,10 +95,10 @@ impl eframe::App for DrapeApp {
         dropped::handle(&ctx, &mut self.session);
         self.session.advance(real_dt);
         self.session.messages.expire();
-        let notices: Vec<String> = self.session.messages.list.iter().map(|m| m.text.clone()).collect();
-        if notices != self.mirrored {
-            platform::mirror_notices(&notices);
-            self.mirrored = notices;
+        // Compared in place: no allocation on the frames (nearly all) where nothing changed.
+        if !self.mirrored.iter().eq(self.session.messages.list.iter().map(|m| &m.text)) {
+            self.mirrored = self.session.messages.list.iter().map(|m| m.text.clone()).collect();
+            platform::mirror_notices(&self.mirrored);
         }
 
         let stats = FrameStats { fps: self.fps, render_ms: self.viewport.render_ms };

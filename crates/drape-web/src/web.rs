@@ -68,15 +68,10 @@ fn open_preset(session: &mut Session, name: &str) {
 /// frame: the browser test's speed figure, to compare with `drape run` natively on one thread.
 #[wasm_bindgen]
 pub fn bench_fast_ms_per_frame(n: u32, seconds: f64) -> Result<f64, JsValue> {
-    let mut file = SceneFile::bench();
-    file.scene.set_resolution(n as u64);
-    file.scene.solver.integrator = drape_sim::IntegratorKind::Xpbd;
-    let mut sim = file.simulation().map_err(|e| JsValue::from_str(&e.to_string()))?;
+    let mut sim = bench_fast(n)?;
     let frames = (seconds * 60.0).round().max(1.0) as u32;
     let started = web_time::Instant::now();
-    for _ in 0..frames {
-        sim.step(1.0 / 60.0).map_err(|e| JsValue::from_str(&e.to_string()))?;
-    }
+    step_frames(&mut sim, frames)?;
     Ok(started.elapsed().as_secs_f64() * 1e3 / frames as f64)
 }
 
@@ -85,14 +80,26 @@ pub fn bench_fast_ms_per_frame(n: u32, seconds: f64) -> Result<f64, JsValue> {
 /// bit with `drape run`'s on one thread natively.
 #[wasm_bindgen]
 pub fn bench_fast_positions(n: u32, frames: u32) -> Result<Vec<f32>, JsValue> {
+    let mut sim = bench_fast(n)?;
+    step_frames(&mut sim, frames)?;
+    Ok(sim.state.positions.iter().flat_map(|p| p.to_array()).collect())
+}
+
+/// The benchmark cloth at `n` × `n` with the fast method (XPBD), as `drape run
+/// scenes/bench-hang.toml --integrator xpbd --resolution N` builds it.
+fn bench_fast(n: u32) -> Result<drape_sim::Simulation, JsValue> {
     let mut file = SceneFile::bench();
     file.scene.set_resolution(n as u64);
     file.scene.solver.integrator = drape_sim::IntegratorKind::Xpbd;
-    let mut sim = file.simulation().map_err(|e| JsValue::from_str(&e.to_string()))?;
+    file.simulation().map_err(|e| JsValue::from_str(&e.to_string()))
+}
+
+/// `frames` steps of 1/60 s (the benchmark's one step per frame at 60 fps).
+fn step_frames(sim: &mut drape_sim::Simulation, frames: u32) -> Result<(), JsValue> {
     for _ in 0..frames {
         sim.step(1.0 / 60.0).map_err(|e| JsValue::from_str(&e.to_string()))?;
     }
-    Ok(sim.state.positions.iter().flat_map(|p| p.to_array()).collect())
+    Ok(())
 }
 
 /// Writes `message` into the page's `#status` and shows it.

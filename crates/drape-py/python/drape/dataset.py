@@ -102,19 +102,29 @@ def save_npz(path: PathLike, scene: Union[Scene, PathLike], duration: float = 2.
     return data
 
 
-def write_npz(path: PathLike, data: Dict[str, Any]) -> None:
-    """Writes ``data`` to ``path`` as a compressed ``.npz`` through a temporary file beside it."""
+def _write_whole(path: PathLike, kind: str, write) -> None:
+    """Calls ``write(temp)`` on a temporary file beside ``path``, then renames it into place:
+    ``path`` is never half-written, and a failed write leaves nothing behind."""
     path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, temp = tempfile.mkstemp(prefix=".drape-", suffix=".npz.tmp", dir=folder)
+    fd, temp = tempfile.mkstemp(prefix=".drape-", suffix=kind + ".tmp", dir=os.path.dirname(os.path.abspath(path)))
+    os.close(fd)
     try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, **data)
+        write(temp)
         os.replace(temp, path)
     except BaseException:
         if os.path.exists(temp):
             os.unlink(temp)
         raise
+
+
+def write_npz(path: PathLike, data: Dict[str, Any]) -> None:
+    """Writes ``data`` to ``path`` as a compressed ``.npz`` through a temporary file beside it."""
+    def save(temp: str) -> None:
+        # A file object: given a name, NumPy would append ".npz" to the temporary name.
+        with open(temp, "wb") as f:
+            np.savez_compressed(f, **data)
+
+    _write_whole(path, ".npz", save)
 
 
 def _pyarrow():
@@ -171,16 +181,7 @@ def write_parquet(path: PathLike, data: Dict[str, Any]) -> None:
     """Writes ``data`` to ``path`` as a one-row Parquet file through a temporary file beside it."""
     pa = _pyarrow()
     table = to_arrow(data)
-    path = os.fspath(path)
-    fd, temp = tempfile.mkstemp(prefix=".drape-", suffix=".parquet.tmp", dir=os.path.dirname(os.path.abspath(path)))
-    os.close(fd)
-    try:
-        pa.parquet.write_table(table, temp)
-        os.replace(temp, path)
-    except BaseException:
-        if os.path.exists(temp):
-            os.unlink(temp)
-        raise
+    _write_whole(path, ".parquet", lambda temp: pa.parquet.write_table(table, temp))
 
 
 def load_parquet(path: PathLike) -> List[Dict[str, Any]]:
