@@ -10,9 +10,9 @@
 //! Backward Euler's reference solves its linear system with plain conjugate gradients in
 //! f64 (no preconditioner, no struct-of-arrays): the fast path (multigrid-preconditioned, f32)
 //! agrees within the two solves' residuals and the rounding of the system, a bound the test
-//! derives from [`LinearSolve`]. BDF2 has no plain reference step (its Newton iterations to a
-//! tolerance are tested against a tightly converged run and the converged explicit solution
-//! in `tests/fidelity.rs`).
+//! derives from [`LinearSolve`]. BDF2's reference ([`bdf2_step`]) iterates Newton's method on
+//! the same equations with that solve to the positions' rounding; the fast path, stopping at
+//! its tolerance, agrees within the error that tolerance allows.
 
 use glam::{DVec3, Mat3, Vec3};
 
@@ -161,7 +161,12 @@ pub fn backward_euler_step(model: &Model, state: &mut State, control: &Control, 
     let h = dt / substeps.max(1) as f32;
     let mut report = LinearSolve::default();
     for _ in 0..substeps.max(1) {
-        let (system, b) = backward_euler_system(model, &state.positions, &state.velocities, control, h);
+        let (x, v) = (&state.positions, &state.velocities);
+        // The iterate x = x_n is the velocity (x − x_n) / h = 0 for the free particles.
+        let u: Vec<Vec3> = (0..x.len()).map(|i| if model.fixed[i] { v[i] } else { Vec3::ZERO }).collect();
+        let (system, f) = implicit_system(model, x, &u, Drag::LinearisedAbout(v), control, h);
+        let b =
+            (0..x.len()).map(|i| if model.fixed[i] { Vec3::ZERO } else { f[i] * (h * h) + v[i] * (model.mass[i] * h) }).collect::<Vec<_>>();
         let (dx, solve) = system.solve(&b, tolerance);
         report = solve;
         let State { positions: x, velocities: v, .. } = &mut *state;
@@ -178,19 +183,150 @@ pub fn backward_euler_step(model: &Model, state: &mut State, control: &Control, 
     report
 }
 
-/// Backward Euler's system at (x, v) for a substep h, and its right-hand side.
-fn backward_euler_system<'a>(model: &'a Model, x: &[Vec3], v: &[Vec3], control: &Control, h: f32) -> (System<'a>, Vec<Vec3>) {
+/// BDF2's history: the state one substep back, x_{n−1} and v_{n−1}, and that substep h_{n−1}.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Bdf2History {
+    /// x_{n−1}.
+    pub positions: Vec<Vec3>,
+    /// v_{n−1}.
+    pub velocities: Vec<Vec3>,
+    /// h_{n−1}, s.
+    pub step: f32,
+}
+
+/// What a [`bdf2_step`]'s Newton iterations did (over all its substeps).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NewtonSolve {
+    /// Newton iterations taken, over the substeps.
+    pub iterations: u32,
+    /// The largest last correction of a free particle, m: an iteration converging
+    /// quadratically leaves less than this.
+    pub last_correction: f32,
+    /// Whether every substep's corrections came down to the positions' rounding.
+    pub converged: bool,
+}
+
+/// `substeps` variable-step BDF2 substeps over `dt` (Hairer & Wanner II §III.5), solved by
+/// Newton's method to the positions' rounding. With ω = h / h_{n−1} (0 without a history:
+/// backward Euler), x̂ = ((1 + ω)² x_n − ω² x_{n−1}) / (1 + 2ω), v̂ likewise and
+/// h_e = h (1 + ω) / (1 + 2ω), x_{n+1} solves
+///
+///   G(x) = h_e² f(x, v(x)) − M (x − x̂ − h_e v̂) = 0,  v(x) = (x − x̂) / h_e,
+///
+/// f the springs (with their damping), gravity, air damping, drag and wind, and the grab.
+/// Each Newton iteration solves (M (1 + h_e c_air) + h_e D + h_e² K) Δx = G(x) (the exact
+/// spring blocks, the drag's normal damping; the drag's and damping's ∂/∂x left out, which
+/// changes the iterations' path, not the root) by plain CG to `tolerance` in f64, from
+/// x = x̂ + h_e v̂, until the correction is within 4 ulp of the largest coordinate (at most 100
+/// iterations). The iterate is kept as its offset from x̂ + h_e v̂, so that v(x) is computed
+/// from small numbers. Fixed particles move with their velocity. Then contacts, friction
+/// scaled by h / h_e; a particle that a contact moved gets the history of a particle that was
+/// moving as it now does, x_{n−1} = x − h v, v_{n−1} = v (BDF2 must not extrapolate through
+/// the impulse).
+pub fn bdf2_step(
+    model: &Model,
+    state: &mut State,
+    history: &mut Option<Bdf2History>,
+    control: &Control,
+    dt: f32,
+    substeps: u32,
+    tolerance: f64,
+) -> NewtonSolve {
+    let h = dt / substeps.max(1) as f32;
+    let n = model.particle_count();
+    let mut report = NewtonSolve { converged: true, ..NewtonSolve::default() };
+    for _ in 0..substeps.max(1) {
+        // 1. Predict: x̂, v̂, h_e from the history.
+        let (omega, previous) = match history.as_ref() {
+            Some(past) => (h / past.step, Some(past)),
+            None => (0.0, None),
+        };
+        let (a, b) = ((1.0 + omega).powi(2) / (1.0 + 2.0 * omega), omega * omega / (1.0 + 2.0 * omega));
+        let he = h * (1.0 + omega) / (1.0 + 2.0 * omega);
+        let (xn, vn) = (&state.positions, &state.velocities);
+        let extrapolate = |now: &[Vec3], past: fn(&Bdf2History) -> &Vec<Vec3>, i: usize| match previous {
+            Some(p) => now[i] * a - past(p)[i] * b,
+            None => now[i],
+        };
+        let v_hat: Vec<Vec3> = (0..n).map(|i| if model.fixed[i] { vn[i] } else { extrapolate(vn, |p| &p.velocities, i) }).collect();
+        let target: Vec<Vec3> =
+            (0..n).map(|i| if model.fixed[i] { xn[i] + vn[i] * h } else { extrapolate(xn, |p| &p.positions, i) + v_hat[i] * he }).collect();
+        // 2. Newton iterations on G(x) = 0 over the offset x − (x̂ + h_e v̂).
+        let mut offset = vec![Vec3::ZERO; n];
+        let mut x = target.clone();
+        let mut v = v_hat.clone();
+        let mut converged = false;
+        for _ in 0..100 {
+            for i in (0..n).filter(|&i| !model.fixed[i]) {
+                v[i] = v_hat[i] + offset[i] / he;
+            }
+            let (system, f) = implicit_system(model, &x, &v, Drag::AtIterate, control, he);
+            let g: Vec<Vec3> =
+                (0..n).map(|i| if model.fixed[i] { Vec3::ZERO } else { f[i] * (he * he) - offset[i] * model.mass[i] }).collect();
+            let (dx, _) = system.solve(&g, tolerance);
+            report.iterations += 1;
+            let mut largest = (0.0f32, 0.0f32);
+            for i in (0..n).filter(|&i| !model.fixed[i]) {
+                offset[i] += dx[i];
+                x[i] = target[i] + offset[i];
+                largest = (largest.0.max(dx[i].length()), largest.1.max(x[i].abs().max_element()));
+            }
+            report.last_correction = largest.0;
+            if largest.0 <= 4.0 * f32::EPSILON * largest.1 {
+                converged = true;
+                break;
+            }
+        }
+        report.converged &= converged;
+        for i in (0..n).filter(|&i| !model.fixed[i]) {
+            v[i] = v_hat[i] + offset[i] / he;
+        }
+        // 3. The history, the new state, then contacts.
+        let past = Bdf2History {
+            positions: std::mem::replace(&mut state.positions, x),
+            velocities: std::mem::replace(&mut state.velocities, v),
+            step: h,
+        };
+        let past = history.insert(past);
+        let resting = resting_speed(model, h);
+        let State { positions: x, velocities: v, .. } = &mut *state;
+        for i in 0..n {
+            if model.fixed[i] || !contact::may_touch(&model.environment, x[i]) {
+                continue;
+            }
+            let before = (x[i], v[i]);
+            contact::resolve_particle_scaled(&model.environment, &mut x[i], &mut v[i], resting, h / he);
+            if (x[i], v[i]) != before {
+                past.positions[i] = x[i] - v[i] * h;
+                past.velocities[i] = v[i];
+            }
+        }
+    }
+    report
+}
+
+/// Where an implicit step takes the drag: at the iterate's velocity (BDF2), or at v_n and
+/// linearised about it (backward Euler's one iteration: f(v_n) − D (v − v_n), with v = 0 for
+/// the free particles at x_n, adds D v_n).
+enum Drag<'a> {
+    AtIterate,
+    LinearisedAbout(&'a [Vec3]),
+}
+
+/// The forces f(x, v) on every particle (gravity, air damping, springs with their damping,
+/// drag, grab) and the system M (1 + h c_air) + h D + h² K at (x, v): each spring's exact
+/// stiffness and damping blocks, the drag's damping c n nᵀ (a third of each triangle's on each
+/// corner), the grab's h c + h² k.
+fn implicit_system<'a>(model: &'a Model, x: &[Vec3], v: &[Vec3], drag: Drag, control: &Control, h: f32) -> (System<'a>, Vec<Vec3>) {
     let n = model.particle_count();
     let env = &model.environment;
-    // The iterate x = x_n is the velocity (x − x_n) / h = 0 for the free particles.
-    let u: Vec<Vec3> = (0..n).map(|i| if model.fixed[i] { v[i] } else { Vec3::ZERO }).collect();
-    let mut f: Vec<Vec3> = (0..n).map(|i| forces::body_force(env, model.mass[i], u[i])).collect();
+    let mut f: Vec<Vec3> = (0..n).map(|i| forces::body_force(env, model.mass[i], v[i])).collect();
     let mut diagonal: Vec<Mat3> = (0..n).map(|i| Mat3::from_diagonal(Vec3::splat(model.mass[i] * (1.0 + h * env.air.damping)))).collect();
     let mut springs = Vec::with_capacity(model.springs.len());
     for (s, spring) in model.springs.iter().enumerate() {
         let (a, b) = (spring.a as usize, spring.b as usize);
         let m = model.materials.get(spring.kind);
-        let force = forces::spring_force(model, s, |i| x[i], |i| u[i]);
+        let force = forces::spring_force(model, s, |i| x[i], |i| v[i]);
         (f[a], f[b]) = (f[a] + force, f[b] - force);
         let frame = SpringFrame::new(x[a], x[b]);
         let block = damping_block(frame, m.damping) * h + stiffness_block(frame, spring.rest, m.stiffness) * (h * h);
@@ -199,23 +335,28 @@ fn backward_euler_system<'a>(model: &'a Model, x: &[Vec3], v: &[Vec3], control: 
         springs.push((a, b, block));
     }
     if forces::drag_on(model) {
+        let at = match drag {
+            Drag::AtIterate => v,
+            Drag::LinearisedAbout(about) => about,
+        };
         for (t, corners) in model.triangles.iter().enumerate() {
-            let Some(drag) = forces::drag_terms(model, t, control.wind_velocity, |i| x[i], |i| v[i]) else { continue };
-            let (normal, c) = (drag.normal, drag.damping / 3.0);
+            let Some(terms) = forces::drag_terms(model, t, control.wind_velocity, |i| x[i], |i| at[i]) else { continue };
+            let (normal, c) = (terms.normal, terms.damping / 3.0);
             for i in corners.map(|i| i as usize) {
-                // f(v_n) − D (v − v_n) at v = 0: the corner's share of the force plus D v_n.
-                f[i] += drag.force / 3.0 + c * normal.dot(v[i]) * normal;
+                f[i] += terms.force / 3.0;
+                if let Drag::LinearisedAbout(about) = drag {
+                    f[i] += c * normal.dot(about[i]) * normal;
+                }
                 diagonal[i] += outer(normal) * (h * c);
             }
         }
     }
     if let Some(grab) = control.grab.filter(|g| !model.fixed[g.particle as usize]) {
         let i = grab.particle as usize;
-        f[i] += forces::grab_force(&grab, x[i], u[i]);
+        f[i] += forces::grab_force(&grab, x[i], v[i]);
         diagonal[i] += Mat3::from_diagonal(Vec3::splat(h * grab.damping + h * h * grab.stiffness));
     }
-    let b = (0..n).map(|i| if model.fixed[i] { Vec3::ZERO } else { f[i] * (h * h) + v[i] * (model.mass[i] * h) }).collect();
-    (System { model, diagonal, springs }, b)
+    (System { model, diagonal, springs }, f)
 }
 
 /// A = diag blocks + Σ over springs of their block B on (a, a), (b, b) and −B on (a, b), (b, a),

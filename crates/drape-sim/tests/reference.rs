@@ -218,3 +218,68 @@ fn backward_euler_agrees_with_the_reference_within_the_solves_and_rounding() {
         assert_moved(&sim, &state);
     }
 }
+
+/// BDF2 (multigrid-preconditioned inexact Newton, f32) against its reference (Newton with
+/// plain CG in f64, [`reference::bdf2_step`]), one step at a time from the same state and
+/// history, both iterated to the positions' rounding: the fast path at tolerance 0, which it
+/// meets once its last correction is within the 4 ulp of the largest coordinate that it does
+/// not count (and every strain change within twice that over the shortest spring). Both find
+/// the root of the same G(x) = 0. For an iteration that contracts at a rate of at most 0.9
+/// (the rate the fast path's own error estimate assumes at most), a last correction δ leaves
+/// at most 9 δ. So positions agree within 9 (δ_fast + δ_reference) plus 8 ulp of their
+/// rounding, and velocities, (x − x̂) / h_e, within that over h_e plus 8 ulp of the speeds.
+/// Contacts push both out along the same normal (distances grow by at most R / d < 1.01 for
+/// the shallow penetrations here) and scale the tangential velocity by at most 1.
+#[test]
+fn bdf2_agrees_with_the_reference_within_its_tolerance() {
+    let tolerance = 0.0;
+    for mesh in [true, false] {
+        let mut sim = scene(mesh, IntegratorKind::Bdf2);
+        // A grab that pulls the corner 10 cm, not across the cloth: the scene's pull of 0.8 m
+        // in one step is a problem neither Newton iteration solves in one substep (BDF2's
+        // adaptive rule takes more substeps there).
+        if let Some(grab) = sim.control.grab.as_mut() {
+            grab.target = sim.state.positions[grab.particle as usize] + Vec3::new(0.05, 0.05, 0.07);
+        }
+        (sim.params.substeps, sim.params.tolerance, sim.params.max_iterations) = (1, tolerance, 1000);
+        let mut integrator = drape_sim::integrators::Implicit::bdf2();
+        let mut state = sim.state.clone();
+        let eps = f32::EPSILON;
+        let mut iterations = 0;
+        for step in 0..STEPS {
+            let mut history = integrator.history();
+            assert_eq!(history.is_some(), step > 0, "the history is kept from the first step on");
+            let h_e = match &history {
+                Some(past) => DT * (1.0 + DT / past.step) / (1.0 + 2.0 * DT / past.step),
+                None => DT,
+            };
+            let mut expected = state.clone();
+            let solve = reference::bdf2_step(&sim.model, &mut expected, &mut history, &sim.control, DT, 1, 1e-12);
+            let stats = integrator.step(&sim.model, &mut state, &sim.control, &sim.params, DT);
+            assert!(solve.converged, "step {step}: the reference converged (last correction {:e} m)", solve.last_correction);
+            assert!(stats.substeps == 1 && stats.residual <= tolerance, "step {step}: the fast path met its tolerance in one substep");
+            iterations += stats.iterations;
+            let free = |i: &usize| !sim.model.fixed[*i];
+            let n = sim.model.particle_count();
+            let largest = (0..n).map(|i| expected.positions[i].abs().max_element()).fold(0.0, f32::max);
+            let rounding = 4.0 * eps * largest;
+            let x_bound = (9.0 * (rounding + solve.last_correction) + 2.0 * rounding) * 1.01;
+            for i in (0..n).filter(free) {
+                let (x, y) = (state.positions[i], expected.positions[i]);
+                assert!(x.distance(y) <= x_bound, "{mesh} step {step} particle {i}: {:e} m apart, bound {x_bound:e}", x.distance(y));
+                let (v, w) = (state.velocities[i], expected.velocities[i]);
+                let v_bound = x_bound / h_e + 8.0 * eps * v.length().max(w.length());
+                assert!(v.distance(w) <= v_bound, "{mesh} step {step} particle {i}: {:e} m/s apart, bound {v_bound:e}", v.distance(w));
+                // The history the next step extrapolates from: x_n and v_n, or where a contact
+                // moved the particle, x − h v and v.
+                let (past, kept) = (history.as_ref().unwrap(), integrator.history().unwrap());
+                let (x, y) = (kept.positions[i], past.positions[i]);
+                assert!(x.distance(y) <= x_bound + DT * v_bound, "{mesh} step {step} particle {i}: history {:e} m apart", x.distance(y));
+                let (v, w) = (kept.velocities[i], past.velocities[i]);
+                assert!(v.distance(w) <= v_bound, "{mesh} step {step} particle {i}: history {:e} m/s apart", v.distance(w));
+            }
+        }
+        assert!(iterations as usize > STEPS, "Newton iterated ({iterations} iterations in {STEPS} steps)");
+        assert_moved(&sim, &state);
+    }
+}

@@ -34,6 +34,46 @@ fn run_with(sim: &Simulation, integrator: &mut Xpbd, steps: usize) -> drape_sim:
     state
 }
 
+/// What two Gauss–Seidel orders of the same constraints may leave apart, from the same
+/// starting state. The order changes only what each sweep leaves unconverged, the springs'
+/// stretch. To first order the two motions differ by that stretch carried along the cloth
+/// from the pins, so with every spring within ε_a and ε_b of its rest length a particle lands
+/// at most (ε_a + ε_b) times its rest distance from the nearest pin away from its twin, and
+/// the centres of mass at most (ε_a + ε_b) R̄ apart, R̄ the mean rest distance from the nearest
+/// pin (the cloth's straight-line distance: the shortest path along a grid with diagonal
+/// springs). And the orders converge at the same rate per sweep (every spring projected once
+/// per sweep): their stretches agree to within half the larger.
+struct SweepOrderBound {
+    strain: f32,
+    pins: Vec<Vec3>,
+    rest: Vec<Vec3>,
+}
+
+impl SweepOrderBound {
+    fn of(sim: &Simulation, a: &drape_sim::Diagnostics, b: &drape_sim::Diagnostics) -> Self {
+        let pins = sim.control.pins.iter().map(|p| p.target).collect();
+        SweepOrderBound { strain: a.max_stretch + b.max_stretch, pins, rest: sim.state.positions.clone() }
+    }
+
+    /// (ε_a + ε_b) times the rest distance of particle `i` from the nearest pin.
+    fn particle(&self, i: usize) -> f32 {
+        self.strain * self.pins.iter().map(|p| p.distance(self.rest[i])).fold(f32::INFINITY, f32::min)
+    }
+
+    fn check_particles(&self, i: usize, a: Vec3, b: Vec3) {
+        assert!(a.distance(b) <= self.particle(i), "particle {i}: {a} vs {b} (bound {} m)", self.particle(i));
+    }
+
+    fn check_centres(&self, a: Vec3, b: Vec3) {
+        let bound = (0..self.rest.len()).map(|i| self.particle(i)).sum::<f32>() / self.rest.len() as f32;
+        assert!(a.distance(b) <= bound, "centres of mass {a} vs {b} (bound {bound} m)");
+    }
+
+    fn check_stretches(&self, a: f32, b: f32) {
+        assert!((a - b).abs() <= 0.5 * a.max(b), "stretches {a} vs {b}");
+    }
+}
+
 #[test]
 fn grid_sweep_and_generic_sweep_agree_on_a_hanging_cloth() {
     let sim = hanging(24, 8);
@@ -46,21 +86,9 @@ fn grid_sweep_and_generic_sweep_agree_on_a_hanging_cloth() {
         drape_sim::diagnostics::diagnose(&sim.model, &a.positions, &a.velocities),
         drape_sim::diagnostics::diagnose(&sim.model, &b.positions, &b.velocities),
     );
-    // Same constraints, same starting state, different Gauss-Seidel order: the order changes
-    // only what each sweep leaves unconverged, the springs' stretch. The model: to first order
-    // the two motions differ by that stretch carried along the cloth from the pins, so with
-    // every spring within ε_a and ε_b of its rest length a particle lands at most
-    // (ε_a + ε_b) times its distance from the nearest pin away from its twin, and the centres
-    // of mass at most (ε_a + ε_b) R̄ apart, R̄ the mean rest distance
-    // from the nearest pin (the cloth's straight-line distance: the shortest path along a grid
-    // with diagonal springs). And the orders converge at the same rate per sweep (every spring
-    // projected once per sweep): their stretches agree to within half the larger.
-    let pins: Vec<Vec3> = sim.control.pins.iter().map(|p| p.target).collect();
-    let reach = sim.state.positions.iter().map(|x| pins.iter().map(|p| p.distance(*x)).fold(f32::INFINITY, f32::min)).sum::<f32>()
-        / sim.model.particle_count() as f32;
-    let bound = (da.max_stretch + db.max_stretch) * reach;
-    assert!(da.center_of_mass.distance(db.center_of_mass) < bound, "{} vs {} (bound {bound} m)", da.center_of_mass, db.center_of_mass);
-    assert!((da.max_stretch - db.max_stretch).abs() < 0.5 * da.max_stretch.max(db.max_stretch), "{} vs {}", da.max_stretch, db.max_stretch);
+    let bound = SweepOrderBound::of(&sim, &da, &db);
+    bound.check_centres(da.center_of_mass, db.center_of_mass);
+    bound.check_stretches(da.max_stretch, db.max_stretch);
     assert!(a.positions.iter().all(|p| p.is_finite()));
 }
 
@@ -80,23 +108,56 @@ fn a_cloth_pinned_at_its_last_row_hangs_like_its_mirror_image() {
         drape_sim::diagnostics::diagnose(&first.model, &a.positions, &a.velocities),
         drape_sim::diagnostics::diagnose(&last.model, &b.positions, &b.velocities),
     );
-    let mirrored = db.center_of_mass * Vec3::new(1.0, 1.0, -1.0);
-    assert!(da.center_of_mass.distance(mirrored) < 0.005, "{} vs mirrored {mirrored}", da.center_of_mass);
-    assert!((da.max_stretch - db.max_stretch).abs() < 0.01, "stretch {} vs {}", da.max_stretch, db.max_stretch);
-    assert!(da.max_stretch.max(db.max_stretch) < 0.08, "stretch {} and {}", da.max_stretch, db.max_stretch);
+    // The mirror image of the other cloth's run: its sweep runs towards the pins where the
+    // first one's runs away from them, another order of the same constraints.
+    let mirror = Vec3::new(1.0, 1.0, -1.0);
+    let bound = SweepOrderBound::of(&first, &da, &db);
+    bound.check_centres(da.center_of_mass, db.center_of_mass * mirror);
+    bound.check_stretches(da.max_stretch, db.max_stretch);
+    let lowest = |s: &drape_sim::State| (0..s.positions.len()).min_by(|&i, &j| s.positions[i].y.total_cmp(&s.positions[j].y)).unwrap();
+    let i = lowest(&a);
+    bound.check_particles(i, a.positions[i], b.positions[i % n + n * (n - 1 - i / n)] * mirror);
 }
 
+/// How far past its tether (one of those to `anchor`, or any) the farthest particle hangs, m
+/// (negative: every tether slack), and the largest coordinate.
+fn tether_excess(sim: &Simulation, state: &drape_sim::State, anchor: Option<u32>) -> (f32, f32) {
+    let x = &state.positions;
+    let excess = sim
+        .model
+        .tethers()
+        .iter()
+        .filter(|(_, a, _)| anchor.is_none_or(|k| k == *a))
+        .map(|(i, a, l)| x[i as usize].distance(x[a as usize]) - l)
+        .fold(f32::NEG_INFINITY, f32::max);
+    (excess, x.iter().map(|p| p.abs().max_element()).fold(0.0, f32::max))
+}
+
+/// Tethers are projected last in every substep, slot after slot: a particle further than L
+/// from its anchor a is put at a + (x − a) L / |x − a|, so after a step it is within the
+/// rounding of that projection (a few ulp of the coordinates: 8 ε max |x| allowed) of its
+/// last slot's tether — of every tether where each particle has one (more pins than
+/// [`drape_sim::tethers::MAX_ANCHORS_EACH`]: each particle hangs from its nearest). Without
+/// them the cloth hangs past them: one XPBD sweep per substep gives each constraint the
+/// compliance α + h² (w_a + w_b) (Macklin et al. 2016, eq. 18 with λ reset each substep), here
+/// 1/5000 + 0.1 m/N instead of 1/5000, so the springs near the pins, carrying a column's
+/// weight (0.04 N), stretch by some 20 %; the test asks a hundredth of that, 0.2 % of the
+/// shortest tether, of the farthest particle.
 #[test]
-fn tethers_hold_a_large_cloth_near_its_material_stretch() {
-    // ks = 5000 N/m holds 0.2 kg at about 1 % stretch; without tethers eight substeps of one
-    // sweep leave a 48 × 48 cloth sagging far past that.
-    let mut sim = hanging(48, 8);
-    let with = run_with(&sim, &mut Xpbd::default(), 120);
-    sim.params.tethers = false;
-    let without = run_with(&sim, &mut Xpbd::default(), 120);
-    let stretch = |s: &drape_sim::State| drape_sim::diagnostics::diagnose(&sim.model, &s.positions, &s.velocities).max_stretch;
-    assert!(stretch(&with) < 0.05, "with tethers: {}", stretch(&with));
-    assert!(stretch(&without) > 2.0 * stretch(&with), "without {} vs with {}", stretch(&without), stretch(&with));
+fn tethers_keep_every_particle_within_its_rest_distance_of_the_pins() {
+    for (pins, slots) in [(PinSpec::UpperEdge, 1), (PinSpec::UpperCorners, 2)] {
+        let mut sim = hanging_from(48, 8, pins.clone());
+        assert_eq!(sim.model.tethers().slots.len(), slots, "{pins:?}");
+        let last = (slots > 1).then(|| *sim.model.tethers().anchors.last().unwrap());
+        let with = run_with(&sim, &mut Xpbd::default(), 120);
+        let (excess, largest) = tether_excess(&sim, &with, last);
+        assert!(excess <= 8.0 * f32::EPSILON * largest, "{pins:?}: with tethers a particle is {excess:e} m past its tether");
+        sim.params.tethers = false;
+        let without = run_with(&sim, &mut Xpbd::default(), 120);
+        let (excess, _) = tether_excess(&sim, &without, None);
+        let shortest = sim.model.tethers().iter().map(|(_, _, l)| l).fold(f32::INFINITY, f32::min);
+        assert!(excess > 0.002 * shortest, "{pins:?}: without tethers the farthest particle is only {excess} m past its tether");
+    }
 }
 
 #[test]
@@ -137,12 +198,11 @@ fn several_sweeps_with_tethers_and_a_grab_agree_across_sweeps_and_thread_counts(
         drape_sim::diagnostics::diagnose(&sim.model, &one.positions, &one.velocities),
         drape_sim::diagnostics::diagnose(&sim.model, &generic.positions, &generic.velocities),
     );
-    // The grid sweep runs along columns in row order, which carries the cloth's weight to the
-    // pins faster than the colour order: with three sweeps per substep the generic sweep's
-    // cloth sags about a centimetre more after half a second.
-    assert!(da.center_of_mass.distance(db.center_of_mass) < 0.02, "{} vs {}", da.center_of_mass, db.center_of_mass);
+    let bound = SweepOrderBound::of(&sim, &da, &db);
+    bound.check_centres(da.center_of_mass, db.center_of_mass);
+    bound.check_stretches(da.max_stretch, db.max_stretch);
     let corner = |s: &drape_sim::State| s.positions[64 * 64 - 1];
-    assert!(corner(&one).distance(corner(&generic)) < 0.02, "{} vs {}", corner(&one), corner(&generic));
+    bound.check_particles(64 * 64 - 1, corner(&one), corner(&generic));
     // The grab pulled the corner towards its target (it started at (0.5, 1, 0.5)).
     assert!(corner(&one).distance(Vec3::new(0.8, 0.5, 0.3)) < Vec3::new(0.5, 1.0, 0.5).distance(Vec3::new(0.8, 0.5, 0.3)));
     assert!(one.positions.iter().all(|p| p.is_finite()));

@@ -201,6 +201,16 @@ impl Implicit {
         self.factor.max(1)
     }
 
+    /// The history the next substep extrapolates from (BDF2's x_{n−1}, v_{n−1}, h_{n−1}; none
+    /// before the first step or for backward Euler), in the form [`crate::reference::bdf2_step`] takes.
+    pub fn history(&self) -> Option<crate::reference::Bdf2History> {
+        let (x, v, step) = self.previous.as_ref().filter(|_| self.scheme == Method::Bdf2)?;
+        let (mut positions, mut velocities) = (vec![Vec3::ZERO; x.x.len()], vec![Vec3::ZERO; v.x.len()]);
+        x.store(&mut positions);
+        v.store(&mut velocities);
+        Some(crate::reference::Bdf2History { positions, velocities, step: *step })
+    }
+
     /// Rebuilds what depends on the layout and the pins, and forgets the history when the
     /// state is not the one the last step handed back.
     fn refresh(&mut self, model: &Model, state: &State) {
