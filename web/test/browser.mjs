@@ -1,5 +1,8 @@
 // Drives the web build in Debian's headless Chromium: the page loads without console errors,
-// the canvas shows the cloth, holding D moves the pins, a narrow window still draws.
+// the first frame comes within 3 s, the canvas shows the cloth, holding D moves the pins, a
+// narrow window still draws, a dropped bad scene gets the desktop's message, presets switch
+// from the panel and the address (mesh presets too), a scene opens from the file chooser, a
+// panic is shown on the page, and a browser without WebGL is told why.
 // Usage: node web/test/browser.mjs DIST_DIR   (scripts/web.sh test). Screenshots go to
 // target/web-test/.
 import { execFileSync } from "node:child_process";
@@ -72,6 +75,28 @@ function plyPositions(bytes) {
   return out;
 }
 
+/** Opens `address` in a 1280 x `height` page, waits for its first frame and runs `act` on it
+ *  (if any; without, what the page says as it opens counts), and
+ *  waits (up to 20 s) for the page's messages (or, with `where` = "status", its status line)
+ *  to say something; returns the page, what it said and the console errors. */
+async function opens(browser, address, act, where = "messages", height = 1800) {
+  const page = await browser.newPage({ viewport: { width: 1280, height } });
+  const errors = [];
+  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  await page.goto(address);
+  if (act) {
+    await page.waitForFunction(() => document.documentElement.dataset.firstFrame, null, { timeout: 60000 });
+    await act(page);
+  }
+  const said = await page
+    .waitForFunction((id) => {
+      const text = document.getElementById(id).textContent;
+      return (id === "status" ? text.includes("stopped") : text.includes("Opened") || text.includes("error")) && text;
+    }, where, { timeout: 20000 })
+    .then((handle) => handle.jsonValue(), () => page.$eval(`#${where}`, (e) => e.textContent));
+  return { page, said, errors };
+}
+
 const failures = [];
 const check = (ok, what) => {
   console.log(`${ok ? "ok  " : "FAIL"} ${what}`);
@@ -99,7 +124,11 @@ try {
     if (red.count > 500) { first = (Date.now() - loading) / 1000; break; }
     await page.waitForTimeout(100);
   }
-  check(first !== null, `the canvas shows the cloth (${red.count} red pixels)${first !== null ? `, first at ${first.toFixed(2)} s after load` : ""}`);
+  check(first !== null, `the canvas shows the cloth (${red.count} red pixels)${first !== null ? `, in a screenshot ${first.toFixed(2)} s after load` : ""}`);
+  // When the app presented its first frame (noted by the app itself; the screenshots above
+  // take a few hundred milliseconds each under SwiftShader, so they see it late).
+  const presented = Number(await page.evaluate(() => document.documentElement.dataset.firstFrame)) / 1000;
+  check(presented > 0 && presented <= 3, `the first frame was presented ${presented.toFixed(2)} s after the page started loading (at most 3 s)`);
   await writeFile(join(shots, "page.png"), await page.screenshot());
   // Holding D moves the pins (and the cloth with them) to the right.
   await page.mouse.click(400, 400);
@@ -165,6 +194,47 @@ try {
   check(opened.includes("Opened"), `?scene=flag opens the preset (${JSON.stringify(opened)})`);
   await preset.waitForTimeout(1000);
   await writeFile(join(shots, "preset-flag.png"), await preset.screenshot());
+  await preset.close();
+  await page.close();
+  // A preset with a mesh collider, built into the page with its OBJ file.
+  const table = await opens(browser, url + "?scene=table", null, "messages", 800);
+  check(table.said.includes('Opened "Tablecloth on a table"') && table.errors.length === 0,
+    `?scene=table opens the mesh preset with its table (${JSON.stringify(table.said)}${table.errors.length ? "; errors: " + table.errors.join(" | ") : ""})`);
+  await table.page.waitForTimeout(2000);
+  await writeFile(join(shots, "preset-table.png"), await table.page.screenshot());
+  await table.page.close();
+  // The panel's Presets menu (positions in the panel of a 1280 x 1800 window: Scenes header,
+  // then the menu and its eighth entry, "flag"; if the panel's layout changes, these move).
+  const menu = await opens(browser, url, async (page) => {
+    // SwiftShader draws a window this tall at a few frames per second: each click waits for
+    // the frames that take it in.
+    await page.mouse.click(975, 1333);
+    await page.waitForTimeout(2000);
+    await page.mouse.click(1005, 1433);
+    await page.waitForTimeout(2000);
+    await page.mouse.click(1000, 1621);
+  });
+  check(menu.said.includes('Opened "Flag in wind"'), `the panel's Presets menu switches to the flag (${JSON.stringify(menu.said)})`);
+  await writeFile(join(shots, "preset-menu.png"), await menu.page.screenshot());
+  await menu.page.close();
+  // The panel's "Open file…" button: the browser's file chooser, then the scene.
+  const chooser = await opens(browser, url, async (page) => {
+    // Listening from before the first click (Playwright starts intercepting choosers when a
+    // listener is added, and a chooser asked for before that opens unseen).
+    const shown = page.waitForEvent("filechooser", { timeout: 20000 });
+    await page.mouse.click(975, 1333);
+    await page.waitForTimeout(2000);
+    await page.mouse.click(1000, 1397);
+    const dialog = await shown;
+    await dialog.setFiles({ name: "curtain.toml", mimeType: "text/plain", buffer: await readFile("scenes/curtain.toml") });
+  });
+  check(chooser.said.includes('Opened "Curtain in a breeze"'), `a scene picked in the file chooser opens (${JSON.stringify(chooser.said)})`);
+  await chooser.page.close();
+  // A panic (raised on purpose) is shown on the page, not left as a frozen canvas.
+  const panic = await opens(browser, url, (page) => page.evaluate(() => import("./drape_web.js").then((m) => m.raise_test_panic()).catch(() => {})), "status");
+  check(/Drape stopped with an error[\s\S]*raised on purpose/.test(panic.said), `a panic is shown on the page (${JSON.stringify(panic.said)})`);
+  await writeFile(join(shots, "panic.png"), await panic.page.screenshot());
+  await panic.page.close();
 } finally {
   await browser.close();
 }

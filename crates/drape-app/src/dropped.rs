@@ -67,6 +67,10 @@ fn take(file: egui::DroppedFileHandle, _session: &mut Session) {
     });
 }
 
+/// The id of the page's hidden file input ([`pick`]).
+#[cfg(target_arch = "wasm32")]
+const CHOOSER_ID: &str = "drape-file-chooser";
+
 /// Opens the page's file chooser for files of `accept` (an `<input type="file">` filter such
 /// as `.toml`); the chosen file is read and opened like a dropped one. Must be called from a
 /// click (browsers open choosers only on a user's gesture).
@@ -75,9 +79,24 @@ pub fn pick(accept: &str) {
     use wasm_bindgen::JsCast;
     use wasm_bindgen::closure::Closure;
     let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
-    let Ok(input) = document.create_element("input").map(|e| e.unchecked_into::<web_sys::HtmlInputElement>()) else { return };
-    input.set_type("file");
+    // One hidden input in the page, made on first use: some browsers (and Playwright's file
+    // chooser) open choosers only for inputs that are in the document.
+    let input = match document.get_element_by_id(CHOOSER_ID) {
+        Some(existing) => existing.unchecked_into::<web_sys::HtmlInputElement>(),
+        None => {
+            let Ok(input) = document.create_element("input").map(|e| e.unchecked_into::<web_sys::HtmlInputElement>()) else { return };
+            input.set_id(CHOOSER_ID);
+            input.set_type("file");
+            let _ = input.set_attribute("style", "display: none");
+            if let Some(body) = document.body() {
+                let _ = body.append_child(&input);
+            }
+            input
+        }
+    };
     input.set_accept(accept);
+    // The same file chosen twice still fires `change`.
+    input.set_value("");
     let chooser = input.clone();
     let on_change = Closure::once_into_js(move || {
         let Some(file) = chooser.files().and_then(|list| list.get(0)) else { return };

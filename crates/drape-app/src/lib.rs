@@ -41,6 +41,8 @@ pub struct DrapeApp {
     presets: Vec<panels::scenes::Preset>,
     /// The notices last mirrored to the page ([`platform::mirror_notices`]).
     mirrored: Vec<String>,
+    /// Whether the first frame's presentation was noted ([`platform::note_first_frame`]).
+    first_frame_noted: bool,
     last_frame: Instant,
     fps: f32,
     /// Notices a lost GPU device.
@@ -73,6 +75,7 @@ impl DrapeApp {
             drag: input::Drag::default(),
             presets: panels::scenes::presets(),
             mirrored: Vec::new(),
+            first_frame_noted: false,
             last_frame: Instant::now(),
             fps: 0.0,
         })
@@ -88,6 +91,11 @@ impl eframe::App for DrapeApp {
             self.fps = 0.9 * self.fps + 0.1 / real_dt as f32;
         }
         let ctx = ui.ctx().clone();
+        if !self.first_frame_noted && ctx.cumulative_frame_nr() >= 1 {
+            // The first frame, cloth and panel, has been presented.
+            platform::note_first_frame();
+            self.first_frame_noted = true;
+        }
         if self.device_lost(&ctx, frame) {
             return;
         }

@@ -47,3 +47,16 @@ pub fn mirror_notices(texts: &[String]) {
 /// The desktop has no page to mirror notices into.
 #[cfg(not(target_arch = "wasm32"))]
 pub fn mirror_notices(_texts: &[String]) {}
+
+/// Notes on the page (`<html data-first-frame="MS">`, milliseconds since the page started
+/// loading) when the first frame was presented: the browser test's start-up figure.
+#[cfg(target_arch = "wasm32")]
+pub fn note_first_frame() {
+    let Some(window) = web_sys::window() else { return };
+    let (Some(performance), Some(root)) = (window.performance(), window.document().and_then(|d| d.document_element())) else { return };
+    let _ = root.set_attribute("data-first-frame", &format!("{:.0}", performance.now()));
+}
+
+/// The desktop has no page to note it on.
+#[cfg(not(target_arch = "wasm32"))]
+pub fn note_first_frame() {}

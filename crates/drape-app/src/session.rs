@@ -299,6 +299,17 @@ impl Session {
         self.replace_with(file);
     }
 
+    /// Opens the built-in preset `name` ([`drape_scene::built_in`]), or says which there are.
+    pub fn open_built_in(&mut self, name: &str) {
+        match drape_scene::built_in::scene(name) {
+            Some(file) => self.replace_with(file.map_err(|e| e.to_string())),
+            None => {
+                let names: Vec<&str> = drape_scene::built_in::SCENES.iter().map(|(n, _)| *n).collect();
+                self.messages.error(format!("no preset scene {name:?}; there are: {}", names.join(", ")));
+            }
+        }
+    }
+
     /// Switches to a session on `file`, keeping the messages and grab mode; on an error,
     /// nothing changes but the message.
     fn replace_with(&mut self, file: Result<SceneFile, String>) {

@@ -5,6 +5,7 @@
 //! every value, reporting each problem with the file, line, column, key and allowed range;
 //! [`Scene::simulation`] builds a ready [`drape_sim::Simulation`].
 
+pub mod built_in;
 mod colliders;
 pub mod error;
 pub mod keys;

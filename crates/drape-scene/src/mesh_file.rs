@@ -17,6 +17,9 @@ pub fn load_obj(path: &Path) -> Result<MeshSpec, String> {
 /// The bytes of the mesh file at `path`, refused over [`limits::MESH_BYTES`] before reading;
 /// `what` names the kind of file in messages ("mesh file", "collider mesh").
 fn read_limited(path: &Path, what: &str) -> Result<Vec<u8>, String> {
+    if let Some(bytes) = crate::built_in::file(path) {
+        return Ok(bytes.to_vec());
+    }
     let name = path.display();
     let size = std::fs::metadata(path).map_err(|e| format!("cannot read {what} {name}: {e}"))?.len();
     if size > limits::MESH_BYTES {

@@ -26,7 +26,7 @@ async fn run() -> Result<(), String> {
         .map_err(|_| "#drape is not a canvas")?;
     let mut session = Session::new(SceneFile::built_in())?;
     if let Some(name) = preset_asked(&document) {
-        open_preset(&mut session, &name);
+        session.open_built_in(&name);
     }
     let runner = eframe::WebRunner::new();
     let started = runner
@@ -49,18 +49,6 @@ fn preset_asked(document: &web_sys::Document) -> Option<String> {
     let search = document.location()?.search().ok()?;
     let query = search.strip_prefix('?')?;
     query.split('&').find_map(|pair| pair.strip_prefix("scene=")).map(|name| name.to_string())
-}
-
-/// Opens the built-in preset `name`, or says which there are.
-fn open_preset(session: &mut Session, name: &str) {
-    let presets = drape_app::panels::scenes::presets();
-    match presets.iter().find(|p| p.name() == name) {
-        Some(drape_app::panels::scenes::Preset::BuiltIn(name, text)) => session.open_scene_text(text, &format!("{name}.toml")),
-        _ => {
-            let names: Vec<String> = presets.iter().map(|p| p.name()).collect();
-            session.messages.error(format!("no preset scene {name:?}; the page has: {}", names.join(", ")));
-        }
-    }
 }
 
 /// Steps the benchmark cloth (`scenes/bench-hang.toml`) at `n` × `n` with the fast method
@@ -102,6 +90,13 @@ fn step_frames(sim: &mut drape_sim::Simulation, frames: u32) -> Result<(), JsVal
     Ok(())
 }
 
+/// Panics, as a bug in Drape would: the browser test calls it to check that the page then
+/// says that Drape stopped, and why.
+#[wasm_bindgen]
+pub fn raise_test_panic() {
+    panic!("a panic raised on purpose by the browser test");
+}
+
 /// Writes `message` into the page's `#status` and shows it.
 fn show_status(message: &str) {
     let Some(document) = web_sys::window().and_then(|w| w.document()) else { return };
@@ -122,7 +117,7 @@ fn hide_loading() {
 fn watch_panics(runner: eframe::WebRunner) {
     let tick = Closure::<dyn FnMut()>::new(move || {
         if let Some(summary) = runner.panic_summary() {
-            show_status(&format!("Drape stopped with an error: {}", summary.message()));
+            show_status(&format!("Drape stopped with an error (reload the page to start again): {}", summary.message()));
         }
     });
     if let Some(window) = web_sys::window() {

@@ -13,8 +13,8 @@ use crate::session::Session;
 pub enum Preset {
     /// A scene file.
     File(PathBuf),
-    /// A scene compiled in: its name and TOML.
-    BuiltIn(&'static str, &'static str),
+    /// A scene compiled in ([`drape_scene::built_in`]), by name.
+    BuiltIn(&'static str),
 }
 
 impl Preset {
@@ -22,47 +22,31 @@ impl Preset {
     pub fn name(&self) -> String {
         match self {
             Preset::File(p) => p.file_stem().map_or_else(|| p.display().to_string(), |s| s.to_string_lossy().into_owned()),
-            Preset::BuiltIn(name, _) => name.to_string(),
+            Preset::BuiltIn(name) => name.to_string(),
         }
     }
 }
 
-/// The presets: `scenes/*.toml` on the desktop.
-#[cfg(not(target_arch = "wasm32"))]
+/// The presets: `scenes/*.toml` on the desktop, where the working directory has that folder
+/// (edits to its files show); otherwise, and in the browser, the copies built into the
+/// program ([`drape_scene::built_in`]).
 pub fn presets() -> Vec<Preset> {
-    let mut found: Vec<PathBuf> = std::fs::read_dir("scenes")
-        .into_iter()
-        .flatten()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
+    let mut found: Vec<PathBuf> = if cfg!(target_arch = "wasm32") {
+        Vec::new()
+    } else {
+        std::fs::read_dir("scenes")
+            .into_iter()
+            .flatten()
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+            .collect()
+    };
     found.sort();
-    found.into_iter().map(Preset::File).collect()
-}
-
-/// The presets built into the page: every scene of `scenes/` that needs no mesh file
-/// (`table` and `round-tablecloth` load OBJ meshes, which the page has no folder for).
-#[cfg(target_arch = "wasm32")]
-pub fn presets() -> Vec<Preset> {
-    macro_rules! preset {
-        ($name:literal) => {
-            Preset::BuiltIn($name, include_str!(concat!("../../../../scenes/", $name, ".toml")))
-        };
+    if found.is_empty() {
+        return drape_scene::built_in::SCENES.iter().map(|(name, _)| Preset::BuiltIn(name)).collect();
     }
-    vec![
-        preset!("bench-hang"),
-        preset!("cape"),
-        preset!("catenary"),
-        preset!("corners"),
-        preset!("curtain"),
-        preset!("default"),
-        preset!("flag"),
-        preset!("heap"),
-        preset!("rope"),
-        preset!("tablecloth"),
-        preset!("twist"),
-    ]
+    found.into_iter().map(Preset::File).collect()
 }
 
 /// The Scenes section.
@@ -98,9 +82,9 @@ pub fn ui(ui: &mut Ui, session: &mut Session, presets: &[Preset]) {
                         session.scene_path = path.display().to_string();
                         session.open_scene(Some(path));
                     }
-                    Preset::BuiltIn(name, text) => {
+                    Preset::BuiltIn(name) => {
                         session.scene_path = format!("{name}.toml");
-                        session.open_scene_text(text, &format!("{name}.toml"));
+                        session.open_built_in(name);
                     }
                 }
             }
