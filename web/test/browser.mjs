@@ -40,14 +40,14 @@ const FLAGS = [
 /** The gingham's red squares (as the desktop window test counts them). */
 const clothRed = (r, g, b) => r > 90 && g < 80 && b < 90 && r - g > 50;
 
-/** Count and mean x of the cloth's red pixels in a PNG screenshot. */
-function redPixels(png) {
+/** Count and mean x of the pixels of a PNG screenshot whose colour passes `test`. */
+function pixels(png, test) {
   const image = PNG.sync.read(png);
   let count = 0, sumX = 0;
   for (let y = 0; y < image.height; y++) {
     for (let x = 0; x < image.width; x++) {
       const i = 4 * (y * image.width + x);
-      if (clothRed(image.data[i], image.data[i + 1], image.data[i + 2])) {
+      if (test(image.data[i], image.data[i + 1], image.data[i + 2])) {
         count++;
         sumX += x;
       }
@@ -55,6 +55,10 @@ function redPixels(png) {
   }
   return { count, meanX: count ? sumX / count : NaN, width: image.width };
 }
+
+/** The cloth's red pixels (count and mean x). */
+const redPixels = (png) => pixels(png, clothRed);
+const countPixels = (png, test) => pixels(png, test).count;
 
 /** x, y, z of every vertex of a binary little-endian PLY written by `drape run --format ply`. */
 function plyPositions(bytes) {
@@ -147,6 +151,27 @@ try {
   const narrow = await page.screenshot();
   await writeFile(join(shots, "narrow.png"), narrow);
   check(redPixels(narrow).count > 100, "a narrow window still shows the cloth");
+  // A PNG dropped on the page becomes the cloth's texture: a blue and white check in place of
+  // the red gingham.
+  const image = new PNG({ width: 64, height: 64 });
+  for (let i = 0; i < 64 * 64; i++) {
+    const blue = ((i % 64 >> 3) + (i >> 9)) % 2 === 0;
+    image.data.set(blue ? [20, 40, 200, 255] : [240, 240, 240, 255], 4 * i);
+  }
+  const png = Array.from(PNG.sync.write(image));
+  await page.evaluate((bytes) => {
+    const data = new DataTransfer();
+    data.items.add(new File([new Uint8Array(bytes)], "check.png", { type: "image/png" }));
+    const canvas = document.getElementById("drape");
+    for (const type of ["dragenter", "dragover", "drop"]) {
+      canvas.dispatchEvent(new DragEvent(type, { dataTransfer: data, bubbles: true, cancelable: true }));
+    }
+  }, png);
+  await page.waitForTimeout(1500);
+  const textured = await page.screenshot();
+  await writeFile(join(shots, "texture.png"), textured);
+  const blue = countPixels(textured, (r, g, b) => b > 120 && b - r > 60 && b - g > 40);
+  check(blue > 500 && redPixels(textured).count < 100, `a dropped PNG textures the cloth (${blue} blue, ${redPixels(textured).count} red pixels)`);
   // A bad scene file dropped on the page: the desktop's message, naming file, line and key.
   await page.setViewportSize({ width: 1280, height: 800 });
   await page.evaluate(() => {
