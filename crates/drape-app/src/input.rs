@@ -41,12 +41,48 @@ pub fn keyboard(ctx: &egui::Context, session: &mut Session) {
 /// State of a drag in progress.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Drag {
-    /// A point on the plane the grabbed particle moves in (facing the camera).
+    /// A point on the plane the grabbed thing moves in (facing the camera): for a collider,
+    /// where the pointer was on it last frame.
     plane_point: Option<Vec3>,
+    /// What is dragged.
+    held: Held,
 }
 
-/// Mouse in the viewport: left drag orbits (or, in grab mode, drags the cloth), right or
-/// middle drag pans, wheel zooms; in grab mode a right click leaves grab mode.
+/// What a grab-mode drag holds.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Held {
+    /// A particle of the cloth (through the simulation's grab spring).
+    #[default]
+    Cloth,
+    /// A collider: one of the list (`Some(i)`) or the sphere (`None`), moved with the pointer.
+    Collider(Option<usize>),
+}
+
+/// What a press in grab mode at `ray` takes hold of: the collider the ray meets first, if it
+/// meets it before the cloth (which becomes the control target of the keys' Collider mode
+/// too), else the cloth's particle under it (grabbed). Returns the point held.
+pub fn take_hold(session: &mut Session, ray: Ray) -> Option<(Held, Vec3)> {
+    let cloth = session.sim.pick(ray).map(|hit| hit.t);
+    match session.collider_under(ray) {
+        Some((which, t)) if cloth.is_none_or(|c| t < c) => {
+            session.collider = which;
+            Some((Held::Collider(which), ray.origin + ray.direction * t))
+        }
+        _ => session.sim.grab(ray).map(|hit| (Held::Cloth, hit.point)),
+    }
+}
+
+/// Moves what `held` holds to `point` (the pointer on its plane), from `last`.
+pub fn drag_to(session: &mut Session, held: Held, last: Vec3, point: Vec3) {
+    match held {
+        Held::Cloth => session.sim.move_grab(point),
+        Held::Collider(which) => session.move_collider(which, point - last),
+    }
+}
+
+/// Mouse in the viewport: left drag orbits (or, in grab mode, drags the cloth or the collider
+/// under the pointer), right or middle drag pans, wheel zooms; in grab mode a right click
+/// leaves grab mode.
 pub fn mouse(response: &Response, session: &mut Session, drag: &mut Drag) {
     let size = Vec2::new(response.rect.width(), response.rect.height());
     let local = |p: egui::Pos2| Vec2::new(p.x - response.rect.left(), p.y - response.rect.top());
@@ -63,7 +99,9 @@ pub fn mouse(response: &Response, session: &mut Session, drag: &mut Drag) {
             && let Some(pos) = ctx.input(|i| i.pointer.interact_pos())
         {
             let (origin, direction) = session.view.camera.ray(local(pos), size);
-            drag.plane_point = session.sim.grab(Ray { origin, direction }).map(|hit| hit.point);
+            let hold = take_hold(session, Ray { origin, direction });
+            drag.plane_point = hold.map(|(_, point)| point);
+            drag.held = hold.map_or(Held::Cloth, |(held, _)| held);
         }
         if let (Some(point), true) = (drag.plane_point, ctx.input(|i| i.pointer.primary_down()))
             && let Some(pos) = ctx.input(|i| i.pointer.latest_pos())
@@ -73,11 +111,17 @@ pub fn mouse(response: &Response, session: &mut Session, drag: &mut Drag) {
             let denominator = direction.dot(normal);
             if denominator.abs() > 1e-6 {
                 let t = (point - origin).dot(normal) / denominator;
-                session.sim.move_grab(origin + direction * t.max(0.0));
+                let to = origin + direction * t.max(0.0);
+                drag_to(session, drag.held, point, to);
+                if drag.held != Held::Cloth {
+                    drag.plane_point = Some(to);
+                }
             }
         }
         if drag.plane_point.is_some() && ctx.input(|i| i.pointer.primary_released()) {
-            session.sim.release();
+            if drag.held == Held::Cloth {
+                session.sim.release();
+            }
             drag.plane_point = None;
         }
     } else if response.dragged_by(PointerButton::Primary) && !ctx.input(|i| i.modifiers.shift) {

@@ -210,12 +210,27 @@ impl Session {
             ControlTarget::Wind => self.sim.control.wind.source += delta,
             ControlTarget::Light => self.view.light.position += delta,
             ControlTarget::Camera => self.view.camera.translate(delta),
-            // Moved over the next step, so that the cloth feels the collider's velocity.
-            ControlTarget::Collider => match self.collider {
-                Some(i) => self.sim.move_collider(i, delta),
-                None => self.sim.model.environment.sphere.center += delta,
-            },
+            ControlTarget::Collider => self.move_collider(self.collider, delta),
         }
+    }
+
+    /// Moves collider `which` (one of the list, or the sphere: `None`) by `delta`.
+    pub fn move_collider(&mut self, which: Option<usize>, delta: Vec3) {
+        match which {
+            // Moved over the next step, so that the cloth feels the collider's velocity.
+            Some(i) => self.sim.move_collider(i, delta),
+            None => self.sim.model.environment.sphere.center += delta,
+        }
+    }
+
+    /// The collider `ray` meets first, if any, and the ray parameter there: one of the list
+    /// (`Some(i)`), or the sphere (`None`) when it is on.
+    pub fn collider_under(&self, ray: drape_sim::Ray) -> Option<(Option<usize>, f32)> {
+        const FAR: f32 = 1e4;
+        let env = &self.sim.model.environment;
+        let sphere = env.sphere.enabled.then(|| drape_sim::pick::ray_ball(ray, env.sphere.center, env.sphere.radius)).flatten();
+        let listed = env.colliders.iter().enumerate().filter_map(|(i, c)| c.ray_hit(ray, FAR).map(|t| (Some(i), t)));
+        sphere.map(|t| (None, t)).into_iter().chain(listed).min_by(|a, b| a.1.total_cmp(&b.1))
     }
 
     /// Makes the cloth of `fabric` (or custom springs with `None`) and rebuilds it: the

@@ -224,3 +224,35 @@ fn self_collision_checkbox_and_keys_move_a_collider() {
     let after = h.state().sim.model.environment.colliders[1].center();
     assert!(after.y > before.y + 1e-3, "W moves the torso up: {before} -> {after}");
 }
+
+#[test]
+fn grab_mode_drags_the_collider_under_the_pointer_and_the_cloth_elsewhere() {
+    use drape_sim::Ray;
+    use drape_sim::glam::Vec3;
+    use input::Held;
+    // The sphere, from below (the cloth hangs above it): held and dragged with the pointer.
+    let mut session = Session::new(SceneFile::built_in()).unwrap();
+    let sphere = session.sim.model.environment.sphere;
+    let up = Ray { origin: sphere.center - Vec3::Y * 2.0, direction: Vec3::Y };
+    let (held, point) = input::take_hold(&mut session, up).expect("the ray meets the sphere");
+    assert_eq!(held, Held::Collider(None));
+    assert!((point.distance(sphere.center) - sphere.radius).abs() < 1e-3, "held on its surface: {point}");
+    assert!(session.sim.control.grab.is_none(), "holding a collider grabs no particle");
+    input::drag_to(&mut session, held, point, point + Vec3::new(0.1, 0.0, 0.0));
+    assert!(session.sim.model.environment.sphere.center.distance(sphere.center + Vec3::new(0.1, 0.0, 0.0)) < 1e-6);
+    // The cloth, where the ray meets it first: grabbed by its particle.
+    let cloth = session.sim.state.positions[session.sim.state.positions.len() / 2];
+    let at_cloth = Ray { origin: cloth + Vec3::Z * 3.0, direction: -Vec3::Z };
+    assert_eq!(input::take_hold(&mut session, at_cloth).map(|(h, _)| h), Some(Held::Cloth));
+    assert!(session.sim.control.grab.is_some());
+    // A mesh collider of the list (the table, from below: the cloth lies on top).
+    let mut table = Session::new(drape_scene::built_in::scene("table").unwrap().unwrap()).unwrap();
+    let before = table.sim.model.environment.colliders[0].center();
+    let below = Ray { origin: Vec3::new(0.05, -1.0, 0.03), direction: Vec3::Y };
+    let (held, point) = input::take_hold(&mut table, below).expect("the ray meets the table");
+    assert_eq!((held, table.collider), (Held::Collider(Some(0)), Some(0)));
+    input::drag_to(&mut table, held, point, point + Vec3::new(0.0, 0.0, 0.05));
+    table.step_once();
+    let after = table.sim.model.environment.colliders[0].center();
+    assert!(after.distance(before + Vec3::new(0.0, 0.0, 0.05)) < 1e-5, "the table moved with the pointer: {before} -> {after}");
+}

@@ -71,6 +71,44 @@ pub fn intersect(ray: Ray, a: Vec3, b: Vec3, c: Vec3) -> Option<f32> {
     (t >= 0.0).then_some(t)
 }
 
+/// Ray parameter where the ray first meets the ball of `radius` about `center` (0 when the
+/// origin is inside it), if it does.
+pub fn ray_ball(ray: Ray, center: Vec3, radius: f32) -> Option<f32> {
+    let (a, to) = (ray.direction.length_squared(), ray.origin - center);
+    let (b, c) = (to.dot(ray.direction), to.length_squared() - radius * radius);
+    if c <= 0.0 {
+        return Some(0.0);
+    }
+    let discriminant = b * b - a * c;
+    if a <= 0.0 || discriminant < 0.0 || b > 0.0 {
+        return None;
+    }
+    Some((-b - discriminant.sqrt()) / a)
+}
+
+/// Ray parameter where the ray first meets the solid whose signed distance (exact, or a lower
+/// bound of the distance outside) is `distance`, by sphere tracing (Hart 1996): from each
+/// point the ray may advance by the distance to the surface without crossing it. Gives up
+/// beyond `far` (ray parameters) or after 256 steps; a start inside is a hit at 0.
+pub fn ray_march(ray: Ray, far: f32, distance: impl Fn(Vec3) -> f32) -> Option<f32> {
+    let speed = ray.direction.length();
+    if speed.is_nan() || speed <= 0.0 {
+        return None;
+    }
+    let mut t = 0.0f32;
+    for _ in 0..256 {
+        let d = distance(ray.origin + ray.direction * t);
+        if d <= 1e-4 {
+            return Some(t);
+        }
+        t += d / speed;
+        if t.is_nan() || t > far {
+            return None;
+        }
+    }
+    None
+}
+
 fn pick_nearest_to_ray(positions: &[Vec3], ray: Ray, radius: f32) -> Option<Pick> {
     let dir = ray.direction.try_normalize()?;
     positions

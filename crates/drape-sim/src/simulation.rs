@@ -264,11 +264,17 @@ impl Simulation {
         self.control.rotate_pins(angle);
     }
 
+    /// What of the cloth `ray` meets first (see [`pick::pick`]; ropes: the particle nearest
+    /// the ray within two spring lengths), without grabbing it.
+    pub fn pick(&self, ray: Ray) -> Option<Pick> {
+        let radius = 2.0 * self.model.springs.first().map_or(0.05, |s| s.rest);
+        pick::pick(&self.model, &self.state.positions, ray, radius)
+    }
+
     /// Grabs the free particle under `ray` (see [`pick::pick`]); the grab target starts at the
     /// particle. Returns what was picked, or `None` (and no grab) on a miss or a fixed particle.
     pub fn grab(&mut self, ray: Ray) -> Option<Pick> {
-        let radius = 2.0 * self.model.springs.first().map_or(0.05, |s| s.rest);
-        let hit = pick::pick(&self.model, &self.state.positions, ray, radius)?;
+        let hit = self.pick(ray)?;
         if self.model.fixed[hit.particle as usize] {
             return None;
         }

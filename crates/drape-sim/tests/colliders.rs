@@ -130,3 +130,23 @@ fn a_moving_box_carries_the_cloth_resting_on_it() {
         assert!((d.center_of_mass.x - 0.5).abs() < 0.05, "{kind}: cloth at x = {}", d.center_of_mass.x);
     }
 }
+
+/// A ray straight down onto each shape from 2 m above its top meets it at its top: the ray
+/// parameter is the distance to the top (unit direction), within the sphere tracing's stop
+/// distance (0.1 mm); a ray beside it, or pointing away, misses.
+#[test]
+fn a_ray_meets_each_shape_at_its_surface() {
+    let ray = |origin: Vec3, direction: Vec3| drape_sim::Ray { origin, direction };
+    for (name, shape) in shapes() {
+        let collider = Collider::new(shape, ContactMaterial { friction: 0.5, restitution: 0.0 });
+        let (lo, hi) = collider.bounds();
+        let above = Vec3::new(collider.center().x, hi.y + 2.0, collider.center().z);
+        let top = collider.surface(Vec3::new(above.x, hi.y, above.z), 1.0).map_or(0.0, |s| s.distance);
+        let t = collider.ray_hit(ray(above, -Vec3::Y), 100.0).unwrap_or_else(|| panic!("{name}: the ray down misses"));
+        assert!((t - (2.0 + top)).abs() < 2e-4, "{name}: met at {t}, the top is {} below", 2.0 + top);
+        let beside = Vec3::new(hi.x + 0.5, hi.y + 2.0, above.z);
+        assert_eq!(collider.ray_hit(ray(beside, -Vec3::Y), 100.0), None, "{name}: a ray beside it");
+        assert_eq!(collider.ray_hit(ray(above, Vec3::Y), 100.0), None, "{name}: a ray away from it");
+        assert!(lo.y < hi.y);
+    }
+}

@@ -141,5 +141,5 @@ pub fn controls_ui(ui: &mut Ui, session: &mut Session) {
         }
     }
     ui.small("W/S up/down · A/D left/right · Q/E in/out · Z/C turn the pins · Space pause · R reset · G grab");
-    ui.small("Mouse: left drag orbit · right/middle or shift-drag pan · wheel zoom");
+    ui.small("Mouse: left drag orbit (grab mode: the cloth or a collider) · right/middle or shift-drag pan · wheel zoom");
 }

@@ -129,6 +129,20 @@ impl Collider {
         }
     }
 
+    /// The ray parameter where `ray` first meets the collider (for picking it with the mouse),
+    /// if within `far`: exactly for a ball, by the triangles for a mesh, and by sphere tracing
+    /// its signed distance for a capsule or a box.
+    pub fn ray_hit(&self, ray: crate::Ray, far: f32) -> Option<f32> {
+        let t = match &self.shape {
+            ColliderShape::Sphere { center, radius } => crate::pick::ray_ball(ray, *center, *radius)?,
+            ColliderShape::Mesh(mesh) => {
+                mesh.triangles().filter_map(|[a, b, c]| crate::pick::intersect(ray, a, b, c)).fold(f32::INFINITY, f32::min)
+            }
+            _ => crate::pick::ray_march(ray, far, |x| self.surface(x, f32::MAX).map_or(f32::MAX, |s| s.distance))?,
+        };
+        (t <= far).then_some(t)
+    }
+
     /// The scene-file name of the shape.
     pub fn shape_name(&self) -> &'static str {
         match self.shape {
