@@ -84,13 +84,12 @@ const MAX_CELLS_PER_AXIS: i64 = 16;
 
 /// Calls `f` with each integer cell of the box [lo, hi].
 fn for_cells(lo: Vec3, hi: Vec3, cell: f32, mut f: impl FnMut([i64; 3])) {
-    let first = (lo / cell).floor();
-    let last = (hi / cell).floor();
+    let (first, last) = (lo / cell, hi / cell);
     if !(first.is_finite() && last.is_finite()) {
         return;
     }
-    let [i0, j0, k0] = first.to_array().map(|c| c as i64);
-    let [i1, j1, k1] = last.to_array().map(|c| c as i64);
+    let [i0, j0, k0] = first.to_array().map(floor);
+    let [i1, j1, k1] = last.to_array().map(floor);
     for i in i0..=i1.min(i0 + MAX_CELLS_PER_AXIS) {
         for j in j0..=j1.min(j0 + MAX_CELLS_PER_AXIS) {
             for k in k0..=k1.min(k0 + MAX_CELLS_PER_AXIS) {
@@ -98,6 +97,15 @@ fn for_cells(lo: Vec3, hi: Vec3, cell: f32, mut f: impl FnMut([i64; 3])) {
             }
         }
     }
+}
+
+/// ⌊c⌋ for a finite c, without a call to the C library's `floorf` (the x86-64 baseline has
+/// no rounding instruction): truncation, one less for negative non-integers; saturating far
+/// out, where a cell index no longer matters.
+#[inline]
+fn floor(c: f32) -> i64 {
+    let t = c as i64;
+    if (t as f32) > c { t - 1 } else { t }
 }
 
 /// Hash bucket of a cell (Teschner et al.'s three primes), `buckets` a power of two.

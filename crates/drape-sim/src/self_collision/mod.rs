@@ -37,14 +37,19 @@ use rayon::prelude::*;
 
 mod geometry;
 mod grid;
+mod patches;
 
 pub use geometry::closest_on_triangle;
 use geometry::{OVERLAP, closest_on_segments, plane_weights};
 use grid::{Grid, swept_box};
+use patches::Patches;
 
 use crate::ccd;
 use crate::contact;
 use crate::model::Model;
+
+/// A box that meets nothing and lies in no cell of a grid.
+const EMPTY_BOX: (Vec3, Vec3) = (Vec3::NAN, Vec3::NAN);
 
 /// Gauss–Seidel sweeps over the contacts per step.
 pub const RESPONSE_ITERATIONS: usize = 8;
@@ -115,6 +120,8 @@ impl Stencil {
 pub struct SelfCollision {
     triangles: Grid,
     edges: Grid,
+    /// Flat regions that skip the broad phase (grid cloths).
+    patches: Patches,
     /// The cloth's edges (from its triangles), each once.
     edge_list: Vec<[u32; 2]>,
     contacts: Vec<Contact>,
@@ -142,11 +149,7 @@ impl SelfCollision {
         if !collision.self_collision || model.triangles.is_empty() || h <= 0.0 || dt.is_nan() || dt <= 0.0 {
             return;
         }
-        if self.cell <= 0.0 || self.built_for != model.triangles.len() {
-            self.cell = longest_rest_edge(model).max(2.0 * h);
-            self.edge_list = edges_of(&model.triangles);
-            self.built_for = model.triangles.len();
-        }
+        self.prepare(model, h);
         self.before.clear();
         self.before.extend_from_slice(x);
         self.resolved.clear();
@@ -191,14 +194,35 @@ impl SelfCollision {
         }
     }
 
+    /// The cell size, edge list and patches of `model` (made again when its triangles change).
+    fn prepare(&mut self, model: &Model, h: f32) {
+        if self.cell <= 0.0 || self.built_for != model.triangles.len() {
+            self.cell = longest_rest_edge(model).max(2.0 * h);
+            self.edge_list = edges_of(&model.triangles);
+            self.built_for = model.triangles.len();
+            self.patches = match model.topology {
+                crate::model::Topology::Grid { columns, rows } => Patches::for_grid(columns, rows),
+                _ => Patches::default(),
+            };
+        }
+    }
+
     /// Every contact: vertex–face in particle order, then edge–edge in edge order, each
     /// primitive's in index order.
     fn detect(&mut self, model: &Model, start: &[Vec3], x: &[Vec3], h: f32) {
         let cell = self.cell;
-        self.triangles.build(cell, model.triangles.iter().map(|t| swept_box(t, start, x)));
-        self.edges.build(cell, self.edge_list.iter().map(|e| swept_box(e, start, x)));
-        let (triangles, edges, edge_list) = (&self.triangles, &self.edges, &self.edge_list);
+        self.patches.update(&model.triangles, start, x, h, cell);
+        // Primitives of isolated flat regions are left out of the grids (an empty box is
+        // in no cell).
+        let patches = &self.patches;
+        let boxed = |corners: &[u32]| if patches.skips(corners) { EMPTY_BOX } else { swept_box(corners, start, x) };
+        self.triangles.build(cell, model.triangles.iter().map(|t| boxed(t)));
+        self.edges.build(cell, self.edge_list.iter().map(|e| boxed(e)));
+        let (triangles, edges, edge_list, patches) = (&self.triangles, &self.edges, &self.edge_list, &self.patches);
         let vertex_face = (0..x.len()).into_par_iter().fold(Found::default, |mut found, p| {
+            if patches.skips(&[p as u32]) {
+                return found;
+            }
             let (lo, hi) = swept_box(&[p as u32], start, x);
             triangles.query(lo - h, hi + h, &mut found.candidates);
             for &t in &found.candidates {
@@ -209,6 +233,9 @@ impl SelfCollision {
             found
         });
         let edge_edge = (0..edge_list.len()).into_par_iter().fold(Found::default, |mut found, e| {
+            if patches.skips(&edge_list[e]) {
+                return found;
+            }
             let (lo, hi) = swept_box(&edge_list[e], start, x);
             edges.query_after(e as u32, lo - h, hi + h, &mut found.candidates);
             for &f in &found.candidates {
@@ -246,6 +273,15 @@ fn vertex_face(model: &Model, start: &[Vec3], x: &[Vec3], p: usize, t: usize, h:
     }
     let points = |pos: &[Vec3]| [pos[tri[0] as usize], pos[tri[1] as usize], pos[tri[2] as usize], pos[p]];
     let (s, e) = (points(start), points(x));
+    // Far from the triangle at the end of the step, the particle was never on it during the
+    // step: their distance changes by at most how far the particle and the farthest-moving
+    // corner moved (every point of the triangle is a fixed blend of its corners). So the
+    // continuous test is left out, with the same answer, where the distance is above both
+    // that motion and h (no pass, and not near).
+    let motion = s[3].distance(e[3]) + (0..3).map(|k| s[k].distance(e[k])).fold(0.0, f32::max);
+    if e[3].distance(closest_on_triangle(e[3], e[0], e[1], e[2]).0) > (motion + rounding_slack(&e)).max(h) {
+        return None;
+    }
     let normal = (e[1] - e[0]).cross(e[2] - e[0]).normalize_or_zero();
     if normal == Vec3::ZERO {
         return None;
@@ -279,6 +315,14 @@ fn edge_edge(model: &Model, start: &[Vec3], x: &[Vec3], e: [u32; 2], f: [u32; 2]
     }
     let points = |pos: &[Vec3]| [e[0], e[1], f[0], f[1]].map(|i| pos[i as usize]);
     let (s0, s1) = (points(start), points(x));
+    // As for a vertex and a face: the edges' distance changes over the step by at most the
+    // farthest-moving end of each; farther apart at the end than that plus h, they met at no
+    // time of the step and are not within h now.
+    let motion = s0[0].distance(s1[0]).max(s0[1].distance(s1[1])) + s0[2].distance(s1[2]).max(s0[3].distance(s1[3]));
+    let (u, w) = closest_on_segments(s1[0], s1[1], s1[2], s1[3]);
+    if s1[0].lerp(s1[1], u).distance(s1[2].lerp(s1[3], w)) >= h + motion + rounding_slack(&s1) {
+        return None;
+    }
     let cross = (s1[1] - s1[0]).cross(s1[3] - s1[2]);
     if cross.length_squared() <= MIN_SINE * MIN_SINE * (s1[1] - s1[0]).length_squared() * (s1[3] - s1[2]).length_squared() {
         return None; // nearly parallel edges: their vertex–face contacts hold them
@@ -299,6 +343,14 @@ fn edge_edge(model: &Model, start: &[Vec3], x: &[Vec3], e: [u32; 2], f: [u32; 2]
     let [rp, rq, rr, rs] = points(&model.rest);
     let (ru, rw) = closest_on_segments(rp, rq, rr, rs);
     (rp.lerp(rq, ru).distance(rr.lerp(rs, rw)) >= NEIGHBOUR_FACTOR * h).then_some(side)
+}
+
+/// What the rounding of the continuous tests may put a meeting off by, for the four points
+/// `q`: the f32 interpolation of positions and the closest-point arithmetic, a few ulp of the
+/// coordinates (allowed: 16 ulp of the largest, and 1 µm).
+fn rounding_slack(q: &[Vec3; 4]) -> f32 {
+    let largest = q.iter().map(|p| p.abs().max_element()).fold(0.0, f32::max);
+    16.0 * f32::EPSILON * largest + 1e-6
 }
 
 /// A contact's constraint at positions `x`; `None` where its geometry is degenerate.
@@ -390,4 +442,45 @@ fn longest_rest_edge(model: &Model) -> f32 {
             a.distance(b).max(b.distance(c)).max(c.distance(a))
         })
         .fold(0.0, f32::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::{Vec2, Vec3};
+
+    use super::*;
+    use crate::{GridSpec, IntegratorKind, PinSpec, Plane, Simulation};
+
+    /// Leaving the flat regions out of the broad phase changes no contact: a cloth dropped in
+    /// a heap, every step's detection with the patches and without them (every primitive in the
+    /// broad phase) finds the same contacts, in the same order.
+    #[test]
+    fn culling_flat_regions_changes_no_contact() {
+        let n = if cfg!(miri) { 6 } else { 24 };
+        let blueprint =
+            GridSpec { size: Vec2::ONE, columns: n, rows: n, mass: 0.2, center: Vec3::new(0.0, 0.4, 0.0), plane: Plane::Xy }.build().unwrap();
+        let mut sim = Simulation::new(blueprint, &PinSpec::None, Vec3::new(0.0, 0.0, 0.6), IntegratorKind::BackwardEuler).unwrap();
+        sim.model.environment.ground.enabled = true;
+        sim.model.environment.sphere.enabled = false;
+        sim.model.environment.collision.self_collision = true;
+        let h = sim.model.environment.collision.thickness;
+        let (mut culled, mut plain) = (SelfCollision::default(), SelfCollision::default());
+        let (mut isolated_steps, mut contact_steps) = (0, 0);
+        for _ in 0..if cfg!(miri) { 3 } else { 200 } {
+            let start = sim.state.positions.clone();
+            sim.step(1.0 / 240.0).unwrap();
+            let end = &sim.state.positions;
+            culled.prepare(&sim.model, h);
+            plain.prepare(&sim.model, h);
+            plain.patches = Patches::default();
+            culled.detect(&sim.model, &start, end, h);
+            plain.detect(&sim.model, &start, end, h);
+            assert_eq!(culled.contacts, plain.contacts);
+            isolated_steps += culled.patches.isolated.iter().any(|&i| i) as usize;
+            contact_steps += !plain.contacts.is_empty() as usize;
+        }
+        if !cfg!(miri) {
+            assert!(isolated_steps > 10 && contact_steps > 10, "culled in {isolated_steps} steps, contacts in {contact_steps}");
+        }
+    }
 }
