@@ -457,8 +457,9 @@ mod tests {
     #[test]
     fn culling_flat_regions_changes_no_contact() {
         let n = if cfg!(miri) { 6 } else { 24 };
-        let blueprint =
-            GridSpec { size: Vec2::ONE, columns: n, rows: n, mass: 0.2, center: Vec3::new(0.0, 0.4, 0.0), plane: Plane::Xy }.build().unwrap();
+        let blueprint = GridSpec { size: Vec2::ONE, columns: n, rows: n, mass: 0.2, center: Vec3::new(0.0, 0.4, 0.0), plane: Plane::Xy }
+            .build()
+            .unwrap();
         let mut sim = Simulation::new(blueprint, &PinSpec::None, Vec3::new(0.0, 0.0, 0.6), IntegratorKind::BackwardEuler).unwrap();
         sim.model.environment.ground.enabled = true;
         sim.model.environment.sphere.enabled = false;
