@@ -199,8 +199,8 @@ pub struct Bdf2History {
 pub struct NewtonSolve {
     /// Newton iterations taken, over the substeps.
     pub iterations: u32,
-    /// The largest last correction of a free particle, m: an iteration converging
-    /// quadratically leaves less than this.
+    /// The largest correction of a free particle in a substep's last Newton iteration, the
+    /// largest over the substeps, m: an iteration converging quadratically leaves less.
     pub last_correction: f32,
     /// Whether every substep's corrections came down to the positions' rounding.
     pub converged: bool,
@@ -255,7 +255,7 @@ pub fn bdf2_step(
         let mut offset = vec![Vec3::ZERO; n];
         let mut x = target.clone();
         let mut v = v_hat.clone();
-        let mut converged = false;
+        let (mut converged, mut last) = (false, 0.0f32);
         for _ in 0..100 {
             for i in (0..n).filter(|&i| !model.fixed[i]) {
                 v[i] = v_hat[i] + offset[i] / he;
@@ -271,13 +271,14 @@ pub fn bdf2_step(
                 x[i] = target[i] + offset[i];
                 largest = (largest.0.max(dx[i].length()), largest.1.max(x[i].abs().max_element()));
             }
-            report.last_correction = largest.0;
+            last = largest.0;
             if largest.0 <= 4.0 * f32::EPSILON * largest.1 {
                 converged = true;
                 break;
             }
         }
         report.converged &= converged;
+        report.last_correction = report.last_correction.max(last);
         for i in (0..n).filter(|&i| !model.fixed[i]) {
             v[i] = v_hat[i] + offset[i] / he;
         }

@@ -10,7 +10,8 @@
 //!   into a hashed uniform grid (Teschner et al. 2003, "Optimized spatial hashing for
 //!   collision detection of deformable objects"; Müller's "Ten Minute Physics" 11) with cells
 //!   the size of the longest rest edge, rebuilt every step by a counting sort: O(particles).
-//!   Each particle looks up the cells its own swept box (grown by h) touches.
+//!   Each particle looks up the cells its own swept box (grown by h) touches. On grid
+//!   cloths, flat regions stay out of the broad phase altogether (`patches.rs`).
 //! - **Narrow phase** (vertex–triangle; Bridson et al. §6): the particle's side of the
 //!   triangle is the sign of its distance to the triangle's plane at the start of the step.
 //!   At the end of the step it is in contact when it is on the wrong side of the plane over

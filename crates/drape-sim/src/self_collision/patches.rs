@@ -1,9 +1,10 @@
 //! Normal-cone culling of self-collision on grid cloths (Volino & Magnenat-Thalmann 1994,
 //! "Efficient self-collision detection on smoothly discretized surface animations using
 //! geometrical shape regularity"; Provot 1997): the cloth is cut into square patches of
-//! quads (small ones: a wrinkled cloth is flat only over a few quads), and a patch whose normals over the whole step lie within [`FLAT_ANGLE`] of one
-//! direction — together with every patch its box meets, each of them a neighbour along the
-//! cloth — has no contact among those parts, so its particles and edges skip the broad phase.
+//! quads (small ones: a wrinkled cloth is flat only over a few quads), and a patch whose
+//! normals over the whole step lie within [`FLAT_ANGLE`] of one direction — together with
+//! every patch its box meets, each of them a neighbour along the cloth — has no contact among
+//! those parts, so its particles and edges skip the broad phase.
 //!
 //! Why that region has no contacts: where every normal is within 60° of an axis, the surface
 //! is a height field over the plane across the axis with slopes at most tan 60°, so two of
