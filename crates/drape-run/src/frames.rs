@@ -104,7 +104,7 @@ pub fn drive(
                     outcome.worst_residual = outcome.worst_residual.max(stats.residual);
                     outcome.substeps += stats.substeps as u64;
                     outcome.most_substeps = outcome.most_substeps.max(stats.substeps);
-                    if sim.integrator() == drape_sim::IntegratorKind::Bdf2 && stats.residual > tolerance {
+                    if measures_accuracy(sim.integrator()) && stats.measured && stats.residual > tolerance {
                         outcome.unconverged_steps += 1;
                     }
                 }
@@ -138,6 +138,12 @@ pub fn drive(
     Ok(outcome)
 }
 
+/// Whether `kind`'s steps carry an error to hold against `solver.tolerance` (BDF2's own
+/// estimate, XPBD's measured one; see [`drape_sim::accuracy`]).
+pub fn measures_accuracy(kind: drape_sim::IntegratorKind) -> bool {
+    matches!(kind, drape_sim::IntegratorKind::Bdf2 | drape_sim::IntegratorKind::Xpbd)
+}
+
 /// Tells the user when the implicit solve fell short of what the scene asked for.
 fn warn_of_inaccuracy(sim: &Simulation, outcome: &Outcome, steps: u64, verbosity: Verbosity) {
     if verbosity == Verbosity::Quiet {
@@ -148,6 +154,16 @@ fn warn_of_inaccuracy(sim: &Simulation, outcome: &Outcome, steps: u64, verbosity
             "warning: {} of {} steps ended above solver.tolerance = {:.1e} (worst estimated error {:.1e}) at the \
              most substeps BDF2 may take; raise solver.max_iterations or the scene's substeps",
             outcome.unconverged_steps, steps, sim.params.tolerance, outcome.worst_residual
+        );
+    }
+    if sim.integrator() == drape_sim::IntegratorKind::Xpbd && outcome.unconverged_steps > 0 {
+        eprintln!(
+            "warning: XPBD's cloth was measured up to {:.1e} in strain from the material's (solver.tolerance = {:.1e}) \
+             in {} of its checks (one every {} s); the integrator bdf2 meets the tolerance",
+            outcome.worst_residual,
+            sim.params.tolerance,
+            outcome.unconverged_steps,
+            drape_sim::accuracy::CHECK_PERIOD
         );
     }
     let tolerance = sim.params.cg_tolerance;

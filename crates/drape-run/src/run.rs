@@ -105,7 +105,7 @@ pub fn summarise(name: &str, sim: &Simulation, timeline: &Timeline, fps: f64, ou
         solver_iterations: outcome.iterations,
         linear_iterations: outcome.linear_iterations,
         worst_cg_residual: if sim.integrator() == IntegratorKind::BackwardEuler { outcome.worst_residual } else { 0.0 },
-        accuracy: (sim.integrator() == IntegratorKind::Bdf2).then_some(Accuracy {
+        accuracy: crate::frames::measures_accuracy(sim.integrator()).then_some(Accuracy {
             tolerance: sim.params.tolerance,
             worst_residual: outcome.worst_residual,
             unconverged_steps: outcome.unconverged_steps,

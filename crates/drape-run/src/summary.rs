@@ -51,10 +51,11 @@ pub struct Summary {
     pub linear_iterations: u64,
     /// Worst relative CG residual of any step (backward Euler; 0 for the other methods).
     pub worst_cg_residual: f32,
-    /// BDF2's accuracy: the tolerance asked for (`solver.tolerance`), the worst error any step
-    /// was estimated to be left with (the README's definition of the tolerance), and how many
-    /// steps ended above the tolerance (at their `max_iterations`); the other methods report
-    /// `null`.
+    /// BDF2's and XPBD's accuracy: the tolerance asked for (`solver.tolerance`), the worst
+    /// error any step was estimated to be left with (BDF2: the README's definition of the
+    /// tolerance; XPBD: the strain error measured every few steps, `drape_sim::accuracy`), and
+    /// how many steps ended above the tolerance (BDF2: at their `max_iterations`; XPBD: of
+    /// the measured steps); the other methods report `null`.
     pub accuracy: Option<Accuracy>,
     /// Mean substeps per step over the run.
     pub mean_substeps: f64,
@@ -62,7 +63,7 @@ pub struct Summary {
     pub most_substeps: u32,
 }
 
-/// How close a BDF2 run came to its tolerance.
+/// How close a BDF2 or XPBD run came to the tolerance.
 #[derive(Debug, Serialize)]
 pub struct Accuracy {
     /// `solver.tolerance`: the error a step may leave.

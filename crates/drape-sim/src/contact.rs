@@ -38,6 +38,16 @@ pub fn may_touch(env: &Environment, x: Vec3) -> bool {
     env.has_solids() || x.y < env.ground_level()
 }
 
+/// Whether a particle at `x` touches a collider or the ground: within `margin` of where
+/// [`resolve_particle`] keeps it (the surface plus the thickness), so a contact force may hold it.
+pub fn touching(env: &Environment, x: Vec3, margin: f32) -> bool {
+    let thickness = env.collision.thickness;
+    let sphere = &env.sphere;
+    (env.ground.enabled && x.y <= env.ground_level() + margin)
+        || (sphere.enabled && x.distance(sphere.center) <= sphere.radius + thickness + margin)
+        || env.colliders.iter().any(|c| c.surface(x, thickness + margin).is_some_and(|s| s.distance <= thickness + margin))
+}
+
 /// [`resolve`] for a run of particles stored as struct-of-arrays (`fixed`, `x` and `v` of one
 /// length): only particles that may touch a collider are looked at.
 #[inline(always)]

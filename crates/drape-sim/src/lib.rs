@@ -30,6 +30,7 @@
 //! assert!(sim.diagnostics().max_stretch < 0.1);
 //! ```
 
+pub mod accuracy;
 pub mod alloc_count;
 pub mod build;
 pub mod ccd;

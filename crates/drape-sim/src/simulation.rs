@@ -2,6 +2,7 @@
 
 use glam::Vec3;
 
+use crate::accuracy::AccuracyCheck;
 use crate::build::{Blueprint, BuildError, PinSpec};
 use crate::control::{Control, Grab, Pin};
 use crate::diagnostics::{self, Diagnostics};
@@ -35,7 +36,8 @@ impl Default for GrabSettings {
 /// Each [`step`](Self::step): the pins turn at the control's turn rate and moved colliders
 /// move; fixed particles get the velocity that brings them to their
 /// targets by the end of the step; the wind velocity is resolved; the integrator runs
-/// (forces → integrate → collide, per substep); self-collision resolves the step's motion
+/// (forces → integrate → collide, per substep); XPBD's result is measured against the
+/// material's equations every few steps ([`crate::accuracy`]); self-collision resolves the step's motion
 /// ([`crate::self_collision`]); fixed particles are placed exactly on their
 /// targets; the state is checked (NaN/inf, runaway speed, escape) and, on failure, restored to
 /// the state before the step and the failure reported — now and on every later step until
@@ -64,6 +66,8 @@ pub struct Simulation {
     /// Scratch space of the normals' update: each triangle's cross product.
     faces: Vec<Vec3>,
     self_collision: SelfCollision,
+    /// XPBD's accuracy check ([`crate::accuracy`]).
+    accuracy: AccuracyCheck,
     /// Collider moves waiting for the next step ([`Simulation::move_collider`]).
     collider_moves: Vec<Vec3>,
 }
@@ -99,6 +103,7 @@ impl Simulation {
             last_stats: StepStats::default(),
             faces,
             self_collision: SelfCollision::default(),
+            accuracy: AccuracyCheck::default(),
             collider_moves: Vec::new(),
         })
     }
@@ -126,14 +131,22 @@ impl Simulation {
         } else {
             self.control.wind_velocity = Vec3::ZERO;
         }
+        let xpbd = self.integrator.kind() == IntegratorKind::Xpbd;
+        if xpbd {
+            self.accuracy.before_step(self.time, dt, &self.backup);
+        }
         let (integrator, model, state, control, params) = (&mut self.integrator, &self.model, &mut self.state, &self.control, &self.params);
-        let (limits, faces, start, self_collision) = (&self.limits, &mut self.faces, &self.backup.positions, &mut self.self_collision);
+        let (limits, faces, start, self_collision) = (&self.limits, &mut self.faces, &self.backup, &mut self.self_collision);
+        let (accuracy, time) = (&mut self.accuracy, self.time);
         // The integrator's step, self-collision, the pins, the check and the normals: inside
         // the thread pool (one hand-over per step), or on the calling thread for small
         // cloths, which never start a parallel loop.
         let mut step = || {
-            let stats = integrator.step(model, state, control, params, dt);
-            self_collision.resolve(model, start, &mut state.positions, &mut state.velocities, dt);
+            let mut stats = integrator.step(model, state, control, params, dt);
+            if xpbd {
+                accuracy.apply(time, dt, model, control, state, &mut stats);
+            }
+            self_collision.resolve(model, &start.positions, &mut state.positions, &mut state.velocities, dt);
             for pin in &control.pins {
                 state.positions[pin.particle as usize] = pin.target;
             }
@@ -165,6 +178,7 @@ impl Simulation {
     pub fn set_integrator(&mut self, kind: IntegratorKind) {
         if kind != self.integrator.kind() {
             self.integrator = kind.create();
+            self.accuracy.forget();
         }
     }
 
@@ -231,6 +245,7 @@ impl Simulation {
         self.steps = 0;
         self.failure = None;
         self.last_stats = StepStats::default();
+        self.accuracy.forget();
     }
 
     /// Changes which particles are fixed; newly fixed particles stay where they are now.

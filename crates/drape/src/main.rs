@@ -49,12 +49,17 @@ fn main() -> ExitCode {
     }
 }
 
-/// How close a BDF2 run came to its tolerance, for the closing line.
+/// How close a BDF2 or XPBD run came to the tolerance, for the closing line.
 fn accuracy_note(summary: &drape_run::Summary) -> String {
+    let xpbd = summary.integrator == drape_sim::IntegratorKind::Xpbd.name();
     match &summary.accuracy {
         Some(a) if a.unconverged_steps == 0 => {
             format!("; estimated error at most {:.2e} (tolerance {:.2e})", a.worst_residual, a.tolerance)
         }
+        Some(a) if xpbd => format!(
+            "; measured strain error up to {:.2e}, above the tolerance {:.2e} in {} checks (bdf2 meets it)",
+            a.worst_residual, a.tolerance, a.unconverged_steps
+        ),
         Some(a) => format!(
             "; estimated error up to {:.2e}, above the tolerance {:.2e} in {} of {} steps (raise solver.max_iterations or substeps)",
             a.worst_residual, a.tolerance, a.unconverged_steps, summary.steps

@@ -425,3 +425,18 @@ fn writing_the_summary_to_dev_null_leaves_dev_null_a_device() {
         assert!(kind.is_char_device(), "/dev/null must stay a character device");
     }
 }
+
+#[test]
+fn an_xpbd_run_reports_how_far_its_cloth_is_from_the_materials() {
+    let scene = scenes().join("default.toml");
+    let result = drape(&["run", scene.to_str().unwrap(), "--integrator", "xpbd", "--duration", "0.6", "--summary", "-"]);
+    assert!(result.status.success(), "{}", text(&result.stderr));
+    let json: serde_json::Value = serde_json::from_str(&text(&result.stdout)).unwrap();
+    let accuracy = &json["accuracy"];
+    let (tolerance, worst) = (accuracy["tolerance"].as_f64().unwrap(), accuracy["worst_residual"].as_f64().unwrap());
+    // The default scene's XPBD cloth is stretched tens of times the material's (the README's table).
+    assert!(worst > 10.0 * tolerance, "worst {worst}");
+    assert!(accuracy["unconverged_steps"].as_u64().unwrap() >= 1, "{accuracy}");
+    let stderr = text(&result.stderr);
+    assert!(stderr.contains("warning: XPBD's cloth was measured up to") && stderr.contains("bdf2 meets the tolerance"), "{stderr}");
+}

@@ -98,6 +98,19 @@ pub fn ui(ui: &mut Ui, session: &mut Session, stats: FrameStats) {
             );
             ui.label(text);
         }
+        IntegratorKind::Xpbd => {
+            let met = last.residual <= session.sim.params.tolerance;
+            let text = format!(
+                "Last step: {} substeps; strain error {:.1e} against the material{}",
+                last.substeps,
+                last.residual,
+                if met { "" } else { " (above tolerance: bdf2 meets it)" }
+            );
+            ui.label(text).on_hover_text(
+                "Measured every few steps: how far one backward Euler Newton correction would still move \
+                 the strain of XPBD's cloth (the tolerance's measure)",
+            );
+        }
         IntegratorKind::BackwardEuler => {
             ui.label(format!("Last step: {} substeps, {} CG iterations, residual {:.1e}", last.substeps, last.iterations, last.residual));
         }

@@ -129,6 +129,9 @@ pub struct Implicit {
     drag_force: Vec<Vec3>,
     pcg: PcgWorkspace,
     partials: Vec<f64>,
+    /// Particles a solve holds where they are ([`Self::strain_error`]: those touching a
+    /// collider); empty: none.
+    held: Vec<bool>,
     /// Rest length of the shortest structural spring.
     shortest: f32,
 }
@@ -157,7 +160,7 @@ impl Integrator for Implicit {
         let substeps = least.saturating_mul(factor).min(params.max_substeps.max(least));
         let h = dt / substeps as f32;
         let max_iterations = params.max_iterations.max(1);
-        let mut stats = StepStats { substeps, ..StepStats::default() };
+        let mut stats = StepStats { substeps, measured: true, ..StepStats::default() };
         let mut hardest = 0;
         self.xn.load(&state.positions);
         self.vn.load(&state.velocities);
@@ -211,9 +214,51 @@ impl Implicit {
         Some(crate::reference::Bdf2History { positions, velocities, step: *step })
     }
 
-    /// Rebuilds what depends on the layout and the pins, and forgets the history when the
-    /// state is not the one the last step handed back.
-    fn refresh(&mut self, model: &Model, state: &State) {
+    /// How far `end`, where another method took the cloth in a step `dt` from `start`, is from
+    /// the material's own cloth: the largest change of a structural spring's strain that one
+    /// Newton correction of the backward Euler equations of that step,
+    /// M (x − x_n − dt v_n) = dt² f(x, v) with v = (x − x_n) / dt, would make to `end` (the
+    /// correction solved as a BDF2 iteration solves its own, by at most [`LINEAR_ITERATIONS`]
+    /// multigrid-preconditioned CG iterations to the forcing term [`FORCING`]). For a cloth at
+    /// rest that is the strain still between it and the material's equilibrium; in motion it
+    /// also counts what separates the other method's time discretisation from backward Euler's
+    /// at `dt` (chiefly backward Euler's damping of fast stretch waves). Particles touching a
+    /// collider are taken as held there (the contact's force is not in the equations), fixed
+    /// ones where `end` has them; what f32 positions cannot resolve is left out, as in BDF2.
+    pub fn strain_error(&mut self, model: &Model, control: &Control, start: &State, end: &[Vec3], dt: f32) -> f32 {
+        self.rebuild(model);
+        let n = model.particle_count();
+        for v in [&mut self.v_hat, &mut self.offset, &mut self.x, &mut self.v, &mut self.dx] {
+            v.resize(n);
+        }
+        self.xn.load(&start.positions);
+        self.vn.load(&start.velocities);
+        let margin = 0.05 * model.environment.collision.thickness + 1e-5;
+        for (i, &e) in end.iter().enumerate().take(n) {
+            let (x, v) = (self.xn.get(i), self.vn.get(i));
+            self.v_hat.set(i, v);
+            self.x.set(i, e);
+            self.offset.set(i, if model.fixed[i] { Vec3::ZERO } else { e - x - v * dt });
+        }
+        let scale = SystemScale { inertia: 1.0 + dt * model.environment.air.damping, damping: dt, stiffness: dt * dt };
+        self.lengths.clear();
+        self.strain_change(model);
+        self.velocities(model, dt);
+        self.assemble(model, control, scale, dt);
+        let env = &model.environment;
+        self.held.clear();
+        if env.ground.enabled || env.has_solids() {
+            self.held.extend(end.iter().take(n).map(|&e| contact::touching(env, e, margin)));
+        }
+        self.solve(model, FORCING, 0.0, LINEAR_ITERATIONS);
+        self.held.clear();
+        let (_, _, rounding) = self.correction(model);
+        (self.strain_change(model) - 2.0 * rounding / self.shortest).max(0.0)
+    }
+
+    /// Rebuilds the operator and the multigrid hierarchy when the layout or the pins are not
+    /// those they were built for (and forgets the history then).
+    fn rebuild(&mut self, model: &Model) {
         let fits = self.built.as_ref().is_some_and(|(layout, fixed)| *layout == model.layout() && *fixed == model.fixed);
         if !fits {
             let operator = Operator::for_model(model);
@@ -228,6 +273,12 @@ impl Implicit {
             self.previous = None;
             self.lengths.clear();
         }
+    }
+
+    /// Rebuilds what depends on the layout and the pins ([`Self::rebuild`]), and forgets the
+    /// history when the state is not the one the last step handed back.
+    fn refresh(&mut self, model: &Model, state: &State) {
+        self.rebuild(model);
         let n = model.particle_count();
         if self.handed.0.len() != n || self.handed.1.len() != n {
             self.previous = None;
@@ -452,14 +503,34 @@ impl Implicit {
     fn solve(&mut self, model: &Model, tolerance: f32, floor: f64, iterations: u32) -> PcgResult {
         let operator = self.operator.as_ref().expect("refresh builds the operator");
         self.dx.zero(model.particle_count());
-        let mut apply = |p: &Soa, q: &mut Soa| operator.apply(model, p, q);
+        // Held particles: their rows and columns filtered out of every vector the iteration
+        // forms (Baraff & Witkin 1998, §5.3), so their correction stays zero.
+        let held = &self.held;
+        let filter = |v: &mut Soa| {
+            for (i, _) in held.iter().enumerate().filter(|(_, h)| **h) {
+                v.set(i, Vec3::ZERO);
+            }
+        };
+        for (i, _) in held.iter().enumerate().filter(|(_, h)| **h) {
+            self.rhs.set(i, Vec3::ZERO);
+        }
+        let mut apply = |p: &Soa, q: &mut Soa| {
+            operator.apply(model, p, q);
+            filter(q);
+        };
         let result = match &mut self.hierarchy {
             Some(hierarchy) => {
-                let mut v_cycle = |r: &Soa, z: &mut Soa| hierarchy.precondition(model, operator, r, z);
+                let mut v_cycle = |r: &Soa, z: &mut Soa| {
+                    hierarchy.precondition(model, operator, r, z);
+                    filter(z);
+                };
                 pcg::solve(&mut apply, &mut v_cycle, &self.rhs, &mut self.dx, tolerance, floor, iterations, &mut self.pcg)
             }
             None => {
-                let mut jacobi = |r: &Soa, z: &mut Soa| operator.diagonal().jacobi(1.0, r, z);
+                let mut jacobi = |r: &Soa, z: &mut Soa| {
+                    operator.diagonal().jacobi(1.0, r, z);
+                    filter(z);
+                };
                 pcg::solve(&mut apply, &mut jacobi, &self.rhs, &mut self.dx, tolerance, floor, iterations, &mut self.pcg)
             }
         };

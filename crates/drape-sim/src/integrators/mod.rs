@@ -122,8 +122,13 @@ pub struct StepStats {
     /// Solver iterations summed over substeps (CG iterations or constraint sweeps).
     pub iterations: u32,
     /// Worst residual of the step: backward Euler's relative CG residual, BDF2's estimated
-    /// error ([`IntegrationParameters::tolerance`]); 0 for methods without a solve.
+    /// error ([`IntegrationParameters::tolerance`]), XPBD's strain error measured by
+    /// [`crate::accuracy`] (the last measurement, on steps between two); 0 for the explicit
+    /// methods.
     pub residual: f32,
+    /// Whether `residual` was measured in this step (backward Euler and BDF2: every step;
+    /// XPBD: every [`crate::accuracy::CHECK_PERIOD`] of simulated time).
+    pub measured: bool,
     /// Conjugate-gradient iterations summed over substeps (backward Euler and BDF2).
     pub linear_iterations: u32,
 }

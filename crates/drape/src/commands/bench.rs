@@ -47,7 +47,8 @@ pub struct Row {
     /// Lowest z of the centre of mass (an undamped swing reaches −0.99).
     pub swing_reach: f32,
     /// The worst error a step was left with: BDF2's estimated error (`solver.tolerance`'s
-    /// measure), backward Euler's relative CG residual; `null` for the methods that have none.
+    /// measure), XPBD's measured strain error (`drape_sim::accuracy`, the same measure),
+    /// backward Euler's relative CG residual; `null` for the methods that have none.
     pub residual: Option<f32>,
     /// Against the converged reference (with `--reference`; `null` for the reference itself).
     pub versus_reference: Option<Versus>,
@@ -193,7 +194,7 @@ fn run_one(n: u64, mut sim: Simulation, dt: f64, name: String, args: &BenchArgs,
         match sim.step(dt as f32) {
             Ok(stats) => {
                 substeps_done += stats.substeps as u64;
-                if matches!(kind, IntegratorKind::Bdf2 | IntegratorKind::BackwardEuler) {
+                if matches!(kind, IntegratorKind::Bdf2 | IntegratorKind::BackwardEuler | IntegratorKind::Xpbd) {
                     residual = Some(residual.unwrap_or(0.0).max(stats.residual));
                 }
             }

@@ -1,0 +1,141 @@
+//! XPBD's accuracy check ([`drape_sim::accuracy`]) against the material's own equilibrium.
+//!
+//! The material's equilibrium is BDF2's, converged to 10⁻⁵ (the fidelity tests check it
+//! against the converged explicit solution). A stiff cloth (the benchmark's material) hung
+//! from two corners and settled under air damping is left by XPBD at strains that depend on
+//! its substeps and tethers: 1 substep leaves it 70 times as stretched as the material, 32
+//! with tethers hold it almost unstretched. The check must say how far each is.
+
+mod common;
+
+use common::*;
+use drape_sim::accuracy::{AccuracyCheck, CHECK_PERIOD};
+use drape_sim::glam::Vec3;
+use drape_sim::{IntegratorKind, Material, Materials, PinSpec, Plane, Simulation, SpringKind, StepStats};
+
+const DT: f32 = 1.0 / 60.0;
+
+/// The benchmark's material.
+fn stiff() -> Materials {
+    let m = Material { stiffness: 5000.0, damping: 0.2 };
+    Materials { structural: m, shear: m, bending: Material { stiffness: 500.0, damping: 0.02 } }
+}
+
+/// An N × N stiff cloth hung from its upper corners, air damping 3 /s (5 s leave e⁻¹⁵ of the
+/// motion), no drag.
+fn hung(n: usize, kind: IntegratorKind) -> Simulation {
+    let mut sim = sim_of(grid(n, Plane::Xy, Vec3::new(0.0, 1.5, 0.0)), PinSpec::UpperCorners, kind);
+    sim.model.materials = stiff();
+    no_air_no_colliders(&mut sim);
+    sim.model.environment.air.damping = 3.0;
+    sim
+}
+
+/// Each structural spring's strain l / L0 − 1.
+fn strains(sim: &Simulation) -> Vec<f32> {
+    let x = &sim.state.positions;
+    let structural = sim.model.springs.iter().filter(|s| s.kind == SpringKind::Structural);
+    structural.map(|s| x[s.a as usize].distance(x[s.b as usize]) / s.rest - 1.0).collect()
+}
+
+/// The material's equilibrium: BDF2 converged to 10⁻⁵, 5 s.
+fn material(n: usize) -> Simulation {
+    let mut sim = hung(n, IntegratorKind::Bdf2);
+    sim.params.tolerance = 1e-5;
+    sim.params.max_iterations = 60;
+    run(&mut sim, DT, 300);
+    sim
+}
+
+/// What the check measures of a state at rest (the step from it to itself).
+fn checked_at_rest(sim: &Simulation) -> f32 {
+    let mut stats = StepStats::default();
+    let mut check = AccuracyCheck::default();
+    check.before_step(0.0, DT, &sim.state);
+    check.apply(0.0, DT, &sim.model, &sim.control, &sim.state, &mut stats);
+    assert!(stats.measured);
+    stats.residual
+}
+
+/// The material's own equilibrium passes the check with nothing to spare: its measured error
+/// is below a hundredth of the default tolerance (the equilibrium is a root of the equations the check
+/// corrects, so one correction moves no strain beyond the rounding of f32 positions).
+#[test]
+fn the_materials_equilibrium_measures_no_error() {
+    let sim = material(12);
+    let error = checked_at_rest(&sim);
+    assert!(error <= 0.01 * sim.params.tolerance, "error {error}");
+}
+
+/// XPBD settled at five settings, softer and stiffer than the material, and at two of them
+/// stepped at 1/240 s (the check then spans the last four steps, [`drape_sim::accuracy::CHECK_SPAN`]):
+/// the error each reports is within [0.5, 1.25] of the strain that really separates it from the material's
+/// equilibrium (the largest difference of any structural spring's strain). One Newton
+/// correction from a point near the root moves it to the root up to what the linear solve
+/// leaves (at most the forcing term, a quarter) and what the linearisation misses, which grows
+/// with the distance: at 90 % strain against the material's 0.1 % it undershoots by a third.
+/// A check that missed the springs, the pins or the inertia would be off by far more.
+#[test]
+fn xpbd_reports_how_far_its_cloth_hangs_from_the_materials() {
+    let truth = strains(&material(12));
+    let settings = [(1, false, 1), (4, false, 1), (16, false, 1), (3, true, 1), (32, true, 1), (1, false, 4), (4, false, 4)];
+    for (substeps, tethers, steps_per_frame) in settings {
+        let mut sim = hung(12, IntegratorKind::Xpbd);
+        sim.params.substeps = substeps;
+        sim.params.tethers = tethers;
+        let dt = DT / steps_per_frame as f32;
+        run(&mut sim, dt, 300 * steps_per_frame - 1);
+        let stats = sim.step(dt).unwrap();
+        assert!(stats.measured, "the step to 5 s is checked (every {CHECK_PERIOD} s)");
+        let actual = strains(&sim).iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+        let reported = stats.residual;
+        let setting = format!("{substeps} substeps of 1/{} s, tethers {tethers}", 60 * steps_per_frame);
+        eprintln!("{setting}: strain {actual:.5} from the material's, reported {reported:.5}");
+        assert!((0.5 * actual..=1.25 * actual).contains(&reported), "{setting}: {actual} from the material, reported {reported}");
+    }
+}
+
+/// The first step and then one step every half second measure; the steps between repeat the
+/// last measurement and say they did not measure; the first XPBD step after a change of method
+/// measures (the last measurement was of another method).
+#[test]
+fn xpbd_measures_twice_a_second_and_after_a_change_of_method() {
+    let mut sim = hung(8, IntegratorKind::Xpbd);
+    let measured: Vec<usize> = (0..180).filter(|_| sim.step(DT).unwrap().measured).collect();
+    let per_period = (CHECK_PERIOD / DT as f64).round() as usize;
+    let expected: Vec<usize> = std::iter::once(0).chain((1..=6).map(|k| k * per_period - 1)).collect();
+    assert_eq!(measured, expected, "the steps that reach 0.5, 1, 1.5 ... s");
+    let measurement = sim.last_stats().residual;
+    let next = sim.step(DT).unwrap();
+    assert!(next.residual == measurement && measurement > 0.0 && !next.measured, "repeated: {next:?}");
+    sim.set_integrator(IntegratorKind::Bdf2);
+    sim.step(DT).unwrap();
+    sim.set_integrator(IntegratorKind::Xpbd);
+    assert!(sim.step(DT).unwrap().measured, "measured again after the change");
+}
+
+/// A cloth hung from its upper corners with its lower edge on the ground, at the material's
+/// equilibrium for that edge held where it lies (BDF2 converged to 10⁻⁶ with the edge pinned,
+/// 5 s under air damping), then checked with the edge free: the edge touches the ground, whose
+/// force is not in the equations the check corrects, so the check holds it where it is and
+/// finds the rest at the root (below a hundredth of the tolerance). Counted as free, the edge
+/// would fall under its weight and the springs' pull.
+#[test]
+fn particles_on_the_ground_are_held_by_the_check() {
+    let n = 12;
+    let bottom: Vec<u32> = ((n * (n - 1)) as u32..(n * n) as u32).collect();
+    let pinned = PinSpec::Indices([vec![0, n as u32 - 1], bottom].concat());
+    let mut settled = sim_of(grid(n, Plane::Xy, Vec3::new(0.0, 1.5, 0.0)), pinned, IntegratorKind::Bdf2);
+    settled.model.materials = stiff();
+    no_air_no_colliders(&mut settled);
+    settled.model.environment.air.damping = 3.0;
+    (settled.params.tolerance, settled.params.max_iterations) = (1e-6, 100);
+    run(&mut settled, DT, 300);
+    let mut sim = hung(n, IntegratorKind::Xpbd);
+    sim.state.positions.clone_from(&settled.state.positions);
+    sim.state.velocities.iter_mut().for_each(|v| *v = Vec3::ZERO);
+    let env = &mut sim.model.environment;
+    (env.ground.enabled, env.ground.height) = (true, 1.0 - env.collision.thickness);
+    let error = checked_at_rest(&sim);
+    assert!(error <= 0.01 * sim.params.tolerance, "error {error}");
+}
