@@ -86,7 +86,10 @@ fn vec3(name: &str, v: [f32; 3]) -> PyResult<Vec3> {
 #[pymethods]
 impl PySimulation {
     /// Advances by ``dt`` seconds (default: the scene's ``solver.dt``) with the GIL released.
-    /// Returns the step's statistics (substeps, iterations, residual, linear_iterations).
+    /// Returns the step's statistics (substeps, iterations, residual, measured,
+    /// linear_iterations): ``residual`` is BDF2's estimated error, backward Euler's CG
+    /// residual or XPBD's measured strain error (measured twice a second of simulated time,
+    /// ``measured`` says whether this step did; the README's "XPBD's accuracy check").
     /// Raises :class:`drape.UnstableError` when the step fails; the state before it is kept.
     #[pyo3(signature = (dt = None))]
     fn step<'py>(&mut self, py: Python<'py>, dt: Option<f32>) -> PyResult<Bound<'py, PyDict>> {
@@ -97,6 +100,7 @@ impl PySimulation {
         d.set_item("substeps", stats.substeps)?;
         d.set_item("iterations", stats.iterations)?;
         d.set_item("residual", stats.residual)?;
+        d.set_item("measured", stats.measured)?;
         d.set_item("linear_iterations", stats.linear_iterations)?;
         Ok(d)
     }
