@@ -44,29 +44,65 @@ impl Grid {
         }
     }
 
-    /// The boxes that overlap [lo, hi], sorted, each once.
-    pub(super) fn query(&self, lo: Vec3, hi: Vec3, found: &mut Vec<u32>) {
-        self.query_after(u32::MAX, lo, hi, found);
+    /// The boxes that overlap [lo, hi], sorted, each once (`seen`: the querying task's
+    /// scratch).
+    pub(super) fn query(&self, lo: Vec3, hi: Vec3, found: &mut Vec<u32>, seen: &mut Seen) {
+        self.query_after(u32::MAX, lo, hi, found, seen);
     }
 
     /// [`Grid::query`] of the boxes with an index above `after` only (`u32::MAX`: all; each
-    /// pair of edges is then looked at once).
-    pub(super) fn query_after(&self, after: u32, lo: Vec3, hi: Vec3, found: &mut Vec<u32>) {
+    /// pair of edges is then looked at once). A bucket lists its boxes in index order, so
+    /// those up to `after` are skipped by a binary search; a box met again in another cell
+    /// of the query is skipped by its mark in `seen`.
+    pub(super) fn query_after(&self, after: u32, lo: Vec3, hi: Vec3, found: &mut Vec<u32>, seen: &mut Seen) {
         found.clear();
+        seen.start(self.boxes.len());
         let buckets = self.starts.len() - 1;
         for_cells(lo, hi, self.cell, |key| {
             let b = bucket(key, buckets);
             let entries = &self.entries[self.starts[b] as usize..self.starts[b + 1] as usize];
-            found.extend(entries.iter().filter(|&&i| {
-                if after != u32::MAX && i <= after {
-                    return false;
+            let from = if after == u32::MAX { 0 } else { entries.partition_point(|&i| i <= after) };
+            for &i in &entries[from..] {
+                if seen.mark(i) {
+                    let (l, h) = self.boxes[i as usize];
+                    if l.cmple(hi).all() && lo.cmple(h).all() {
+                        found.push(i);
+                    }
                 }
-                let (l, h) = self.boxes[i as usize];
-                l.cmple(hi).all() && lo.cmple(h).all()
-            }));
+            }
         });
         found.sort_unstable();
-        found.dedup();
+    }
+}
+
+/// Which boxes one query has met (a mark per box, the query's number), kept by each task
+/// that queries so that the marks need no clearing between queries.
+#[derive(Debug, Default)]
+pub(super) struct Seen {
+    marks: Vec<u32>,
+    query: u32,
+}
+
+impl Seen {
+    /// Starts a query of a grid of `boxes` boxes.
+    fn start(&mut self, boxes: usize) {
+        if self.marks.len() < boxes {
+            self.marks.resize(boxes, 0);
+        }
+        self.query = self.query.wrapping_add(1);
+        if self.query == 0 {
+            self.marks.fill(0);
+            self.query = 1;
+        }
+    }
+
+    /// Marks box `i`; false when this query had marked it already.
+    #[inline]
+    fn mark(&mut self, i: u32) -> bool {
+        let mark = &mut self.marks[i as usize];
+        let fresh = *mark != self.query;
+        *mark = self.query;
+        fresh
     }
 }
 

@@ -225,7 +225,7 @@ impl SelfCollision {
                 return found;
             }
             let (lo, hi) = swept_box(&[p as u32], start, x);
-            triangles.query(lo - h, hi + h, &mut found.candidates);
+            triangles.query(lo - h, hi + h, &mut found.candidates, &mut found.seen);
             for &t in &found.candidates {
                 if let Some(side) = vertex_face(model, start, x, p, t as usize, h) {
                     found.contacts.push(Contact::VertexFace { particle: p as u32, triangle: t, side });
@@ -238,7 +238,7 @@ impl SelfCollision {
                 return found;
             }
             let (lo, hi) = swept_box(&edge_list[e], start, x);
-            edges.query_after(e as u32, lo - h, hi + h, &mut found.candidates);
+            edges.query_after(e as u32, lo - h, hi + h, &mut found.candidates, &mut found.seen);
             for &f in &found.candidates {
                 if let Some(side) = edge_edge(model, start, x, edge_list[e], edge_list[f as usize], h) {
                     found.contacts.push(Contact::EdgeEdge { first: e as u32, second: f, side });
@@ -255,11 +255,13 @@ impl SelfCollision {
     }
 }
 
-/// One parallel task's contacts and its scratch list of candidates.
+/// One parallel task's contacts and its scratch: the list of candidates and the marks of a
+/// query.
 #[derive(Default)]
 struct Found {
     contacts: Vec<Contact>,
     candidates: Vec<u32>,
+    seen: grid::Seen,
 }
 
 /// Whether particle `p` is in contact with triangle `t` at the end of the step, and on which

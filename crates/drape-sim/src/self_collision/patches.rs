@@ -55,6 +55,7 @@ pub(super) struct Patches {
     sums: Vec<Vec3>,
     normals: Vec<(usize, [Vec3; 3])>,
     met: Vec<u32>,
+    seen: super::grid::Seen,
 }
 
 impl Patches {
@@ -129,7 +130,7 @@ impl Patches {
             let mut alone = flat(self.cones[p]);
             if alone {
                 let (lo, hi) = self.boxes[p];
-                self.grid.query(lo - h, hi + h, &mut self.met);
+                self.grid.query(lo - h, hi + h, &mut self.met, &mut self.seen);
                 alone = self.met.iter().all(|&q| {
                     let q = q as usize;
                     q == p || (self.neighbours(p, q) && flat(self.union(p, q)))
