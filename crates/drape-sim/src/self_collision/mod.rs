@@ -132,6 +132,15 @@ pub struct SelfCollision {
     resolved: Vec<Contact>,
     /// Each particle's summed correction and contact count in a sweep.
     shift: Vec<(Vec3, u32)>,
+    /// The particles' swept boxes (for detection after a response).
+    particles: Grid,
+    /// Positions at the last detection, and which flat regions skipped the broad phase then.
+    detected_at: Vec<Vec3>,
+    isolated_at: Vec<bool>,
+    /// Scratch of the detection after a response.
+    scratch: Found,
+    /// Detect every pair in every round (for comparing the two detections).
+    full_detection: bool,
     /// Cell size of the grids, from the rest shape (0 = not yet known).
     cell: f32,
     /// Triangles the edge list was made for.
@@ -155,8 +164,8 @@ impl SelfCollision {
         self.before.extend_from_slice(x);
         self.resolved.clear();
         // Detection again after each response, which may have made new contacts.
-        for _ in 0..DETECTION_ROUNDS {
-            self.detect(model, start, x, h);
+        for round in 0..DETECTION_ROUNDS {
+            self.detect(model, start, x, h, round > 0);
             if self.contacts.is_empty() {
                 break;
             }
@@ -209,8 +218,9 @@ impl SelfCollision {
     }
 
     /// Every contact: vertex–face in particle order, then edge–edge in edge order, each
-    /// primitive's in index order.
-    fn detect(&mut self, model: &Model, start: &[Vec3], x: &[Vec3], h: f32) {
+    /// primitive's in index order. `again`: after a response in the same step, when only the
+    /// pairs that changed need testing ([`Self::detect_changed`]).
+    fn detect(&mut self, model: &Model, start: &[Vec3], x: &[Vec3], h: f32, again: bool) {
         let cell = self.cell;
         self.patches.update(&model.triangles, start, x, h, cell);
         // Primitives of isolated flat regions are left out of the grids (an empty box is
@@ -219,6 +229,19 @@ impl SelfCollision {
         let boxed = |corners: &[u32]| if patches.skips(corners) { EMPTY_BOX } else { swept_box(corners, start, x) };
         self.triangles.build(cell, model.triangles.iter().map(|t| boxed(t)));
         self.edges.build(cell, self.edge_list.iter().map(|e| boxed(e)));
+        if again && self.detected_at.len() == x.len() && !self.full_detection {
+            self.particles.build(cell, (0..x.len() as u32).map(|p| boxed(&[p])));
+            self.detect_changed(model, start, x, h);
+        } else {
+            self.detect_all(model, start, x, h);
+        }
+        self.detected_at.clear();
+        self.detected_at.extend_from_slice(x);
+        self.isolated_at.clone_from(&self.patches.isolated);
+    }
+
+    /// [`Self::detect`] of every pair, in parallel.
+    fn detect_all(&mut self, model: &Model, start: &[Vec3], x: &[Vec3], h: f32) {
         let (triangles, edges, edge_list, patches) = (&self.triangles, &self.edges, &self.edge_list, &self.patches);
         let vertex_face = (0..x.len()).into_par_iter().fold(Found::default, |mut found, p| {
             if patches.skips(&[p as u32]) {
@@ -255,9 +278,100 @@ impl SelfCollision {
     }
 }
 
+impl SelfCollision {
+    /// [`Self::detect`] after a response: the tests are functions of the positions alone, so a
+    /// pair neither of whose primitives moved since the last detection (nor changed whether
+    /// its flat region skips the broad phase) keeps what that detection found, and only the
+    /// others are tested — primitives that moved against all, through the grids, and
+    /// particles that did not against triangles that did, through a grid of particles. Each
+    /// pair is tested in the order and with the box test a full detection uses, and the list
+    /// is sorted as it would be, so the contacts are the same, in the same order. (A round
+    /// after a response moves a few hundred of a heap's thousands of particles: a full detection
+    /// repeated most of its work.)
+    fn detect_changed(&mut self, model: &Model, start: &[Vec3], x: &[Vec3], h: f32) {
+        let (patches, detected_at, isolated_at) = (&self.patches, &self.detected_at, &self.isolated_at);
+        let regions_comparable = !patches.isolated.is_empty() && patches.isolated.len() == isolated_at.len();
+        let changed = |corners: &[u32]| {
+            corners.iter().any(|&i| x[i as usize] != detected_at[i as usize])
+                || (regions_comparable && {
+                    let patch = patches.of(corners);
+                    patches.isolated[patch] != isolated_at[patch]
+                })
+        };
+        // A query box grown a little beyond h finds every partner whose own query (the one a
+        // full detection makes, repeated exactly below) would find it, whatever the rounding.
+        let reach = h * 1.001 + 1e-6;
+        let meets = |query: (Vec3, Vec3), other: (Vec3, Vec3)| other.0.cmple(query.1 + h).all() && (query.0 - h).cmple(other.1).all();
+        let (tris, edge_list) = (&model.triangles, &self.edge_list);
+        let mut contacts: Vec<Contact> = self
+            .contacts
+            .iter()
+            .filter(|c| match **c {
+                Contact::VertexFace { particle, triangle, .. } => !changed(&[particle]) && !changed(&tris[triangle as usize]),
+                Contact::EdgeEdge { first, second, .. } => !changed(&edge_list[first as usize]) && !changed(&edge_list[second as usize]),
+            })
+            .copied()
+            .collect();
+        let (found, seen) = (&mut self.scratch.candidates, &mut self.scratch.seen);
+        for p in 0..x.len() as u32 {
+            if patches.skips(&[p]) || !changed(&[p]) {
+                continue;
+            }
+            let (lo, hi) = swept_box(&[p], start, x);
+            self.triangles.query(lo - h, hi + h, found, seen);
+            for &t in found.iter() {
+                if let Some(side) = vertex_face(model, start, x, p as usize, t as usize, h) {
+                    contacts.push(Contact::VertexFace { particle: p, triangle: t, side });
+                }
+            }
+        }
+        for (t, corners) in tris.iter().enumerate() {
+            if patches.skips(corners) || !changed(corners) {
+                continue;
+            }
+            let (lo, hi) = swept_box(corners, start, x);
+            self.particles.query(lo - reach, hi + reach, found, seen);
+            for &p in found.iter() {
+                if !changed(&[p])
+                    && meets(swept_box(&[p], start, x), (lo, hi))
+                    && let Some(side) = vertex_face(model, start, x, p as usize, t, h)
+                {
+                    contacts.push(Contact::VertexFace { particle: p, triangle: t as u32, side });
+                }
+            }
+        }
+        for (e, ends) in edge_list.iter().enumerate() {
+            if patches.skips(ends) || !changed(ends) {
+                continue;
+            }
+            let (lo, hi) = swept_box(ends, start, x);
+            self.edges.query(lo - reach, hi + reach, found, seen);
+            for &f in found.iter() {
+                let f = f as usize;
+                // A pair of two changed edges is tested from the lower one.
+                if f == e || (f < e && changed(&edge_list[f])) {
+                    continue;
+                }
+                let (first, second) = (e.min(f), e.max(f));
+                let boxes = (swept_box(&edge_list[first], start, x), swept_box(&edge_list[second], start, x));
+                if meets(boxes.0, boxes.1)
+                    && let Some(side) = edge_edge(model, start, x, edge_list[first], edge_list[second], h)
+                {
+                    contacts.push(Contact::EdgeEdge { first: first as u32, second: second as u32, side });
+                }
+            }
+        }
+        contacts.sort_by_key(|c| match *c {
+            Contact::VertexFace { particle, triangle, .. } => (0, particle, triangle),
+            Contact::EdgeEdge { first, second, .. } => (1, first, second),
+        });
+        self.contacts = contacts;
+    }
+}
+
 /// One parallel task's contacts and its scratch: the list of candidates and the marks of a
 /// query.
-#[derive(Default)]
+#[derive(Debug, Default)]
 struct Found {
     contacts: Vec<Contact>,
     candidates: Vec<u32>,
@@ -477,14 +591,49 @@ mod tests {
             culled.prepare(&sim.model, h);
             plain.prepare(&sim.model, h);
             plain.patches = Patches::default();
-            culled.detect(&sim.model, &start, end, h);
-            plain.detect(&sim.model, &start, end, h);
+            culled.detect(&sim.model, &start, end, h, false);
+            plain.detect(&sim.model, &start, end, h, false);
             assert_eq!(culled.contacts, plain.contacts);
             isolated_steps += culled.patches.isolated.iter().any(|&i| i) as usize;
             contact_steps += !plain.contacts.is_empty() as usize;
         }
         if !cfg!(miri) {
             assert!(isolated_steps > 10 && contact_steps > 10, "culled in {isolated_steps} steps, contacts in {contact_steps}");
+        }
+    }
+
+    /// Detecting again after a response only the pairs that changed finds what detecting every
+    /// pair finds: a cloth dropped in a heap, each step's self-collision stage run both ways
+    /// from the same state leaves the same positions, velocities and contacts, to the bit.
+    #[test]
+    fn detecting_only_what_changed_finds_what_a_full_detection_finds() {
+        let n = if cfg!(miri) { 6 } else { 24 };
+        let blueprint = GridSpec { size: Vec2::ONE, columns: n, rows: n, mass: 0.2, center: Vec3::new(0.0, 0.4, 0.0), plane: Plane::Xy }
+            .build()
+            .unwrap();
+        let mut sim = Simulation::new(blueprint, &PinSpec::None, Vec3::new(0.0, 0.0, 0.6), IntegratorKind::BackwardEuler).unwrap();
+        sim.model.environment.ground.enabled = true;
+        sim.model.environment.sphere.enabled = false;
+        let mut incremental = SelfCollision::default();
+        let mut full = SelfCollision { full_detection: true, ..SelfCollision::default() };
+        let mut again_steps = 0;
+        for _ in 0..if cfg!(miri) { 3 } else { 200 } {
+            let start = sim.state.positions.clone();
+            sim.model.environment.collision.self_collision = false;
+            sim.step(1.0 / 240.0).unwrap();
+            sim.model.environment.collision.self_collision = true;
+            let (mut x, mut v) = (sim.state.positions.clone(), sim.state.velocities.clone());
+            let (mut x_full, mut v_full) = (x.clone(), v.clone());
+            incremental.resolve(&sim.model, &start, &mut x, &mut v, 1.0 / 240.0);
+            full.resolve(&sim.model, &start, &mut x_full, &mut v_full, 1.0 / 240.0);
+            let bits = |p: &[Vec3]| p.iter().flat_map(|q| q.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+            assert_eq!((bits(&x), bits(&v)), (bits(&x_full), bits(&v_full)));
+            assert_eq!(incremental.resolved, full.resolved);
+            again_steps += (incremental.resolved.len() > incremental.contacts.len()) as usize;
+            (sim.state.positions, sim.state.velocities) = (x, v);
+        }
+        if !cfg!(miri) {
+            assert!(again_steps > 10, "detection ran again in {again_steps} steps");
         }
     }
 }
