@@ -382,9 +382,11 @@ fn bench_compares_with_the_converged_reference() {
     assert!(symplectic["reach_error"].as_f64().unwrap().abs() < 0.01, "{symplectic}");
     let ratio = symplectic["final_ratio"].as_f64().unwrap();
     assert!(ratio > 0.0 && ratio.is_finite(), "{symplectic}");
-    // BDF2 reports the error it estimates; XPBD has no such measure.
+    // BDF2 reports the error it estimates, XPBD the error its accuracy check measures
+    // (drape_sim::accuracy), in the same units; the explicit methods have none.
     assert!(row("bdf2")["residual"].as_f64().unwrap() >= 0.0);
-    assert!(row("xpbd")["residual"].is_null());
+    assert!(row("xpbd")["residual"].as_f64().unwrap() > 0.0);
+    assert!(row("symplectic-euler")["residual"].is_null());
 }
 
 /// A glTF export that would hold more frames, or more memory, than it may is refused before
