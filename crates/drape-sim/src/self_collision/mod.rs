@@ -568,11 +568,8 @@ mod tests {
     use super::*;
     use crate::{GridSpec, IntegratorKind, PinSpec, Plane, Simulation};
 
-    /// Leaving the flat regions out of the broad phase changes no contact: a cloth dropped in
-    /// a heap, every step's detection with the patches and without them (every primitive in the
-    /// broad phase) finds the same contacts, in the same order.
-    #[test]
-    fn culling_flat_regions_changes_no_contact() {
+    /// A sheet dropped on its edge onto the ground, folding into a heap (backward Euler).
+    fn heap() -> Simulation {
         let n = if cfg!(miri) { 6 } else { 24 };
         let blueprint = GridSpec { size: Vec2::ONE, columns: n, rows: n, mass: 0.2, center: Vec3::new(0.0, 0.4, 0.0), plane: Plane::Xy }
             .build()
@@ -580,6 +577,15 @@ mod tests {
         let mut sim = Simulation::new(blueprint, &PinSpec::None, Vec3::new(0.0, 0.0, 0.6), IntegratorKind::BackwardEuler).unwrap();
         sim.model.environment.ground.enabled = true;
         sim.model.environment.sphere.enabled = false;
+        sim
+    }
+
+    /// Leaving the flat regions out of the broad phase changes no contact: a cloth dropped in
+    /// a heap, every step's detection with the patches and without them (every primitive in the
+    /// broad phase) finds the same contacts, in the same order.
+    #[test]
+    fn culling_flat_regions_changes_no_contact() {
+        let mut sim = heap();
         sim.model.environment.collision.self_collision = true;
         let h = sim.model.environment.collision.thickness;
         let (mut culled, mut plain) = (SelfCollision::default(), SelfCollision::default());
@@ -607,13 +613,7 @@ mod tests {
     /// from the same state leaves the same positions, velocities and contacts, to the bit.
     #[test]
     fn detecting_only_what_changed_finds_what_a_full_detection_finds() {
-        let n = if cfg!(miri) { 6 } else { 24 };
-        let blueprint = GridSpec { size: Vec2::ONE, columns: n, rows: n, mass: 0.2, center: Vec3::new(0.0, 0.4, 0.0), plane: Plane::Xy }
-            .build()
-            .unwrap();
-        let mut sim = Simulation::new(blueprint, &PinSpec::None, Vec3::new(0.0, 0.0, 0.6), IntegratorKind::BackwardEuler).unwrap();
-        sim.model.environment.ground.enabled = true;
-        sim.model.environment.sphere.enabled = false;
+        let mut sim = heap();
         let mut incremental = SelfCollision::default();
         let mut full = SelfCollision { full_detection: true, ..SelfCollision::default() };
         let mut again_steps = 0;
