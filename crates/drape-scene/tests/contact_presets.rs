@@ -1,6 +1,7 @@
 //! The contact presets, run as `drape run` runs them: no two triangles of the cloth that share
-//! no vertex intersect in any frame (counted by a helper independent of the solver), and no
-//! particle is deeper than 1 mm inside any collider.
+//! no vertex intersect in any frame (counted by a helper independent of the solver), no
+//! particle is deeper than 1 mm inside any collider, and a particle lying on the ground lies
+//! still.
 
 #[path = "../../drape-sim/tests/common/crossings.rs"]
 mod crossings;
@@ -10,25 +11,46 @@ use std::path::Path;
 use drape_scene::SceneFile;
 use drape_sim::Simulation;
 
-/// Runs `name` for `seconds` at 60 frames per second; returns the worst crossing count and
-/// the deepest penetration of any collider (m) over the frames.
-fn run(name: &str, seconds: f32) -> (usize, f32) {
+/// The worst of a run's frames.
+struct Worst {
+    /// Triangle pairs sharing no vertex that intersect.
+    crossings: usize,
+    /// The deepest penetration of any collider, m.
+    depth: f32,
+    /// Over the last half second, the largest vertical speed (m/s) of a particle lying on
+    /// the ground (within 0.01 mm of where contacts keep it) at two frames in a row.
+    resting_speed: f32,
+}
+
+/// Runs `name` for `seconds` at 60 frames per second.
+fn run(name: &str, seconds: f32) -> Worst {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
     let file = SceneFile::load(&path).unwrap_or_else(|e| panic!("{e}"));
     let mut sim = file.simulation().unwrap_or_else(|e| panic!("{e}"));
     let dt = file.scene.solver.dt;
     let steps_per_frame = ((1.0 / 60.0) / dt).round().max(1.0) as usize;
-    let (mut worst, mut deepest) = (0, 0.0f32);
-    for frame in 0..(seconds * 60.0) as usize {
+    let mut worst = Worst { crossings: 0, depth: 0.0, resting_speed: 0.0 };
+    let frames = (seconds * 60.0) as usize;
+    let level = sim.model.environment.ground_level();
+    let on_ground = |y: f32| y <= level + 1e-5;
+    for frame in 0..frames {
+        let before: Vec<bool> = sim.state.positions.iter().map(|x| on_ground(x.y)).collect();
         for _ in 0..steps_per_frame {
             sim.step(dt).unwrap_or_else(|e| panic!("{name}: {e}"));
         }
         let crossings = crossings::crossing_pairs(&sim.state.positions, &sim.model.triangles);
         assert!(crossings == 0 || frame > 0, "{name}: crossings at the start");
-        worst = worst.max(crossings);
-        deepest = deepest.max(penetration(&sim));
+        worst.crossings = worst.crossings.max(crossings);
+        worst.depth = worst.depth.max(penetration(&sim));
+        if frame + 30 >= frames {
+            for (i, x) in sim.state.positions.iter().enumerate() {
+                if before[i] && on_ground(x.y) {
+                    worst.resting_speed = worst.resting_speed.max(sim.state.velocities[i].y.abs());
+                }
+            }
+        }
     }
-    (worst, deepest)
+    worst
 }
 
 /// The deepest any particle is inside any collider (the ground, the sphere, the list), m.
@@ -52,13 +74,18 @@ fn penetration(sim: &Simulation) -> f32 {
 }
 
 /// The heap, twist and table presets at their own settings: no crossing triangle pairs in any
-/// frame of their first 2 s, and no particle deeper than 1 mm in a collider.
+/// frame of their first 2 s, no particle deeper than 1 mm in a collider, and the particles
+/// lying on the ground still: pressed onto it by the layers above, they must not bounce off
+/// it at the ground's restitution (0.2) times the speed they are pressed at, every step (the
+/// heap's settled layers did, at up to 0.07 m/s with BDF2 and 0.4 with backward Euler; the
+/// bound is a quarter of the resting speed, 2 |g| dt, below which nothing bounces).
 #[test]
 fn contact_presets_never_cross_themselves_nor_enter_a_collider() {
     for name in ["heap.toml", "twist.toml", "table.toml"] {
-        let (crossings, depth) = run(name, 2.0);
-        assert_eq!(crossings, 0, "{name}: triangle pairs crossing");
-        assert!(depth <= 0.001, "{name}: {} mm inside a collider", depth * 1000.0);
+        let worst = run(name, 2.0);
+        assert_eq!(worst.crossings, 0, "{name}: triangle pairs crossing");
+        assert!(worst.depth <= 0.001, "{name}: {} mm inside a collider", worst.depth * 1000.0);
+        assert!(worst.resting_speed <= 0.02, "{name}: a particle lying on the ground moves at {} m/s", worst.resting_speed);
     }
 }
 
@@ -98,7 +125,13 @@ fn no_integrator_pushes_a_preset_into_a_collider() {
 fn measure_contact_presets() {
     for name in ["heap.toml", "twist.toml", "table.toml", "cape.toml", "tablecloth.toml"] {
         let t = std::time::Instant::now();
-        let (crossings, depth) = run(name, 4.0);
-        println!("{name}: worst crossings {crossings}, deepest {:.2} mm, {:.1} s", depth * 1000.0, t.elapsed().as_secs_f32());
+        let worst = run(name, 4.0);
+        println!(
+            "{name}: worst crossings {}, deepest {:.2} mm, resting on the ground at up to {:.4} m/s, {:.1} s",
+            worst.crossings,
+            worst.depth * 1000.0,
+            worst.resting_speed,
+            t.elapsed().as_secs_f32()
+        );
     }
 }

@@ -6,9 +6,12 @@
 //! approaching the surface (relative to the surface's own velocity), its normal velocity
 //! leaves at -e times the approach speed (restitution), and its tangential velocity is reduced
 //! by Coulomb friction: the tangential impulse is at most mu times the normal impulse that
-//! stops the approach, and sticking when that suffices. Approach speeds below `resting_speed`
-//! (what gravity adds over about two steps) are treated as resting contact, with no bounce, so
-//! that a sliding particle decelerates at exactly mu g.
+//! stops the approach, and sticking when that suffices. Only an impact bounces: a particle
+//! that started the substep in contact (pressed into the surface by the substep's forces, not
+//! arriving from outside it) and approach speeds below [`Impacts::resting_speed`] (what
+//! gravity adds over about two substeps) are resting contact, with no bounce, so that a
+//! sliding particle decelerates at exactly mu g and a cloth pressed onto the ground by its own
+//! layers lies still instead of bouncing at e times its press speed every step.
 
 use glam::Vec3;
 
@@ -18,16 +21,33 @@ use crate::parallel;
 /// Most passes over the sphere and the colliders for one particle.
 const SOLID_PASSES: usize = 4;
 
+/// A particle that started its substep within this distance (m) of where contacts keep it
+/// was in contact, not arriving: f32 rounding of positions near 1 m, with margin.
+const ARRIVAL_SLACK: f32 = 1.0e-5;
+
+/// What tells an impact, which bounces with the restitution, from resting contact, which does
+/// not, for the substep just taken.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Impacts {
+    /// Approach speeds below this never bounce, m/s (2 |g| h for a substep h).
+    pub resting_speed: f32,
+    /// The time over which a particle moved at its present velocity, s: its substep's start
+    /// was x − step · v (the substep h; BDF2's effective step h_e; for forward Euler, whose
+    /// position moved at the velocity before the substep, an estimate). A particle whose
+    /// start lay within the surface's thickness was pressed in, not arriving.
+    pub step: f32,
+}
+
 /// Resolves contacts of every free particle with every enabled collider.
 ///
-/// `resting_speed`: approach speeds below it are not bounced (pass 2 |g| h for a step h).
-pub fn resolve(env: &Environment, fixed: &[bool], x: &mut [Vec3], v: &mut [Vec3], resting_speed: f32) {
+/// `impacts` tells the impacts that bounce from resting contact.
+pub fn resolve(env: &Environment, fixed: &[bool], x: &mut [Vec3], v: &mut [Vec3], impacts: Impacts) {
     if !env.ground.enabled && !env.has_solids() {
         return;
     }
     parallel::for_each_mut2(x, v, |i, x, v| {
         if !fixed[i] {
-            resolve_particle(env, x, v, resting_speed);
+            resolve_particle(env, x, v, impacts);
         }
     });
 }
@@ -51,7 +71,7 @@ pub fn touching(env: &Environment, x: Vec3, margin: f32) -> bool {
 /// [`resolve`] for a run of particles stored as struct-of-arrays (`fixed`, `x` and `v` of one
 /// length): only particles that may touch a collider are looked at.
 #[inline(always)]
-pub fn resolve_run(env: &Environment, fixed: &[bool], x: [&mut [f32]; 3], v: [&mut [f32]; 3], resting_speed: f32) {
+pub fn resolve_run(env: &Environment, fixed: &[bool], x: [&mut [f32]; 3], v: [&mut [f32]; 3], impacts: Impacts) {
     let solids = env.has_solids();
     if !env.ground.enabled && !solids {
         return;
@@ -67,7 +87,7 @@ pub fn resolve_run(env: &Environment, fixed: &[bool], x: [&mut [f32]; 3], v: [&m
             continue;
         }
         let (mut x, mut v) = (Vec3::new(xs[i], ys[i], zs[i]), Vec3::new(vx[i], vy[i], vz[i]));
-        resolve_particle(env, &mut x, &mut v, resting_speed);
+        resolve_particle(env, &mut x, &mut v, impacts);
         (xs[i], ys[i], zs[i], vx[i], vy[i], vz[i]) = (x.x, x.y, x.z, v.x, v.y, v.z);
     }
 }
@@ -76,8 +96,8 @@ pub fn resolve_run(env: &Environment, fixed: &[bool], x: [&mut [f32]; 3], v: [&m
 /// pushed back into the sphere (in the crevice where a low sphere meets the ground) leaves it
 /// horizontally, which keeps it above the ground.
 #[inline]
-pub fn resolve_particle(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_speed: f32) {
-    resolve_particle_scaled(env, x, v, resting_speed, 1.0);
+pub fn resolve_particle(env: &Environment, x: &mut Vec3, v: &mut Vec3, impacts: Impacts) {
+    resolve_particle_scaled(env, x, v, impacts, 1.0);
 }
 
 /// [`resolve_particle`] with Coulomb's bound on the friction impulse scaled by
@@ -85,7 +105,7 @@ pub fn resolve_particle(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_s
 /// effective step h_e (BDF2: h_e = 2h/3), the normal impulse the contact absorbs is m v_n
 /// gathered over h_e, so the friction it allows over h is μ v_n h / h_e (scale h / h_e).
 #[inline]
-pub fn resolve_particle_scaled(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_speed: f32, friction_scale: f32) {
+pub fn resolve_particle_scaled(env: &Environment, x: &mut Vec3, v: &mut Vec3, impacts: Impacts, friction_scale: f32) {
     let sphere = &env.sphere;
     let thickness = env.collision.thickness;
     // Where solids overlap (or meet the ground), pushing out of one may push into another:
@@ -100,8 +120,8 @@ pub fn resolve_particle_scaled(env: &Environment, x: &mut Vec3, v: &mut Vec3, re
             let reach = sphere.radius + thickness;
             if distance < reach {
                 let normal = if distance > 0.0 { offset / distance } else { Vec3::Y };
+                respond(x, v, normal, reach - distance, Vec3::ZERO, scaled(sphere.contact, friction_scale), impacts);
                 *x = sphere.center + normal * reach;
-                respond(x, v, normal, 0.0, Vec3::ZERO, scaled(sphere.contact, friction_scale), resting_speed);
                 pushed = true;
             }
         }
@@ -110,13 +130,13 @@ pub fn resolve_particle_scaled(env: &Environment, x: &mut Vec3, v: &mut Vec3, re
                 && surface.distance < thickness
             {
                 let depth = thickness - surface.distance;
-                respond(x, v, surface.normal, depth, collider.velocity, scaled(collider.contact, friction_scale), resting_speed);
+                respond(x, v, surface.normal, depth, collider.velocity, scaled(collider.contact, friction_scale), impacts);
                 pushed = true;
             }
         }
         let level = env.ground_level();
         if x.y < level {
-            respond(x, v, Vec3::Y, level - x.y, Vec3::ZERO, scaled(env.ground.contact, friction_scale), resting_speed);
+            respond(x, v, Vec3::Y, level - x.y, Vec3::ZERO, scaled(env.ground.contact, friction_scale), impacts);
             pushed = true;
         }
         if !pushed || !env.has_solids() {
@@ -125,10 +145,10 @@ pub fn resolve_particle_scaled(env: &Environment, x: &mut Vec3, v: &mut Vec3, re
         }
     }
     if !settled {
-        leave_overlapping_solids(env, x, v, resting_speed);
+        leave_overlapping_solids(env, x, v, impacts);
     }
     if sphere.enabled && x.y <= env.ground_level() {
-        leave_sphere_horizontally(env, x, v, resting_speed);
+        leave_sphere_horizontally(env, x, v, impacts);
     }
 }
 
@@ -136,7 +156,7 @@ pub fn resolve_particle_scaled(env: &Environment, x: &mut Vec3, v: &mut Vec3, re
 /// where solids overlap: it leaves along d, the sum of the normals of every solid it is inside
 /// or touching (out of the wedge they make), far enough to clear each: t = max depth_i /
 /// (n_i · d), until it is outside all (a few steps at most).
-fn leave_overlapping_solids(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_speed: f32) {
+fn leave_overlapping_solids(env: &Environment, x: &mut Vec3, v: &mut Vec3, impacts: Impacts) {
     let thickness = env.collision.thickness;
     let mut active: [(Vec3, f32); MAX_ACTIVE] = [(Vec3::ZERO, 0.0); MAX_ACTIVE];
     for _ in 0..SOLID_PASSES {
@@ -168,7 +188,7 @@ fn leave_overlapping_solids(env: &Environment, x: &mut Vec3, v: &mut Vec3, resti
         let reach =
             active.iter().filter(|&&(_, depth)| depth > 0.0).map(|&(n, depth)| depth / n.dot(direction).max(0.1)).fold(0.0, f32::max);
         let material = ContactMaterial { friction: 0.0, restitution: 0.0 };
-        respond(x, v, direction, reach, Vec3::ZERO, material, resting_speed);
+        respond(x, v, direction, reach, Vec3::ZERO, material, impacts);
     }
 }
 
@@ -183,7 +203,7 @@ fn scaled(material: ContactMaterial, friction_scale: f32) -> ContactMaterial {
 
 /// Moves a particle inside the sphere (grown by the thickness) out along the horizontal radius
 /// at its height.
-fn leave_sphere_horizontally(env: &Environment, x: &mut Vec3, v: &mut Vec3, resting_speed: f32) {
+fn leave_sphere_horizontally(env: &Environment, x: &mut Vec3, v: &mut Vec3, impacts: Impacts) {
     let sphere = &env.sphere;
     let reach = sphere.radius + env.collision.thickness;
     let offset = *x - sphere.center;
@@ -194,14 +214,16 @@ fn leave_sphere_horizontally(env: &Environment, x: &mut Vec3, v: &mut Vec3, rest
     let across = Vec3::new(offset.x, 0.0, offset.z);
     let normal = across.try_normalize().unwrap_or(Vec3::X);
     let target = sphere.center + Vec3::new(0.0, offset.y, 0.0) + normal * ring;
+    respond(x, v, normal, ring - across.length(), Vec3::ZERO, sphere.contact, impacts);
     *x = target;
-    respond(x, v, normal, 0.0, Vec3::ZERO, sphere.contact, resting_speed);
 }
 
 /// Pushes `x` out by `depth` along `normal` and applies restitution and friction to `v`
-/// relative to `surface_velocity`, the velocity of the surface touched.
+/// relative to `surface_velocity`, the velocity of the surface touched. It bounces only an
+/// impact: approaching faster than the resting speed, from a start outside the thickness
+/// (depth < step × approach: part of its substep's motion lay outside).
 #[inline]
-fn respond(x: &mut Vec3, v: &mut Vec3, normal: Vec3, depth: f32, surface_velocity: Vec3, material: ContactMaterial, resting_speed: f32) {
+fn respond(x: &mut Vec3, v: &mut Vec3, normal: Vec3, depth: f32, surface_velocity: Vec3, material: ContactMaterial, impacts: Impacts) {
     *x += normal * depth;
     let relative = *v - surface_velocity;
     let vn = relative.dot(normal);
@@ -212,13 +234,17 @@ fn respond(x: &mut Vec3, v: &mut Vec3, normal: Vec3, depth: f32, surface_velocit
     let speed_t = tangential.length();
     let approach = -vn;
     let keep = if speed_t > 0.0 { (1.0 - material.friction * approach / speed_t).max(0.0) } else { 0.0 };
-    let bounce = if approach > resting_speed { material.restitution * approach } else { 0.0 };
+    let arrived = depth < impacts.step * approach - ARRIVAL_SLACK;
+    let bounce = if approach > impacts.resting_speed && arrived { material.restitution * approach } else { 0.0 };
     *v = surface_velocity + tangential * keep + normal * bounce;
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Impacts after a substep of 10 ms (0.1 m/s is twice what gravity adds over it).
+    const FALLING: Impacts = Impacts { resting_speed: 0.1, step: 0.01 };
 
     #[test]
     fn penetrating_particle_is_lifted_and_bounced_with_restitution() {
@@ -227,9 +253,28 @@ mod tests {
         env.ground.contact = ContactMaterial { friction: 0.0, restitution: 0.5 };
         let mut x = Vec3::new(0.0, -0.01, 0.0);
         let mut v = Vec3::new(1.0, -2.0, 0.0);
-        resolve_particle(&env, &mut x, &mut v, 0.1);
+        resolve_particle(&env, &mut x, &mut v, FALLING);
         assert!((x.y - env.collision.thickness).abs() < 1e-6, "lifted to the thickness above the ground: {x}");
         assert!((v - Vec3::new(1.0, 1.0, 0.0)).length() < 1e-6);
+    }
+
+    /// A particle that started the substep where the ground keeps it and was pressed in by
+    /// the substep's forces (its whole motion, step × v, lies inside) rests; the same motion
+    /// from 1 mm above is an impact and bounces.
+    #[test]
+    fn a_particle_pressed_into_the_ground_rests_and_one_arriving_bounces() {
+        let mut env = Environment::default();
+        env.sphere.enabled = false;
+        env.ground.contact = ContactMaterial { friction: 0.0, restitution: 0.5 };
+        let level = env.ground_level();
+        let v = Vec3::new(0.0, -0.5, 0.0);
+        for (start_above, bounce) in [(0.0, 0.0), (0.001, 0.25)] {
+            let mut x = Vec3::new(0.0, level + start_above, 0.0) + v * FALLING.step;
+            let mut after = v;
+            resolve_particle(&env, &mut x, &mut after, FALLING);
+            assert!((x.y - level).abs() < 1e-6, "{x}");
+            assert!((after.y - bounce).abs() < 1e-6, "started {start_above} m above: leaves at {after}, expected {bounce} m/s");
+        }
     }
 
     #[test]
@@ -239,7 +284,7 @@ mod tests {
         // Just inside the sphere near its bottom, so the radial push-out goes below the ground.
         let mut x = Vec3::new(0.05, 0.0 - 0.15, 0.0);
         let mut v = Vec3::ZERO;
-        resolve_particle(&env, &mut x, &mut v, 0.1);
+        resolve_particle(&env, &mut x, &mut v, FALLING);
         let h = env.collision.thickness;
         assert!(x.y >= h - 1e-6, "above ground: {x}");
         assert!(x.distance(env.sphere.center) >= env.sphere.radius + h - 1e-5, "outside the sphere: {x}");
@@ -257,7 +302,7 @@ mod tests {
         env.colliders.push(belt);
         let mut x = Vec3::new(0.1, 0.001, 0.0);
         let mut v = Vec3::new(0.0, -0.5, 0.0);
-        resolve_particle(&env, &mut x, &mut v, 0.1);
+        resolve_particle(&env, &mut x, &mut v, FALLING);
         assert!((x.y - env.collision.thickness).abs() < 1e-6, "{x}");
         assert!((v - Vec3::X).length() < 1e-6, "sticks to the moving top: {v}");
     }
@@ -267,7 +312,7 @@ mod tests {
         let env = Environment::default();
         let mut x = env.sphere.center + Vec3::new(0.0, 0.1, 0.0);
         let mut v = Vec3::new(0.0, -1.0, 0.0);
-        resolve_particle(&env, &mut x, &mut v, 0.1);
+        resolve_particle(&env, &mut x, &mut v, FALLING);
         assert!((x.distance(env.sphere.center) - env.sphere.radius - env.collision.thickness).abs() < 1e-6);
         assert!(v.y >= 0.0);
     }

@@ -20,7 +20,7 @@ use crate::contact;
 use crate::control::Control;
 use crate::forces::spring::{SpringFrame, damping_block, outer, stiffness_block};
 use crate::forces::{self, ForceBuffers, ForceSet};
-use crate::integrators::{constraint_delta, grab_delta, resting_speed};
+use crate::integrators::{constraint_delta, grab_delta, impacts};
 use crate::model::Model;
 use crate::state::State;
 
@@ -67,7 +67,7 @@ pub fn explicit_step(model: &Model, state: &mut State, control: &Control, symple
             }
         }
         // 3. Collide.
-        contact::resolve(&model.environment, &model.fixed, x, v, resting_speed(model, h));
+        contact::resolve(&model.environment, &model.fixed, x, v, impacts(model, h, h));
     }
 }
 
@@ -127,7 +127,7 @@ pub fn xpbd_step(model: &Model, state: &mut State, control: &Control, dt: f32, s
                 v[i] += (x[i] - predicted[i]) / h;
             }
         }
-        contact::resolve(env, &model.fixed, x, v, resting_speed(model, h));
+        contact::resolve(env, &model.fixed, x, v, impacts(model, h, h));
     }
 }
 
@@ -178,7 +178,7 @@ pub fn backward_euler_step(model: &Model, state: &mut State, control: &Control, 
                 v[i] = dx[i] / h;
             }
         }
-        contact::resolve(&model.environment, &model.fixed, x, v, resting_speed(model, h));
+        contact::resolve(&model.environment, &model.fixed, x, v, impacts(model, h, h));
     }
     report
 }
@@ -289,7 +289,7 @@ pub fn bdf2_step(
             step: h,
         };
         let past = history.insert(past);
-        let resting = resting_speed(model, h);
+        let resting = impacts(model, h, he);
         let State { positions: x, velocities: v, .. } = &mut *state;
         for i in 0..n {
             if model.fixed[i] || !contact::may_touch(&model.environment, x[i]) {

@@ -250,6 +250,6 @@ impl Substep<'_> {
             }
         }
         let ([xs, ys, zs], [vx, vy, vz]) = (&mut x, &mut v);
-        contact::resolve_run(env, fixed, [xs, ys, zs], [vx, vy, vz], super::resting_speed(model, h));
+        contact::resolve_run(env, fixed, [xs, ys, zs], [vx, vy, vz], super::impacts(model, h, h));
     }
 }

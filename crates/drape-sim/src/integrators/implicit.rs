@@ -361,7 +361,7 @@ impl Implicit {
         if !(env.ground.enabled || env.has_solids()) {
             return;
         }
-        let resting = super::resting_speed(model, h);
+        let resting = super::impacts(model, h, he);
         let history = self.previous.as_mut().expect("the history is recorded before contacts");
         for i in 0..model.particle_count() {
             let (x, v) = (self.xn.get(i), self.vn.get(i));

@@ -32,6 +32,7 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
+use crate::contact;
 use crate::control::Control;
 use crate::model::Model;
 use crate::state::State;
@@ -221,7 +222,9 @@ impl FromStr for IntegratorKind {
     }
 }
 
-/// Approach speed below which a contact counts as resting for a substep `h`.
-pub(crate) fn resting_speed(model: &Model, h: f32) -> f32 {
-    2.0 * model.environment.gravity.length() * h
+/// What tells impacts from resting contact ([`contact::Impacts`]) after a substep `h` over
+/// which positions moved at the new velocity for `step` (h, or BDF2's h_e): approach speeds
+/// below what gravity adds over two substeps, 2 |g| h, count as resting.
+pub(crate) fn impacts(model: &Model, h: f32, step: f32) -> contact::Impacts {
+    contact::Impacts { resting_speed: 2.0 * model.environment.gravity.length() * h, step }
 }

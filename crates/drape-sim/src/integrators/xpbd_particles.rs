@@ -201,7 +201,7 @@ impl SharedParticles<'_> {
     /// As [`SharedParticles::project_tethers`], and no one reads the other anchor buffer
     /// meanwhile.
     pub(super) unsafe fn finish(&self, model: &Model, finish: Finish, part: usize, parts: usize) {
-        let resting_speed = super::resting_speed(model, finish.h);
+        let impacts = super::impacts(model, finish.h, finish.h);
         // SAFETY: the caller's contract.
         let anchors = unsafe { self.anchors(finish.anchor_buffer) };
         // SAFETY: the caller's contract.
@@ -216,7 +216,7 @@ impl SharedParticles<'_> {
                         tethers.project_run([xs, ys, zs], run.start, anchors);
                     }
                     run.update_velocity(&model.fixed, finish.h);
-                    run.collide(model, resting_speed);
+                    run.collide(model, impacts);
                     if let Some(acceleration) = finish.next {
                         self.start_substep(&mut run, &model.fixed, finish.tethers, acceleration, finish.h, 1 - finish.anchor_buffer);
                     }
@@ -298,10 +298,10 @@ impl Run<'_> {
 
     /// Contacts of the free particles with the ground and the sphere ([`contact`]).
     #[inline(always)]
-    fn collide(&mut self, model: &Model, resting_speed: f32) {
+    fn collide(&mut self, model: &Model, impacts: contact::Impacts) {
         let fixed = &model.fixed[self.start..self.start + self.inv_mass.len()];
         let ([xs, ys, zs], [vx, vy, vz]) = (&mut self.x, &mut self.v);
-        contact::resolve_run(&model.environment, fixed, [xs, ys, zs], [vx, vy, vz], resting_speed);
+        contact::resolve_run(&model.environment, fixed, [xs, ys, zs], [vx, vy, vz], impacts);
     }
 
     /// One component of x, v, x_prev and x_pred.

@@ -196,7 +196,7 @@ impl SelfCollision {
         }
         // A particle pushed off a layer may be pushed into a collider: contacts with the
         // solids again, for the particles moved.
-        let resting = crate::integrators::resting_speed(model, dt);
+        let resting = crate::integrators::impacts(model, dt, dt);
         for i in 0..x.len() {
             if x[i] != self.before[i] && !model.fixed[i] && contact::may_touch(&model.environment, x[i]) {
                 contact::resolve_particle(&model.environment, &mut x[i], &mut v[i], resting);
