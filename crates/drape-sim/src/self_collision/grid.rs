@@ -63,16 +63,59 @@ impl Grid {
             let entries = &self.entries[self.starts[b] as usize..self.starts[b + 1] as usize];
             let from = if after == u32::MAX { 0 } else { entries.partition_point(|&i| i <= after) };
             for &i in &entries[from..] {
-                if seen.mark(i) {
-                    let (l, h) = self.boxes[i as usize];
-                    if l.cmple(hi).all() && lo.cmple(h).all() {
-                        found.push(i);
-                    }
+                if seen.mark(i) && self.meets(i, lo, hi) {
+                    found.push(i);
                 }
             }
         });
         found.sort_unstable();
     }
+}
+
+impl Grid {
+    /// [`Grid::query_after`] for each of a group of boxes, `members` (each with its `after`):
+    /// calls `each(k, found)` with what member k's own query finds, in the same order. Where
+    /// the group's box covers no more cells than the members' boxes together (neighbours along
+    /// the cloth), that is one query of the group's box, then each member's own box test on
+    /// what it found; otherwise each member queries alone.
+    pub(super) fn query_group(&self, members: &[(u32, Vec3, Vec3)], scratch: &mut GroupScratch, mut each: impl FnMut(usize, &[u32])) {
+        let GroupScratch { found, mine, seen } = scratch;
+        let Some(&(_, first_lo, first_hi)) = members.first() else { return };
+        let (lo, hi) = members.iter().fold((first_lo, first_hi), |(lo, hi), &(_, l, h)| (lo.min(l), hi.max(h)));
+        let apart: Option<u64> = members.iter().map(|&(_, l, h)| cells(l, h, self.cell)).sum();
+        if let (Some(together), Some(apart)) = (cells(lo, hi, self.cell), apart)
+            && together <= apart
+        {
+            let after = members.iter().map(|m| m.0).min().unwrap_or(u32::MAX);
+            self.query_after(after, lo, hi, found, seen);
+            for (k, &(after, lo, hi)) in members.iter().enumerate() {
+                mine.clear();
+                let above = |i: u32| after == u32::MAX || i > after;
+                mine.extend(found.iter().copied().filter(|&i| above(i) && self.meets(i, lo, hi)));
+                each(k, mine);
+            }
+        } else {
+            for (k, &(after, lo, hi)) in members.iter().enumerate() {
+                self.query_after(after, lo, hi, found, seen);
+                each(k, found);
+            }
+        }
+    }
+
+    /// Whether box `i` overlaps [lo, hi] (the test a query makes).
+    #[inline]
+    pub(super) fn meets(&self, i: u32, lo: Vec3, hi: Vec3) -> bool {
+        let (l, h) = self.boxes[i as usize];
+        l.cmple(hi).all() && lo.cmple(h).all()
+    }
+}
+
+/// The scratch of one task's [`Grid::query_group`] calls.
+#[derive(Debug, Default)]
+pub(super) struct GroupScratch {
+    found: Vec<u32>,
+    mine: Vec<u32>,
+    seen: Seen,
 }
 
 /// Which boxes one query has met (a mark per box, the query's number), kept by each task
@@ -117,6 +160,17 @@ pub(super) fn swept_box(particles: &[u32], start: &[Vec3], x: &[Vec3]) -> (Vec3,
 /// Most cells along one axis a box may cover (a box larger than this, a cloth torn apart by
 /// a blow-up, is clamped; the safety check stops such a step anyway).
 const MAX_CELLS_PER_AXIS: i64 = 16;
+
+/// How many cells [`for_cells`] visits for the box [lo, hi], or `None` when it visits none
+/// (a box not finite) or fewer than the box covers (clamped).
+fn cells(lo: Vec3, hi: Vec3, cell: f32) -> Option<u64> {
+    let (first, last) = (lo / cell, hi / cell);
+    if !(first.is_finite() && last.is_finite()) {
+        return None;
+    }
+    let spans = first.to_array().map(floor).into_iter().zip(last.to_array().map(floor)).map(|(a, b)| b - a + 1);
+    spans.map(|n| (n <= MAX_CELLS_PER_AXIS + 1).then_some(n.max(0) as u64)).product()
+}
 
 /// Calls `f` with each integer cell of the box [lo, hi].
 fn for_cells(lo: Vec3, hi: Vec3, cell: f32, mut f: impl FnMut([i64; 3])) {

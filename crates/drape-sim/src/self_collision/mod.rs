@@ -137,8 +137,9 @@ pub struct SelfCollision {
     /// Positions at the last detection, and which flat regions skipped the broad phase then.
     detected_at: Vec<Vec3>,
     isolated_at: Vec<bool>,
-    /// Scratch of the detection after a response.
-    scratch: Found,
+    /// Scratch of the detection after a response: candidates and a query's marks.
+    candidates: Vec<u32>,
+    seen: grid::Seen,
     /// Detect every pair in every round (for comparing the two detections).
     full_detection: bool,
     /// Cell size of the grids, from the rest shape (0 = not yet known).
@@ -240,33 +241,38 @@ impl SelfCollision {
         self.isolated_at.clone_from(&self.patches.isolated);
     }
 
-    /// [`Self::detect`] of every pair, in parallel.
+    /// [`Self::detect`] of every pair, in parallel. Primitives query the grids in groups of
+    /// [`QUERY_GROUP`] consecutive indices (neighbours on a grid cloth, and on most meshes)
+    /// with [`Grid::query_group`]: the same candidates, in the same order, as a query of each
+    /// member's box, for a fraction of the cells and buckets visited.
     fn detect_all(&mut self, model: &Model, start: &[Vec3], x: &[Vec3], h: f32) {
         let (triangles, edges, edge_list, patches) = (&self.triangles, &self.edges, &self.edge_list, &self.patches);
-        let vertex_face = (0..x.len()).into_par_iter().fold(Found::default, |mut found, p| {
-            if patches.skips(&[p as u32]) {
-                return found;
-            }
-            let (lo, hi) = swept_box(&[p as u32], start, x);
-            triangles.query(lo - h, hi + h, &mut found.candidates, &mut found.seen);
-            for &t in &found.candidates {
-                if let Some(side) = vertex_face(model, start, x, p, t as usize, h) {
-                    found.contacts.push(Contact::VertexFace { particle: p as u32, triangle: t, side });
+        let particle_index: Vec<u32> = (0..x.len() as u32).collect();
+        let vertex_face = (0..x.len().div_ceil(QUERY_GROUP)).into_par_iter().fold(Found::default, |mut found, g| {
+            let (members, indices, len) =
+                group_members(g, x.len(), patches, start, x, h, |p| std::slice::from_ref(&particle_index[p]), |_| u32::MAX);
+            let Found { contacts, scratch } = &mut found;
+            triangles.query_group(&members[..len], scratch, |k, candidates| {
+                let p = indices[k];
+                for &t in candidates {
+                    if let Some(side) = vertex_face(model, start, x, p, t as usize, h) {
+                        contacts.push(Contact::VertexFace { particle: p as u32, triangle: t, side });
+                    }
                 }
-            }
+            });
             found
         });
-        let edge_edge = (0..edge_list.len()).into_par_iter().fold(Found::default, |mut found, e| {
-            if patches.skips(&edge_list[e]) {
-                return found;
-            }
-            let (lo, hi) = swept_box(&edge_list[e], start, x);
-            edges.query_after(e as u32, lo - h, hi + h, &mut found.candidates, &mut found.seen);
-            for &f in &found.candidates {
-                if let Some(side) = edge_edge(model, start, x, edge_list[e], edge_list[f as usize], h) {
-                    found.contacts.push(Contact::EdgeEdge { first: e as u32, second: f, side });
+        let edge_edge = (0..edge_list.len().div_ceil(QUERY_GROUP)).into_par_iter().fold(Found::default, |mut found, g| {
+            let (members, indices, len) = group_members(g, edge_list.len(), patches, start, x, h, |e| &edge_list[e], |e| e as u32);
+            let Found { contacts, scratch } = &mut found;
+            edges.query_group(&members[..len], scratch, |k, candidates| {
+                let e = indices[k];
+                for &f in candidates {
+                    if let Some(side) = edge_edge(model, start, x, edge_list[e], edge_list[f as usize], h) {
+                        contacts.push(Contact::EdgeEdge { first: e as u32, second: f, side });
+                    }
                 }
-            }
+            });
             found
         });
         // Folded pieces come back in index order: the list is the same for any thread count.
@@ -312,7 +318,7 @@ impl SelfCollision {
             })
             .copied()
             .collect();
-        let (found, seen) = (&mut self.scratch.candidates, &mut self.scratch.seen);
+        let (found, seen) = (&mut self.candidates, &mut self.seen);
         for p in 0..x.len() as u32 {
             if patches.skips(&[p]) || !changed(&[p]) {
                 continue;
@@ -369,13 +375,40 @@ impl SelfCollision {
     }
 }
 
-/// One parallel task's contacts and its scratch: the list of candidates and the marks of a
-/// query.
+/// Consecutive primitives that query the grids together in a first detection.
+const QUERY_GROUP: usize = 4;
+
+/// The members of group `g` of `count` primitives (made of `corners(i)`) that take part in
+/// the broad phase — (the index their partners must exceed, their box swept over the step
+/// grown by h) — their indices, and how many there are.
+#[allow(clippy::too_many_arguments)]
+fn group_members<'a>(
+    g: usize,
+    count: usize,
+    patches: &Patches,
+    start: &[Vec3],
+    x: &[Vec3],
+    h: f32,
+    corners: impl Fn(usize) -> &'a [u32],
+    after: impl Fn(usize) -> u32,
+) -> ([(u32, Vec3, Vec3); QUERY_GROUP], [usize; QUERY_GROUP], usize) {
+    let mut members = [(0, Vec3::ZERO, Vec3::ZERO); QUERY_GROUP];
+    let (mut len, mut indices) = (0, [0; QUERY_GROUP]);
+    for i in g * QUERY_GROUP..((g + 1) * QUERY_GROUP).min(count) {
+        if !patches.skips(corners(i)) {
+            let (lo, hi) = swept_box(corners(i), start, x);
+            (members[len], indices[len]) = ((after(i), lo - h, hi + h), i);
+            len += 1;
+        }
+    }
+    (members, indices, len)
+}
+
+/// One parallel task's contacts and its queries' scratch.
 #[derive(Debug, Default)]
 struct Found {
     contacts: Vec<Contact>,
-    candidates: Vec<u32>,
-    seen: grid::Seen,
+    scratch: grid::GroupScratch,
 }
 
 /// Whether particle `p` is in contact with triangle `t` at the end of the step, and on which
