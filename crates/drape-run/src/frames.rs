@@ -58,7 +58,8 @@ pub struct Outcome {
     /// Substeps summed over the steps, and the most any step took.
     pub substeps: u64,
     pub most_substeps: u32,
-    /// Steps whose residual stayed above the tolerance (BDF2).
+    /// Steps whose residual stayed above the tolerance (BDF2), or XPBD's checks above it that
+    /// did not raise its substeps (at its most substeps, or with a count of them given).
     pub unconverged_steps: u64,
 }
 
@@ -104,7 +105,7 @@ pub fn drive(
                     outcome.worst_residual = outcome.worst_residual.max(stats.residual);
                     outcome.substeps += stats.substeps as u64;
                     outcome.most_substeps = outcome.most_substeps.max(stats.substeps);
-                    if measures_accuracy(sim.integrator()) && stats.measured && stats.residual > tolerance {
+                    if measures_accuracy(sim.integrator()) && stats.measured && stats.residual > tolerance && !stats.raised {
                         outcome.unconverged_steps += 1;
                     }
                 }
@@ -157,13 +158,15 @@ fn warn_of_inaccuracy(sim: &Simulation, outcome: &Outcome, steps: u64, verbosity
         );
     }
     if sim.integrator() == drape_sim::IntegratorKind::Xpbd && outcome.unconverged_steps > 0 {
+        let left = if sim.params.xpbd_adapts() {
+            format!("at its most substeps ({}x the least)", drape_sim::accuracy::MOST_FACTOR)
+        } else {
+            format!("at the {} substeps given (solver.substeps = \"auto\" lets it meet the tolerance)", sim.params.substeps)
+        };
         eprintln!(
             "warning: XPBD's cloth was measured up to {:.1e} in strain from the material's (solver.tolerance = {:.1e}) \
-             in {} of its checks (one every {} s); the integrator bdf2 meets the tolerance",
-            outcome.worst_residual,
-            sim.params.tolerance,
-            outcome.unconverged_steps,
-            drape_sim::accuracy::CHECK_PERIOD
+             in {} of its checks {left}; the integrator bdf2 meets the tolerance",
+            outcome.worst_residual, sim.params.tolerance, outcome.unconverged_steps,
         );
     }
     let tolerance = sim.params.cg_tolerance;

@@ -11,6 +11,16 @@
 //! material's equilibrium; in motion it also counts backward Euler's own damping of fast
 //! stretch waves over the span, so it is an upper estimate there. One check costs about one
 //! BDF2 Newton iteration.
+//!
+//! With its substeps left to it (`solver.substeps = "auto"`), XPBD meets the tolerance by
+//! itself: a check above it multiplies the substeps by the power of two that the measured
+//! convergence asks for (its error falls as substeps^−[`ORDER`]), up to [`MOST_FACTOR`]
+//! times, and checks again [`RECHECK`] later; a check below a quarter of it halves them again
+//! (one halving raises the error about 3×, so it stays under the tolerance). Between checks,
+//! a cloth whose largest structural stretch moves by more than [`STRETCH_TRIGGER`] tolerances
+//! from the last check's is checked one span later (not at the most substeps, where a check
+//! could change nothing): a cloth let fall from flat or hit by a gust goes wrong within a
+//! tenth of a second, long before the next periodic check.
 
 use crate::control::Control;
 use crate::integrators::{Implicit, StepStats};
@@ -27,54 +37,129 @@ pub const CHECK_PERIOD: f64 = 0.5;
 /// as one step of backward Euler.
 pub const CHECK_SPAN: f64 = 1.0 / 60.0;
 
-/// The check, the state it measures from and its last measurement.
+/// The least rate at which XPBD's measured error falls with its substeps: error ∝
+/// substeps^−ORDER (1.65–1.85 measured on the two-corner hang at N = 12, from 1 to 16
+/// substeps; the lower bound taken, so a raise is never too small).
+pub const ORDER: f32 = 1.6;
+
+/// Most times the scene's substeps adaptive XPBD takes (BDF2's own limit).
+pub const MOST_FACTOR: u32 = 64;
+
+/// Simulated time from a check that raised the substeps to the next, s: a few times the span,
+/// so that the cloth has moved to what the new substeps make of it.
+pub const RECHECK: f64 = 0.1;
+
+/// How many tolerances the largest structural stretch may move from the last check's before
+/// adaptive XPBD checks again: an error above the tolerance that the last check did not see
+/// needs the strain to have moved by about a tolerance, and two keep a cloth swinging calmly
+/// from checking at every chance (on the default scene 2 left a peak stretch of 3.7 % before
+/// the substeps rose, 10 left 7.2 %, for the same cost).
+pub const STRETCH_TRIGGER: f32 = 2.0;
+
+/// The check, the state it measures from, its last measurement and adaptive XPBD's factor.
 #[derive(Debug)]
 pub struct AccuracyCheck {
     equations: Implicit,
     /// The state at the start of the span being measured, and its time.
     start: Option<(f64, State)>,
     last: Option<f32>,
+    /// The time of the next check (0: the first step).
+    next: f64,
+    /// How many times its least substeps XPBD takes, a power of two (1 when not adapting).
+    factor: u32,
+    /// The largest structural stretch at the last check and after the last step.
+    stretch_checked: f32,
+    stretch_now: f32,
 }
 
 impl Default for AccuracyCheck {
     fn default() -> Self {
         // BDF2's system: drag and wind at the iterate, as the material feels them.
-        AccuracyCheck { equations: Implicit::bdf2(), start: None, last: None }
+        AccuracyCheck { equations: Implicit::bdf2(), start: None, last: None, next: 0.0, factor: 1, stretch_checked: 0.0, stretch_now: 0.0 }
     }
 }
 
 impl AccuracyCheck {
     /// Before a step from `time` to `time + dt` from `state`: keeps the state when the span
     /// of the next check starts here.
-    pub fn before_step(&mut self, time: f64, dt: f32, state: &State) {
-        let next = (time.div_euclid(CHECK_PERIOD) + 1.0) * CHECK_PERIOD;
-        let starts_span = self.last.is_none() || time + CHECK_SPAN >= next - 1e-9 || self.due(time, dt);
+    pub fn before_step(&mut self, time: f64, dt: f32, state: &State, adapt: Option<f32>) {
+        if let Some(tolerance) = adapt
+            && self.factor < MOST_FACTOR
+            && (self.stretch_now - self.stretch_checked).abs() > STRETCH_TRIGGER * tolerance
+        {
+            self.next = self.next.min(time + CHECK_SPAN);
+        }
+        let starts_span = self.last.is_none() || time + CHECK_SPAN >= self.next - 1e-9 || self.due(time, dt);
         if self.start.is_none() && starts_span {
             self.start = Some((time, state.clone()));
         }
     }
 
     /// After the step from `time`: measures the span up to `end` when a check is due — the
-    /// first step, and the first to reach each multiple of [`CHECK_PERIOD`] — and puts the
-    /// last measurement into `stats`.
-    pub fn apply(&mut self, time: f64, dt: f32, model: &Model, control: &Control, end: &State, stats: &mut StepStats) {
+    /// first step, the first to reach each multiple of [`CHECK_PERIOD`], and [`RECHECK`] after a
+    /// raise — puts the last measurement into `stats` and, when `adapt`, sets the factor of
+    /// the substeps from it against `tolerance`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn apply(&mut self, time: f64, dt: f32, model: &Model, control: &Control, end: &State, stats: &mut StepStats, adapt: Option<f32>) {
         if self.last.is_none() || self.due(time, dt) {
             let (started, start) = self.start.take().unwrap_or_else(|| (time, end.clone()));
             let span = ((time + dt as f64 - started) as f32).max(dt);
-            self.last = Some(self.equations.strain_error(model, control, &start, &end.positions, span));
+            let measured = self.equations.strain_error(model, control, &start, &end.positions, span);
+            self.last = Some(measured);
+            self.stretch_checked = self.stretch_now;
             stats.measured = true;
+            let now = time + dt as f64;
+            self.next = (now.div_euclid(CHECK_PERIOD) + 1.0) * CHECK_PERIOD;
+            if let Some(tolerance) = adapt {
+                let factor = adapted(self.factor, measured, tolerance);
+                if factor > self.factor {
+                    self.next = self.next.min(now + RECHECK);
+                    stats.raised = true;
+                }
+                self.factor = factor;
+            }
         }
         stats.residual = self.last.unwrap_or(0.0);
     }
 
-    /// Whether the step from `time` reaches the next multiple of [`CHECK_PERIOD`].
-    fn due(&self, time: f64, dt: f32) -> bool {
-        (time + dt as f64).div_euclid(CHECK_PERIOD) > time.div_euclid(CHECK_PERIOD)
+    /// After a step of adaptive XPBD: the largest structural stretch it left.
+    pub fn note_stretch(&mut self, stretch: f32) {
+        self.stretch_now = stretch;
     }
 
-    /// Forgets the last measurement and the span begun (after a reset or a change of method).
+    /// How many times its least substeps XPBD takes now.
+    pub fn factor(&self) -> u32 {
+        self.factor
+    }
+
+    /// Whether the step from `time` reaches the next check.
+    fn due(&self, time: f64, dt: f32) -> bool {
+        time + dt as f64 >= self.next - 1e-9
+    }
+
+    /// Forgets the last measurement, the span begun and the factor (after a reset or a change
+    /// of method).
     pub fn forget(&mut self) {
         self.last = None;
         self.start = None;
+        self.next = 0.0;
+        self.factor = 1;
+        (self.stretch_checked, self.stretch_now) = (0.0, 0.0);
+    }
+}
+
+/// The factor of the substeps after a check measured `measured` at `factor` (see the
+/// module documentation).
+fn adapted(factor: u32, measured: f32, tolerance: f32) -> u32 {
+    if !(measured.is_finite() && tolerance > 0.0) {
+        return factor;
+    }
+    if measured > tolerance {
+        let wanted = (factor as f32 * (measured / tolerance).powf(1.0 / ORDER)).min(MOST_FACTOR as f32);
+        (wanted.ceil() as u32).next_power_of_two().clamp(factor, MOST_FACTOR)
+    } else if measured < 0.25 * tolerance {
+        (factor / 2).max(1)
+    } else {
+        factor
     }
 }

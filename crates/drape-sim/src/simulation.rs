@@ -132,10 +132,14 @@ impl Simulation {
             self.control.wind_velocity = Vec3::ZERO;
         }
         let xpbd = self.integrator.kind() == IntegratorKind::Xpbd;
+        // XPBD left to choose its substeps meets the tolerance by itself ([`crate::accuracy`]).
+        let adapt = (xpbd && self.params.xpbd_adapts()).then_some(self.params.tolerance);
         if xpbd {
-            self.accuracy.before_step(self.time, dt, &self.backup);
+            self.accuracy.before_step(self.time, dt, &self.backup, adapt);
         }
-        let (integrator, model, state, control, params) = (&mut self.integrator, &self.model, &mut self.state, &self.control, &self.params);
+        let factor = if adapt.is_some() { self.accuracy.factor() } else { 1 };
+        let params = &IntegrationParameters { substeps: self.params.substeps.max(1) * factor, ..self.params };
+        let (integrator, model, state, control) = (&mut self.integrator, &self.model, &mut self.state, &self.control);
         let (limits, faces, start, self_collision) = (&self.limits, &mut self.faces, &self.backup, &mut self.self_collision);
         let (accuracy, time) = (&mut self.accuracy, self.time);
         // The integrator's step, self-collision, the pins, the check and the normals: inside
@@ -144,13 +148,16 @@ impl Simulation {
         let mut step = || {
             let mut stats = integrator.step(model, state, control, params, dt);
             if xpbd {
-                accuracy.apply(time, dt, model, control, state, &mut stats);
+                accuracy.apply(time, dt, model, control, state, &mut stats, adapt);
             }
             self_collision.resolve(model, &start.positions, &mut state.positions, &mut state.velocities, dt);
             for pin in &control.pins {
                 state.positions[pin.particle as usize] = pin.target;
             }
             let fault = safety::check(model, state, limits, control.grab.map(|g| g.particle));
+            if adapt.is_some() {
+                accuracy.note_stretch(diagnostics::largest_stretch(model, &state.positions));
+            }
             if fault.is_none() {
                 normals::update(model, &state.positions, &mut state.normals, faces);
             }

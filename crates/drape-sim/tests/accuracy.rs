@@ -51,8 +51,8 @@ fn material(n: usize) -> Simulation {
 fn checked_at_rest(sim: &Simulation) -> f32 {
     let mut stats = StepStats::default();
     let mut check = AccuracyCheck::default();
-    check.before_step(0.0, DT, &sim.state);
-    check.apply(0.0, DT, &sim.model, &sim.control, &sim.state, &mut stats);
+    check.before_step(0.0, DT, &sim.state, None);
+    check.apply(0.0, DT, &sim.model, &sim.control, &sim.state, &mut stats, None);
     assert!(stats.measured);
     stats.residual
 }
@@ -138,4 +138,34 @@ fn particles_on_the_ground_are_held_by_the_check() {
     (env.ground.enabled, env.ground.height) = (true, 1.0 - env.collision.thickness);
     let error = checked_at_rest(&sim);
     assert!(error <= 0.01 * sim.params.tolerance, "error {error}");
+}
+
+/// XPBD left to choose its substeps (`"auto"`) meets the tolerance by itself: the same hang,
+/// 5 s, ends measured within the tolerance and — since a measurement reads at least half the
+/// true distance (the test above) — within twice the tolerance of the material's strains,
+/// where one substep left it at 0.89. It got there by raising its substeps. Then its pins are
+/// lifted 5 cm at once: the stretch that moves makes it check within the next frames, not at
+/// the next half second. Given a count of substeps, it takes exactly that count.
+#[test]
+fn xpbd_left_to_its_substeps_meets_the_tolerance_by_itself() {
+    let truth = strains(&material(12));
+    let mut sim = hung(12, IntegratorKind::Xpbd);
+    sim.params.auto_substeps = true;
+    let mut most = 0;
+    for _ in 0..300 {
+        most = most.max(sim.step(DT).unwrap().substeps);
+    }
+    let stats = sim.last_stats();
+    let actual = strains(&sim).iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+    let tolerance = sim.params.tolerance;
+    eprintln!("auto: strain {actual:.5} from the material's, measured {:.5}, {} substeps (most {most})", stats.residual, stats.substeps);
+    assert!(stats.residual <= tolerance, "measured {} above the tolerance {tolerance}", stats.residual);
+    assert!(actual <= 2.0 * tolerance, "{actual} from the material's strains");
+    assert!((2..=drape_sim::accuracy::MOST_FACTOR).contains(&most), "most substeps {most}");
+    sim.translate_pins(Vec3::new(0.0, 0.05, 0.0));
+    let checked = (1..=10).find(|_| sim.step(DT).unwrap().measured);
+    assert!(checked.is_some_and(|k| k >= 2), "the first check after the pins were lifted: step {checked:?} of 10");
+    let mut fixed = hung(12, IntegratorKind::Xpbd);
+    (fixed.params.auto_substeps, fixed.params.substeps) = (true, 4);
+    assert!((0..300).all(|_| fixed.step(DT).unwrap().substeps == 4), "a given count is kept");
 }

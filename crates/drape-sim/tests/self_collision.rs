@@ -50,13 +50,14 @@ fn a_heap_never_crosses_itself_with_self_collision_on() {
     assert!(crossed > 100, "without self-collision the heap crosses itself ({crossed} pairs): the test sees crossings");
 }
 
-/// Self-collision gives bit-identical results with one thread and with two.
+/// Self-collision gives bit-identical results with one thread and with two (XPBD choosing its
+/// own substeps from its accuracy checks, which decide the same on both).
 #[test]
 fn self_collision_is_bit_identical_for_any_thread_count() {
     let simulate = || {
         let mut sim = heap(48, IntegratorKind::Xpbd, true);
         let mut contacts = 0;
-        for _ in 0..90 {
+        for _ in 0..180 {
             sim.step(1.0 / 240.0).unwrap();
             contacts += sim.self_contacts();
         }

@@ -53,6 +53,10 @@ fn main() -> ExitCode {
 fn accuracy_note(summary: &drape_run::Summary) -> String {
     let xpbd = summary.integrator == drape_sim::IntegratorKind::Xpbd.name();
     match &summary.accuracy {
+        Some(a) if xpbd && a.unconverged_steps == 0 && a.worst_residual > a.tolerance => format!(
+            "; measured strain error up to {:.2e} (tolerance {:.2e}: each check above it raised the substeps)",
+            a.worst_residual, a.tolerance
+        ),
         Some(a) if a.unconverged_steps == 0 => {
             format!("; estimated error at most {:.2e} (tolerance {:.2e})", a.worst_residual, a.tolerance)
         }

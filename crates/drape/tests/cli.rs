@@ -431,14 +431,23 @@ fn writing_the_summary_to_dev_null_leaves_dev_null_a_device() {
 #[test]
 fn an_xpbd_run_reports_how_far_its_cloth_is_from_the_materials() {
     let scene = scenes().join("default.toml");
-    let result = drape(&["run", scene.to_str().unwrap(), "--integrator", "xpbd", "--duration", "0.6", "--summary", "-"]);
-    assert!(result.status.success(), "{}", text(&result.stderr));
-    let json: serde_json::Value = serde_json::from_str(&text(&result.stdout)).unwrap();
-    let accuracy = &json["accuracy"];
-    let (tolerance, worst) = (accuracy["tolerance"].as_f64().unwrap(), accuracy["worst_residual"].as_f64().unwrap());
-    // The default scene's XPBD cloth is stretched tens of times the material's (the README's table).
-    assert!(worst > 10.0 * tolerance, "worst {worst}");
-    assert!(accuracy["unconverged_steps"].as_u64().unwrap() >= 1, "{accuracy}");
-    let stderr = text(&result.stderr);
+    let run = |extra: &[&str]| {
+        let args = [&["run", scene.to_str().unwrap(), "--integrator", "xpbd", "--duration", "0.6", "--summary", "-"], extra].concat();
+        let result = drape(&args);
+        assert!(result.status.success(), "{}", text(&result.stderr));
+        let json: serde_json::Value = serde_json::from_str(&text(&result.stdout)).unwrap();
+        let accuracy = json["accuracy"].clone();
+        let (tolerance, worst) = (accuracy["tolerance"].as_f64().unwrap(), accuracy["worst_residual"].as_f64().unwrap());
+        (tolerance, worst, accuracy["unconverged_steps"].as_u64().unwrap(), text(&result.stderr))
+    };
+    // With 2 substeps given, the default scene's XPBD cloth is stretched tens of times the
+    // material's (the README's table): reported, with a warning.
+    let (tolerance, worst, above, stderr) = run(&["--substeps", "2"]);
+    assert!(worst > 10.0 * tolerance && above >= 1, "worst {worst}, {above} checks above");
     assert!(stderr.contains("warning: XPBD's cloth was measured up to") && stderr.contains("bdf2 meets the tolerance"), "{stderr}");
+    // Left to choose its substeps, it raised them at each check above the tolerance: no
+    // warning, and the closing line says so.
+    let (tolerance, worst, above, stderr) = run(&[]);
+    assert!(worst > tolerance && above == 0, "worst {worst}, {above} checks above without a raise");
+    assert!(!stderr.contains("warning") && stderr.contains("each check above it raised the substeps"), "{stderr}");
 }

@@ -99,13 +99,15 @@ pub fn ui(ui: &mut Ui, session: &mut Session, stats: FrameStats) {
             ui.label(text);
         }
         IntegratorKind::Xpbd => {
-            let met = last.residual <= session.sim.params.tolerance;
-            let text = format!(
-                "Last step: {} substeps; strain error {:.1e} against the material{}",
-                last.substeps,
-                last.residual,
-                if met { "" } else { " (above tolerance: bdf2 meets it)" }
-            );
+            let params = &session.sim.params;
+            let at_most = last.substeps >= drape_sim::accuracy::MOST_FACTOR * params.substeps.max(1);
+            let verdict = match () {
+                _ if last.residual <= params.tolerance => "",
+                _ if !params.xpbd_adapts() => " (above tolerance: substeps \"auto\" or bdf2 meet it)",
+                _ if !at_most => " (above tolerance: taking more substeps)",
+                _ => " (above tolerance at its most substeps: bdf2 meets it)",
+            };
+            let text = format!("Last step: {} substeps; strain error {:.1e} against the material{verdict}", last.substeps, last.residual);
             ui.label(text).on_hover_text(
                 "Measured every few steps: how far one backward Euler Newton correction would still move \
                  the strain of XPBD's cloth (the tolerance's measure)",

@@ -94,6 +94,12 @@ impl Default for IntegrationParameters {
 }
 
 impl IntegrationParameters {
+    /// Whether XPBD chooses its own substeps to meet the tolerance ([`crate::accuracy`]): the
+    /// substeps are left to it (`"auto"`, a count of 1) and `auto_substeps` is on.
+    pub fn xpbd_adapts(&self) -> bool {
+        self.auto_substeps && self.substeps <= 1
+    }
+
     /// The setting `drape bench` runs `kind` at on its N × N benchmark cloth (at 1/60 s):
     /// each method at its default — the explicit methods at the substeps their stability
     /// bound asks for, BDF2 at its tolerance, backward Euler at one substep — except XPBD,
@@ -132,6 +138,9 @@ pub struct StepStats {
     pub measured: bool,
     /// Conjugate-gradient iterations summed over substeps (backward Euler and BDF2).
     pub linear_iterations: u32,
+    /// XPBD left to choose its substeps: this step's check measured above the tolerance and
+    /// raised the substeps to meet it (an error being acted on, not one left).
+    pub raised: bool,
 }
 
 /// Advances a cloth by one step.
