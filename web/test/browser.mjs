@@ -196,14 +196,14 @@ try {
   if (process.env.DRAPE_CLI) {
     // Bit for bit the native one-thread run: 60 frames of the 16 x 16 benchmark with XPBD.
     const folder = join(shots, "native-frames");
-    execFileSync(process.env.DRAPE_CLI, ["run", "scenes/bench-hang.toml", "--integrator", "xpbd", "--resolution", "16",
+    execFileSync(process.env.DRAPE_CLI, ["run", "scenes/bench-hang.toml", "--integrator", "xpbd", "--substeps", "1", "--resolution", "16",
       "--duration", "1", "--fps", "60", "--out", folder, "--format", "ply", "--quiet"], { env: { ...process.env, RAYON_NUM_THREADS: "1" } });
     const nativeFrame = plyPositions(await readFile(join(folder, "frame_00060.ply")));
     const wasm = await page.evaluate(async () => Array.from((await import("./drape_web.js")).bench_fast_positions(16, 60)));
     const same = nativeFrame.length === wasm.length && nativeFrame.every((v, i) => Object.is(v, wasm[i]));
     check(same, `WebAssembly gives the native one-thread run's positions bit for bit (${wasm.length / 3} particles, 60 steps)`);
     // The same run natively on one thread, in the same sitting (a figure, not a check).
-    const out = execFileSync(process.env.DRAPE_CLI, ["run", "scenes/bench-hang.toml", "--integrator", "xpbd", "--resolution", "64",
+    const out = execFileSync(process.env.DRAPE_CLI, ["run", "scenes/bench-hang.toml", "--integrator", "xpbd", "--substeps", "1", "--resolution", "64",
       "--duration", "2", "--summary", "-", "--quiet"], { env: { ...process.env, RAYON_NUM_THREADS: "1" } });
     const summary = JSON.parse(out);
     const native = (summary.wall_seconds * 1e3) / (summary.frames - 1);

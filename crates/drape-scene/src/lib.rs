@@ -225,6 +225,8 @@ impl Scene {
             // stability bound asks for them (a preset's substeps chosen for XPBD would make
             // them blow up), BDF2 where its tolerance does.
             auto_substeps: true,
+            // "auto": XPBD chooses its own to meet the tolerance; a count is taken exactly.
+            adapt_substeps: matches!(v.substeps, schema::Substeps::Auto),
             iterations: v.iterations as u32,
             cg_tolerance: v.cg_tolerance,
             cg_max_iterations: v.cg_max_iterations as u32,
@@ -267,7 +269,7 @@ impl Scene {
         let p = sim.params;
         self.solver.integrator = sim.integrator();
         self.solver.substeps =
-            if p.auto_substeps && p.substeps == 1 { schema::Substeps::Auto } else { schema::Substeps::Count(p.substeps as u64) };
+            if p.adapt_substeps && p.substeps == 1 { schema::Substeps::Auto } else { schema::Substeps::Count(p.substeps as u64) };
         self.solver.iterations = p.iterations as u64;
         self.solver.cg_tolerance = p.cg_tolerance;
         self.solver.cg_max_iterations = p.cg_max_iterations as u64;

@@ -73,12 +73,13 @@ pub fn bench_fast_positions(n: u32, frames: u32) -> Result<Vec<f32>, JsValue> {
     Ok(sim.state.positions.iter().flat_map(|p| p.to_array()).collect())
 }
 
-/// The benchmark cloth at `n` × `n` with the fast method (XPBD), as `drape run
-/// scenes/bench-hang.toml --integrator xpbd --resolution N` builds it.
+/// The benchmark cloth at `n` × `n` with the fast method (XPBD) at one substep per step, as
+/// `drape run scenes/bench-hang.toml --integrator xpbd --substeps 1 --resolution N` builds it.
 fn bench_fast(n: u32) -> Result<drape_sim::Simulation, JsValue> {
     let mut file = SceneFile::bench();
     file.scene.set_resolution(n as u64);
     file.scene.solver.integrator = drape_sim::IntegratorKind::Xpbd;
+    file.scene.solver.substeps = drape_scene::Substeps::Count(1);
     file.simulation().map_err(|e| JsValue::from_str(&e.to_string()))
 }
 

@@ -45,7 +45,8 @@ pub struct SceneArgs {
     #[arg(long, value_parser = parse_integrator)]
     pub integrator: Option<IntegratorKind>,
     /// Override the scene's substeps per step (the least: explicit methods take more where
-    /// their stability bound asks, BDF2 where its tolerance does).
+    /// their stability bound asks, BDF2 where its tolerance does; XPBD takes a count given
+    /// exactly, and without one chooses its own to meet solver.tolerance).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
     pub substeps: Option<u32>,
     /// Override a grid's resolution with N x N particles.

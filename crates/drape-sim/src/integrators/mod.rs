@@ -54,6 +54,11 @@ pub struct IntegrationParameters {
     /// least `substeps`); off, they take exactly `substeps`. (Adaptive Euler always follows
     /// the bound; BDF2 always adapts its substeps to its tolerance, at least `substeps`.)
     pub auto_substeps: bool,
+    /// XPBD chooses its own substeps to meet `tolerance` ([`crate::accuracy`]) while
+    /// `substeps` is 1: a scene's `solver.substeps = "auto"`. Off for a count given, 1
+    /// included, which XPBD then takes exactly.
+    #[serde(default = "adapting_by_default")]
+    pub adapt_substeps: bool,
     /// XPBD: long-range attachments to the pins (see [`crate::tethers`]). Off by default:
     /// they forbid any stretch away from the pins, right for nearly inextensible cloth (a few
     /// percent of stretch) and wrong for an elastic one.
@@ -66,6 +71,11 @@ pub struct IntegrationParameters {
     /// BDF2: most Newton iterations per substep; past it the next steps take more substeps.
     /// Default [`DEFAULT_MAX_ITERATIONS`].
     pub max_iterations: u32,
+}
+
+/// Default of [`IntegrationParameters::adapt_substeps`] for settings saved without it.
+fn adapting_by_default() -> bool {
+    true
 }
 
 /// Default [`IntegrationParameters::tolerance`].
@@ -86,6 +96,7 @@ impl Default for IntegrationParameters {
             cg_max_iterations: 200,
             max_substeps: 20_000,
             auto_substeps: true,
+            adapt_substeps: true,
             tethers: false,
             tolerance: DEFAULT_TOLERANCE,
             max_iterations: DEFAULT_MAX_ITERATIONS,
@@ -95,9 +106,9 @@ impl Default for IntegrationParameters {
 
 impl IntegrationParameters {
     /// Whether XPBD chooses its own substeps to meet the tolerance ([`crate::accuracy`]): the
-    /// substeps are left to it (`"auto"`, a count of 1) and `auto_substeps` is on.
+    /// substeps are left to it (`adapt_substeps`, a count of 1) and `auto_substeps` is on.
     pub fn xpbd_adapts(&self) -> bool {
-        self.auto_substeps && self.substeps <= 1
+        self.adapt_substeps && self.auto_substeps && self.substeps <= 1
     }
 
     /// The setting `drape bench` runs `kind` at on its N × N benchmark cloth (at 1/60 s):
@@ -114,6 +125,7 @@ impl IntegrationParameters {
             _ => 1,
         };
         self.auto_substeps = true;
+        self.adapt_substeps = false;
         self.max_substeps = 100_000;
         if kind == IntegratorKind::BackwardEuler {
             self.cg_max_iterations = self.cg_max_iterations.max(25 * n as u32);
