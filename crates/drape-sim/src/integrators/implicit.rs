@@ -218,8 +218,8 @@ impl Implicit {
     /// the material's own cloth: the largest change of a structural spring's strain that one
     /// Newton correction of the backward Euler equations of that step,
     /// M (x − x_n − dt v_n) = dt² f(x, v) with v = (x − x_n) / dt, would make to `end` (the
-    /// correction solved as a BDF2 iteration solves its own, by at most [`LINEAR_ITERATIONS`]
-    /// multigrid-preconditioned CG iterations to the forcing term [`FORCING`]). For a cloth at
+    /// correction solved as a BDF2 iteration solves its own, by at most `LINEAR_ITERATIONS`
+    /// multigrid-preconditioned CG iterations to the forcing term `FORCING`). For a cloth at
     /// rest that is the strain still between it and the material's equilibrium; in motion it
     /// also counts what separates the other method's time discretisation from backward Euler's
     /// at `dt` (chiefly backward Euler's damping of fast stretch waves). Particles touching a

@@ -23,12 +23,13 @@
 //!   size along the cloth (the default steps move the presets' cloths a few mm).
 //! - **Response**: each contact is the inequality constraint C = n · (x_p − Σ w_i x_i) − h ≥ 0
 //!   (n the triangle's normal on the particle's side, w the barycentric weights of the
-//!   closest point), projected in Gauss–Seidel order with the inverse masses (Müller et al.
-//!   2007, "Position based dynamics"), [`RESPONSE_ITERATIONS`] sweeps; then Coulomb friction on
-//!   the relative tangential motion over the step (Macklin et al. 2014, "Unified particle
-//!   physics", §6.1), bounded by μ times the normal correction. Velocities change by each
-//!   particle's correction over dt, as positions and velocities of every integrator are tied
-//!   by x_{n+1} = x_n + dt v_{n+1} over a step.
+//!   closest point), projected with the inverse masses (Müller et al. 2007, "Position based
+//!   dynamics"), the projections of a sweep averaged per particle (Jacobi with constraint
+//!   averaging: sequential projection pushed particles squeezed between layers back and forth
+//!   until the cloth tore), [`RESPONSE_ITERATIONS`] sweeps, up to [`DETECTION_ROUNDS`] rounds
+//!   of detection and response; then inelastic contact on the velocities, each contact's
+//!   approach removed and its relative tangential velocity reduced by up to μ times that
+//!   change (Coulomb friction between layers), [`VELOCITY_ITERATIONS`] sweeps.
 //!
 //! Detection runs in parallel, one particle per task with its contacts in triangle order;
 //! the response is serial over that list, so results are bit-identical for any thread count.
