@@ -33,18 +33,6 @@ impl Diagnostics {
     }
 }
 
-/// The largest structural stretch l / L0 − 1 (0 without structural springs), compared
-/// squared so that it costs one square root in all.
-pub fn largest_stretch(model: &Model, x: &[Vec3]) -> f32 {
-    let ratio = model
-        .springs
-        .iter()
-        .filter(|s| s.kind == SpringKind::Structural && s.rest > 0.0)
-        .map(|s| (x[s.b as usize] - x[s.a as usize]).length_squared() / (s.rest * s.rest))
-        .fold(0.0f32, f32::max);
-    if ratio > 0.0 { ratio.sqrt() - 1.0 } else { 0.0 }
-}
-
 /// Computes the diagnostics of a state (one pass over particles, one over springs).
 pub fn diagnose(model: &Model, x: &[Vec3], v: &[Vec3]) -> Diagnostics {
     let g = model.environment.gravity;

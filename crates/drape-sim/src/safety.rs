@@ -85,21 +85,33 @@ impl std::fmt::Display for Fault {
 /// `grabbed` one are left out of the stretch check: the user moves those, and a quick pin
 /// or mouse move may stretch them for an instant.
 pub fn check(model: &Model, state: &State, limits: &SafetyLimits, grabbed: Option<u32>) -> Option<Fault> {
-    check_particles(state, limits).or_else(|| check_stretch(model, &state.positions, limits.max_stretch, grabbed))
+    inspect(model, state, limits, grabbed).0
 }
 
-fn check_stretch(model: &Model, x: &[Vec3], limit: f32, grabbed: Option<u32>) -> Option<Fault> {
+/// [`check`], and the largest structural stretch l / L0 − 1 of the state over every
+/// structural spring, those to commanded particles included (0 when a particle's fault
+/// stopped the check before the springs), from the same pass over the springs.
+pub fn inspect(model: &Model, state: &State, limits: &SafetyLimits, grabbed: Option<u32>) -> (Option<Fault>, f32) {
+    match check_particles(state, limits) {
+        Some(fault) => (Some(fault), 0.0),
+        None => check_stretch(model, &state.positions, limits.max_stretch, grabbed),
+    }
+}
+
+fn check_stretch(model: &Model, x: &[Vec3], limit: f32, grabbed: Option<u32>) -> (Option<Fault>, f32) {
     let commanded = |i: u32| model.fixed[i as usize] || grabbed == Some(i);
     // Compared squared first, so that only springs near or past the limit pay a square root
-    // and a division (the prefilter is a little loose, so that rounding never hides one).
+    // (the prefilter is a little loose, so that rounding never hides one).
     let slack = (1.0 + limit) * (1.0 + limit) * (1.0 - 1.0e-5);
     let mut worst: Option<(u32, f32)> = None;
+    let mut largest_ratio = 0.0f32;
     for (i, s) in model.springs.iter().enumerate() {
         if s.kind != SpringKind::Structural || s.rest <= 0.0 {
             continue;
         }
-        let length_squared = (x[s.b as usize] - x[s.a as usize]).length_squared();
-        if length_squared <= slack * s.rest * s.rest || commanded(s.a) || commanded(s.b) {
+        let ratio = (x[s.b as usize] - x[s.a as usize]).length_squared() / (s.rest * s.rest);
+        largest_ratio = largest_ratio.max(ratio);
+        if ratio <= slack || commanded(s.a) || commanded(s.b) {
             continue;
         }
         let stretch = x[s.a as usize].distance(x[s.b as usize]) / s.rest - 1.0;
@@ -107,7 +119,8 @@ fn check_stretch(model: &Model, x: &[Vec3], limit: f32, grabbed: Option<u32>) ->
             worst = Some((i as u32, stretch));
         }
     }
-    worst.map(|(spring, stretch)| Fault::Overstretched { spring, stretch, limit })
+    let largest = if largest_ratio > 0.0 { largest_ratio.sqrt() - 1.0 } else { 0.0 };
+    (worst.map(|(spring, stretch)| Fault::Overstretched { spring, stretch, limit }), largest)
 }
 
 fn check_particles(state: &State, limits: &SafetyLimits) -> Option<Fault> {

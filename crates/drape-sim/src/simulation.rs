@@ -137,8 +137,7 @@ impl Simulation {
         if xpbd {
             self.accuracy.before_step(self.time, dt, &self.backup, adapt);
         }
-        let factor = if adapt.is_some() { self.accuracy.factor() } else { 1 };
-        let params = &IntegrationParameters { substeps: self.params.substeps.max(1) * factor, ..self.params };
+        let params = &IntegrationParameters { substeps: self.params.substeps.max(1) * self.substep_factor(), ..self.params };
         let (integrator, model, state, control) = (&mut self.integrator, &self.model, &mut self.state, &self.control);
         let (limits, faces, start, self_collision) = (&self.limits, &mut self.faces, &self.backup, &mut self.self_collision);
         let (accuracy, time) = (&mut self.accuracy, self.time);
@@ -154,9 +153,9 @@ impl Simulation {
             for pin in &control.pins {
                 state.positions[pin.particle as usize] = pin.target;
             }
-            let fault = safety::check(model, state, limits, control.grab.map(|g| g.particle));
+            let (fault, stretch) = safety::inspect(model, state, limits, control.grab.map(|g| g.particle));
             if adapt.is_some() {
-                accuracy.note_stretch(diagnostics::largest_stretch(model, &state.positions));
+                accuracy.note_stretch(stretch);
             }
             if fault.is_none() {
                 normals::update(model, &state.positions, &mut state.normals, faces);
@@ -187,6 +186,12 @@ impl Simulation {
             self.integrator = kind.create();
             self.accuracy.forget();
         }
+    }
+
+    /// How many times its least substeps XPBD takes while it chooses its own
+    /// ([`crate::accuracy`]): a power of two up to [`crate::accuracy::MOST_FACTOR`], 1 otherwise.
+    pub fn substep_factor(&self) -> u32 {
+        if self.integrator.kind() == IntegratorKind::Xpbd && self.params.xpbd_adapts() { self.accuracy.factor() } else { 1 }
     }
 
     /// Simulated time, s.

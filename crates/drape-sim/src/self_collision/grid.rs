@@ -70,9 +70,7 @@ impl Grid {
         });
         found.sort_unstable();
     }
-}
 
-impl Grid {
     /// [`Grid::query_after`] for each of a group of boxes, `members` (each with its `after`):
     /// calls `each(k, found)` with what member k's own query finds, in the same order. Where
     /// the group's box covers no more cells than the members' boxes together (neighbours along

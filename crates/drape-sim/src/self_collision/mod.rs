@@ -248,10 +248,8 @@ impl SelfCollision {
     /// member's box, for a fraction of the cells and buckets visited.
     fn detect_all(&mut self, model: &Model, start: &[Vec3], x: &[Vec3], h: f32) {
         let (triangles, edges, edge_list, patches) = (&self.triangles, &self.edges, &self.edge_list, &self.patches);
-        let particle_index: Vec<u32> = (0..x.len() as u32).collect();
         let vertex_face = (0..x.len().div_ceil(QUERY_GROUP)).into_par_iter().fold(Found::default, |mut found, g| {
-            let (members, indices, len) =
-                group_members(g, x.len(), patches, start, x, h, |p| std::slice::from_ref(&particle_index[p]), |_| u32::MAX);
+            let (members, indices, len) = group_members(g, x.len(), patches, start, x, h, |p| [p as u32], |_| u32::MAX);
             let Found { contacts, scratch } = &mut found;
             triangles.query_group(&members[..len], scratch, |k, candidates| {
                 let p = indices[k];
@@ -264,7 +262,7 @@ impl SelfCollision {
             found
         });
         let edge_edge = (0..edge_list.len().div_ceil(QUERY_GROUP)).into_par_iter().fold(Found::default, |mut found, g| {
-            let (members, indices, len) = group_members(g, edge_list.len(), patches, start, x, h, |e| &edge_list[e], |e| e as u32);
+            let (members, indices, len) = group_members(g, edge_list.len(), patches, start, x, h, |e| edge_list[e], |e| e as u32);
             let Found { contacts, scratch } = &mut found;
             edges.query_group(&members[..len], scratch, |k, candidates| {
                 let e = indices[k];
@@ -383,21 +381,22 @@ const QUERY_GROUP: usize = 4;
 /// the broad phase — (the index their partners must exceed, their box swept over the step
 /// grown by h) — their indices, and how many there are.
 #[allow(clippy::too_many_arguments)]
-fn group_members<'a>(
+fn group_members<C: AsRef<[u32]>>(
     g: usize,
     count: usize,
     patches: &Patches,
     start: &[Vec3],
     x: &[Vec3],
     h: f32,
-    corners: impl Fn(usize) -> &'a [u32],
+    corners: impl Fn(usize) -> C,
     after: impl Fn(usize) -> u32,
 ) -> ([(u32, Vec3, Vec3); QUERY_GROUP], [usize; QUERY_GROUP], usize) {
     let mut members = [(0, Vec3::ZERO, Vec3::ZERO); QUERY_GROUP];
     let (mut len, mut indices) = (0, [0; QUERY_GROUP]);
     for i in g * QUERY_GROUP..((g + 1) * QUERY_GROUP).min(count) {
-        if !patches.skips(corners(i)) {
-            let (lo, hi) = swept_box(corners(i), start, x);
+        let corners = corners(i);
+        if !patches.skips(corners.as_ref()) {
+            let (lo, hi) = swept_box(corners.as_ref(), start, x);
             (members[len], indices[len]) = ((after(i), lo - h, hi + h), i);
             len += 1;
         }
