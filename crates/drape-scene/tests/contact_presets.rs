@@ -22,11 +22,20 @@ struct Worst {
     resting_speed: f32,
 }
 
-/// Runs `name` for `seconds` at 60 frames per second.
+/// Runs `name` for `seconds` at 60 frames per second, with its own integrator or `kind`.
 fn run(name: &str, seconds: f32) -> Worst {
+    run_with(name, seconds, None).0
+}
+
+/// [`run`] with `kind` in place of the scene's integrator when given; also returns the final
+/// largest structural stretch.
+fn run_with(name: &str, seconds: f32, kind: Option<drape_sim::IntegratorKind>) -> (Worst, f32) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
     let file = SceneFile::load(&path).unwrap_or_else(|e| panic!("{e}"));
     let mut sim = file.simulation().unwrap_or_else(|e| panic!("{e}"));
+    if let Some(kind) = kind {
+        sim.set_integrator(kind);
+    }
     let dt = file.scene.solver.dt;
     let steps_per_frame = ((1.0 / 60.0) / dt).round().max(1.0) as usize;
     let mut worst = Worst { crossings: 0, depth: 0.0, resting_speed: 0.0 };
@@ -50,7 +59,7 @@ fn run(name: &str, seconds: f32) -> Worst {
             }
         }
     }
-    worst
+    (worst, sim.diagnostics().max_stretch)
 }
 
 /// The deepest any particle is inside any collider (the ground, the sphere, the list), m.
@@ -89,6 +98,20 @@ fn contact_presets_never_cross_themselves_nor_enter_a_collider() {
     }
 }
 
+/// The heap under XPBD, the fast method, which the preset does not use: no crossing in any
+/// frame of 2 s, and not held stretched by its contacts. Resolved only after XPBD's substeps,
+/// the contacts of a dense heap crossed in up to 96 triangle pairs and held it 54 % stretched
+/// at the end (73 % at the worst); held inside the substeps (`HeldContacts`) it ends near the
+/// stretch XPBD leaves a hanging cloth at its most substeps (4 %; BDF2 gives the material's
+/// 1.9 %), so the bound is twice that.
+#[test]
+fn the_heap_under_xpbd_never_crosses_itself_nor_stays_stretched() {
+    let (worst, stretch) = run_with("heap.toml", 2.0, Some(drape_sim::IntegratorKind::Xpbd));
+    assert_eq!(worst.crossings, 0, "triangle pairs crossing");
+    assert!(worst.depth <= 0.001, "{} mm inside a collider", worst.depth * 1000.0);
+    assert!(stretch <= 0.08, "the heap ends {:.1} % stretched", stretch * 100.0);
+}
+
 /// Every preset, with every integrator for 0.5 s: nothing deeper than 1 mm in a collider.
 #[test]
 fn no_integrator_pushes_a_preset_into_a_collider() {
@@ -102,11 +125,6 @@ fn no_integrator_pushes_a_preset_into_a_collider() {
                     | drape_sim::IntegratorKind::SymplecticEuler
             ) {
                 continue; // their stability bounds take thousands of substeps on these cloths: run below
-            }
-            if name == "heap.toml" && kind == drape_sim::IntegratorKind::Xpbd {
-                // Known limitation (README, "Contact"): self-contacts resolved after XPBD's
-                // substeps hold a dense heap stretched until it tears; the preset uses BDF2.
-                continue;
             }
             let file = SceneFile::load(&dir.join(name)).unwrap();
             let mut sim = file.simulation().unwrap();
@@ -132,6 +150,47 @@ fn measure_contact_presets() {
             worst.depth * 1000.0,
             worst.resting_speed,
             t.elapsed().as_secs_f32()
+        );
+    }
+}
+
+/// The heap under each implicit-type integrator: worst crossings, final and peak stretch and
+/// cost, over 3 s (the preset itself uses BDF2).
+#[test]
+#[ignore = "measurement: cargo test --release -p drape-scene --test contact_presets measure_heap -- --ignored --nocapture"]
+fn measure_heap_under_each_integrator() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/heap.toml");
+    let file = SceneFile::load(&path).unwrap();
+    for kind in [drape_sim::IntegratorKind::Xpbd, drape_sim::IntegratorKind::Bdf2, drape_sim::IntegratorKind::BackwardEuler] {
+        let mut sim = file.simulation().unwrap();
+        sim.set_integrator(kind);
+        let dt = file.scene.solver.dt;
+        let t = std::time::Instant::now();
+        let (mut crossings, mut peak, mut stretch, mut frames_crossing) = (0, 0.0f32, 0.0f32, 0);
+        let mut simulated = 0.0;
+        for _ in 0..180 {
+            for _ in 0..4 {
+                if sim.step(dt).is_err() {
+                    break;
+                }
+            }
+            if sim.failure().is_some() {
+                println!("{kind}: failed: {}", sim.failure().unwrap());
+                break;
+            }
+            simulated += 4.0 * dt;
+            let c = crossings::crossing_pairs(&sim.state.positions, &sim.model.triangles);
+            crossings = crossings.max(c);
+            frames_crossing += (c > 0) as usize;
+            stretch = sim.diagnostics().max_stretch;
+            peak = peak.max(stretch);
+        }
+        let wall = t.elapsed().as_secs_f32();
+        println!(
+            "{kind}: worst crossings {crossings} ({frames_crossing} frames), final stretch {:.1} %, peak {:.1} %, {:.2} wall s per simulated s (crossing count included)",
+            stretch * 100.0,
+            peak * 100.0,
+            wall / simulated
         );
     }
 }

@@ -145,6 +145,9 @@ impl Simulation {
         // the thread pool (one hand-over per step), or on the calling thread for small
         // cloths, which never start a parallel loop.
         let mut step = || {
+            if let Some(held) = integrator.held_contacts() {
+                self_collision.hold(model, &state.positions, held);
+            }
             let mut stats = integrator.step(model, state, control, params, dt);
             if xpbd {
                 accuracy.apply(time, dt, model, control, state, &mut stats, adapt);
@@ -258,6 +261,7 @@ impl Simulation {
         self.failure = None;
         self.last_stats = StepStats::default();
         self.accuracy.forget();
+        self.self_collision.forget();
     }
 
     /// Changes which particles are fixed; newly fixed particles stay where they are now.

@@ -35,6 +35,7 @@ use serde::{Deserialize, Serialize};
 use crate::contact;
 use crate::control::Control;
 use crate::model::Model;
+use crate::self_collision::HeldContacts;
 use crate::state::State;
 
 /// Settings shared by the integrators (one struct, as rapier's `IntegrationParameters`).
@@ -162,6 +163,13 @@ pub trait Integrator: Send + Sync {
 
     /// Advances `state` by `dt` seconds. Fixed particles move with their current velocity.
     fn step(&mut self, model: &Model, state: &mut State, control: &Control, params: &IntegrationParameters, dt: f32) -> StepStats;
+
+    /// Where a method that takes substeps of its own holds the last step's self-contacts
+    /// inside them ([`crate::self_collision::HeldContacts`]); `None` (the default) for methods
+    /// that leave contact to the self-collision stage after their step.
+    fn held_contacts(&mut self) -> Option<&mut HeldContacts> {
+        None
+    }
 }
 
 /// The available integrators, by scene-file name.

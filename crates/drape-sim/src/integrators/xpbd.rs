@@ -22,6 +22,7 @@ use crate::control::{Control, Grab};
 use crate::forces::{self, ForceBuffers, ForceSet};
 use crate::model::{Layout, Model};
 use crate::parallel;
+use crate::self_collision::HeldContacts;
 use crate::soa::SharedSoa;
 use crate::spring::SpringKind;
 use crate::state::State;
@@ -55,6 +56,8 @@ pub struct Xpbd {
     generic_only: bool,
     /// Rest length of the shortest structural spring.
     shortest_spring: f32,
+    /// The last step's self-contacts, projected after every substep's sweeps.
+    held: HeldContacts,
 }
 
 /// Largest motion of a particle per substep, as a fraction of the shortest spring: measured
@@ -97,6 +100,10 @@ impl Integrator for Xpbd {
         self.particles.store(state);
         StepStats { substeps, iterations: substeps * iterations, ..StepStats::default() }
     }
+
+    fn held_contacts(&mut self) -> Option<&mut HeldContacts> {
+        Some(&mut self.held)
+    }
 }
 
 /// What every substep of a step does.
@@ -120,6 +127,8 @@ enum Phase {
     Grab { first: bool },
     /// Tethers between sweeps, with anchor buffer `anchor_buffer`.
     Tethers { anchor_buffer: usize },
+    /// The held self-contacts after a substep's last sweep, on part 0.
+    Contacts,
     /// End a substep (its tethers with anchor buffer `anchor_buffer`); `next`: and start the next one
     /// in the same pass.
     Finish { next: bool, anchor_buffer: usize },
@@ -200,6 +209,9 @@ impl Xpbd {
                     phases.push(Phase::Grab { first });
                 }
             }
+            if !self.held.is_empty() {
+                phases.push(Phase::Contacts);
+            }
             // The tethers after the last sweep are projected in `Finish`.
             phases.push(Phase::Finish { next: substep + 1 < substeps, anchor_buffer });
         }
@@ -226,6 +238,8 @@ impl Xpbd {
                 Some(grab) if part == 0 => grab.particle as usize..grab.particle as usize + 1,
                 _ => 0..0,
             },
+            Phase::Contacts if part == 0 => everything,
+            Phase::Contacts => 0..0,
         }
     }
 
@@ -242,7 +256,8 @@ impl Xpbd {
         if let Some(grid) = &self.grid {
             chains.extend((0..grid.pass_count() * parts).map(|t| grid.pass_after(t / parts, t % parts, parts)));
         }
-        let Xpbd { particles, phases, lambda, constraints, grid, footprints: kept, chains: kept_chains, .. } = self;
+        let Xpbd { particles, phases, lambda, constraints, grid, footprints: kept, chains: kept_chains, held, .. } = self;
+        let held = Mutex::new(held);
         lambda.resize(model.springs.len(), 0.0);
         let p = particles.shared(model);
         let sweep = match grid {
@@ -270,7 +285,8 @@ impl Xpbd {
             // SAFETY: a part runs after the earlier parts that touch its particles (its
             // footprint), and parts of one phase touch disjoint particles or, in a grid
             // sweep's pass along columns, run after the part they share particles with (their
-            // chain): a sweep pass's springs are independent, the grab is part 0's, and
+            // chain): a sweep pass's springs are independent, the grab and the held contacts
+            // are part 0's (the contacts' footprint is every particle), and
             // particle passes split the particles into pieces. Anchor buffers are written two
             // phases or more before they are read, or the reader waits for the whole phase
             // that wrote them.
@@ -291,7 +307,12 @@ impl Xpbd {
                     Phase::Finish { next, anchor_buffer } => {
                         p.finish(model, Finish { tethers: plan.tethers, h, next: next.then_some(gravity), anchor_buffer }, part, parts);
                     }
-                    Phase::Grab { .. } => {}
+                    Phase::Contacts if part == 0 => {
+                        let mut held = held.lock().unwrap_or_else(|e| e.into_inner());
+                        // Part 0 of this phase touches every particle alone (its footprint).
+                        held.project(|i| p.x.get(i), |i, x| p.x.set(i, x));
+                    }
+                    Phase::Grab { .. } | Phase::Contacts => {}
                 }
             }
         });

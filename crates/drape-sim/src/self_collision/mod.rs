@@ -31,6 +31,10 @@
 //!   approach removed and its relative tangential velocity reduced by up to μ times that
 //!   change (Coulomb friction between layers), [`VELOCITY_ITERATIONS`] sweeps.
 //!
+//! - **Held contacts**: the contacts a step resolved are carried into the next step for a
+//!   method of many substeps (XPBD) to hold inside them ([`HeldContacts`], `held.rs`), so that
+//!   its springs do not pull the layers back through each other between responses.
+//!
 //! Detection runs in parallel, one particle per task with its contacts in triangle order;
 //! the response is serial over that list, so results are bit-identical for any thread count.
 
@@ -39,11 +43,13 @@ use rayon::prelude::*;
 
 mod geometry;
 mod grid;
+mod held;
 mod patches;
 
 pub use geometry::closest_on_triangle;
 use geometry::{OVERLAP, closest_on_segments, plane_weights};
 use grid::{Grid, swept_box};
+pub use held::HeldContacts;
 use patches::Patches;
 
 use crate::ccd;
@@ -158,13 +164,13 @@ impl SelfCollision {
         let collision = model.environment.collision;
         let h = collision.thickness;
         self.last_contacts = 0;
+        self.resolved.clear();
         if !collision.self_collision || model.triangles.is_empty() || h <= 0.0 || dt.is_nan() || dt <= 0.0 {
             return;
         }
         self.prepare(model, h);
         self.before.clear();
         self.before.extend_from_slice(x);
-        self.resolved.clear();
         // Detection again after each response, which may have made new contacts.
         for round in 0..DETECTION_ROUNDS {
             self.detect(model, start, x, h, round > 0);
@@ -204,6 +210,45 @@ impl SelfCollision {
                 contact::resolve_particle(&model.environment, &mut x[i], &mut v[i], resting);
             }
         }
+    }
+
+    /// The contacts the last step resolved, as constraints at the positions `x` (the start of
+    /// the next step) for a method to hold inside its substeps ([`HeldContacts`]): each pair
+    /// once, those whose two sides are within 2 h of each other (a pair farther apart, or a
+    /// list left from another state, holds nothing).
+    pub fn hold(&self, model: &Model, x: &[Vec3], held: &mut HeldContacts) {
+        let collision = model.environment.collision;
+        let h = collision.thickness;
+        held.start(h, x.len());
+        if !collision.self_collision || h <= 0.0 || self.built_for != model.triangles.len() {
+            return;
+        }
+        let key = |c: &Contact| match *c {
+            Contact::VertexFace { particle, triangle, .. } => (0, particle, triangle),
+            Contact::EdgeEdge { first, second, .. } => (1, first, second),
+        };
+        let mut pairs: Vec<Contact> = self.resolved.clone();
+        pairs.sort_by_key(key);
+        pairs.dedup_by_key(|c| key(c));
+        for c in pairs {
+            let in_range = match c {
+                Contact::VertexFace { particle, triangle, .. } => {
+                    (particle as usize) < x.len() && (triangle as usize) < model.triangles.len()
+                }
+                Contact::EdgeEdge { first, second, .. } => (first.max(second) as usize) < self.edge_list.len(),
+            };
+            if let Some(stencil) = in_range.then(|| stencil(model, &self.edge_list, x, c)).flatten()
+                && stencil.blend(x).length() <= 2.0 * h
+            {
+                let gap = stencil.normal.dot(stencil.blend(x));
+                held.push(stencil.particles, stencil.weights, stencil.normal, gap, &model.inv_mass);
+            }
+        }
+    }
+
+    /// Forgets the contacts of the last step (the state was replaced).
+    pub fn forget(&mut self) {
+        self.resolved.clear();
     }
 
     /// The cell size, edge list and patches of `model` (made again when its triangles change).

@@ -1,0 +1,164 @@
+//! Self-contacts held inside a substepping method's substeps.
+//!
+//! The self-collision stage resolves contacts once per step, after the integrator. A method
+//! that takes many small substeps of its own (XPBD) would otherwise spend them pulling its
+//! springs back through the layers the last step's response separated, and the response
+//! would push them apart again: a dense heap ends up held stretched by the contacts (54 %
+//! stretch and dozens of crossing triangle pairs at the `heap` preset's 40 × 40). So the
+//! contacts the last step resolved are carried into the next one as linear inequality
+//! constraints n · Σ w_k x_k ≥ h, their normals n and closest-point weights w frozen at the
+//! start of the step, and projected after each substep's sweeps like the springs — the
+//! contacts of the substep loop in Macklin et al. 2014 ("Unified particle physics for
+//! real-time applications", §4–5), with constraint averaging (their §4.2) as in the stage's
+//! own response. New contacts, and whatever these leave, are still the stage's after the step.
+
+use glam::Vec3;
+
+/// One held contact, ready to project: the particles, each one's share of a correction
+/// (w_k / m_k / Σ w² / m), the normal and the least gap.
+#[derive(Clone, Copy, Debug)]
+struct Held {
+    particles: [u32; 4],
+    weights: [f32; 4],
+    shares: [f32; 4],
+    normal: Vec3,
+    /// The least gap n · Σ w x kept: the thickness, or the gap at the start of the step
+    /// where that was smaller (below).
+    least: f32,
+}
+
+/// The contacts a step holds inside its substeps, with the scratch of their projection.
+#[derive(Debug, Default)]
+pub struct HeldContacts {
+    list: Vec<Held>,
+    /// The cloth's thickness h.
+    thickness: f32,
+    /// Each particle's summed correction and contact count in a sweep.
+    shift: Vec<(Vec3, u32)>,
+}
+
+impl HeldContacts {
+    /// No contacts to hold.
+    pub fn is_empty(&self) -> bool {
+        self.list.is_empty()
+    }
+
+    /// How many contacts are held.
+    pub fn len(&self) -> usize {
+        self.list.len()
+    }
+
+    /// Forgets every contact.
+    pub fn clear(&mut self) {
+        self.list.clear();
+    }
+
+    /// Starts a new list for contacts at least `thickness` apart among `particles` particles.
+    pub(super) fn start(&mut self, thickness: f32, particles: usize) {
+        self.list.clear();
+        self.thickness = thickness;
+        self.shift.resize(particles, (Vec3::ZERO, 0));
+    }
+
+    /// Holds the contact of `particles` blended by `weights` along `normal` at gap `gap`, with
+    /// inverse masses `inv_mass`; a contact no free particle takes part in is left out.
+    ///
+    /// A contact that starts the step closer than the thickness is kept from closing further,
+    /// not pushed out to it: a substep's projection becomes velocity, (x − x_prev) / h, and
+    /// pushing out a millimetre's deficit in one of XPBD's 65 µs substeps would throw the
+    /// particle off at 15 m/s (the `twist` preset tore). The stage's response after the
+    /// step restores the thickness, as it does for every contact.
+    pub(super) fn push(&mut self, particles: [usize; 4], weights: [f32; 4], normal: Vec3, gap: f32, inv_mass: &[f32]) {
+        let denominator: f32 = (0..4).map(|k| weights[k] * weights[k] * inv_mass[particles[k]]).sum();
+        if denominator <= 0.0 || !denominator.is_finite() {
+            return;
+        }
+        let shares = std::array::from_fn(|k| weights[k] * inv_mass[particles[k]] / denominator);
+        let least = gap.min(self.thickness);
+        self.list.push(Held { particles: particles.map(|i| i as u32), weights, shares, normal, least });
+    }
+
+    /// One sweep over the held contacts at the positions `get` reads: each one closer than
+    /// its least gap is pushed apart to it, shared by inverse mass, and each particle moves by
+    /// the mean of its contacts' pushes (written with `set`). The order is the list's, so the
+    /// result does not depend on threads.
+    pub fn project(&mut self, get: impl Fn(usize) -> Vec3, mut set: impl FnMut(usize, Vec3)) {
+        let HeldContacts { list, shift, .. } = self;
+        for held in list.iter() {
+            let blend: Vec3 = (0..4).map(|k| get(held.particles[k] as usize) * held.weights[k]).sum();
+            let gap = held.normal.dot(blend);
+            if gap >= held.least {
+                continue;
+            }
+            let push = held.normal * (held.least - gap);
+            for k in 0..4 {
+                if held.shares[k] != 0.0 {
+                    let entry = &mut shift[held.particles[k] as usize];
+                    entry.0 += push * held.shares[k];
+                    entry.1 += 1;
+                }
+            }
+        }
+        for held in list.iter() {
+            for &i in &held.particles {
+                let entry = &mut shift[i as usize];
+                if entry.1 > 0 {
+                    set(i as usize, get(i as usize) + entry.0 / entry.1 as f32);
+                    *entry = (Vec3::ZERO, 0);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+
+    use super::HeldContacts;
+
+    /// A particle over a triangle in the plane y = 0, at height `gap`, held (all four free, of
+    /// equal mass): positions and the list.
+    fn held_at(gap: f32, thickness: f32) -> (Vec<Vec3>, HeldContacts) {
+        let x = vec![Vec3::new(0.25, gap, 0.25), Vec3::ZERO, Vec3::X, Vec3::Z];
+        let mut held = HeldContacts::default();
+        held.start(thickness, x.len());
+        // The particle minus its closest point, (1/4, 0, 1/4) = ½ a + ¼ b + ¼ c.
+        held.push([0, 1, 2, 3], [1.0, -0.5, -0.25, -0.25], Vec3::Y, gap, &[1.0; 4]);
+        (x, held)
+    }
+
+    fn project(x: &mut [Vec3], held: &mut HeldContacts) {
+        let copy = x.to_vec();
+        let mut out = copy.clone();
+        held.project(|i| copy[i], |i, p| out[i] = p);
+        x.copy_from_slice(&out);
+    }
+
+    fn gap(x: &[Vec3]) -> f32 {
+        x[0].y - (0.5 * x[1].y + 0.25 * x[2].y + 0.25 * x[3].y)
+    }
+
+    /// A held contact that starts apart is kept from closing below the thickness, the push
+    /// shared by inverse mass (the particle moves, the triangle moves the other way, the
+    /// momentum along the normal unchanged); one that starts closer than the thickness is
+    /// kept from closing further, not pushed out in a substep.
+    #[test]
+    fn a_held_contact_stops_closing_at_the_thickness_or_where_it_started() {
+        let h = 0.004;
+        let (mut x, mut held) = held_at(0.01, h);
+        x[0].y = 0.001; // the particle moves down through the thickness
+        let momentum: f32 = x.iter().map(|p| p.y).sum();
+        project(&mut x, &mut held);
+        assert!((gap(&x) - h).abs() < 1e-6, "gap {}", gap(&x));
+        assert!(x[0].y > 0.001 && x[1].y < 0.0, "the push is shared");
+        assert!((x.iter().map(|p| p.y).sum::<f32>() - momentum).abs() < 1e-6, "equal masses: the mean height stays");
+        let (mut x, mut held) = held_at(0.001, h);
+        x[0].y = 0.0005;
+        project(&mut x, &mut held);
+        assert!((gap(&x) - 0.001).abs() < 1e-6, "a contact starting at 1 mm is held at 1 mm, not pushed to h: {}", gap(&x));
+        let before = x.clone();
+        project(&mut x, &mut held);
+        assert_eq!(x, before, "a contact at its least gap is left alone");
+    }
+}
