@@ -144,9 +144,6 @@ pub struct SelfCollision {
     /// Positions at the last detection, and which flat regions skipped the broad phase then.
     detected_at: Vec<Vec3>,
     isolated_at: Vec<bool>,
-    /// Scratch of the detection after a response: candidates and a query's marks.
-    candidates: Vec<u32>,
-    seen: grid::Seen,
     /// Detect every pair in every round (for comparing the two detections).
     full_detection: bool,
     /// Cell size of the grids, from the rest shape (0 = not yet known).
@@ -335,7 +332,8 @@ impl SelfCollision {
     /// others are tested — primitives that moved against all, through the grids, and
     /// particles that did not against triangles that did, through a grid of particles. Each
     /// pair is tested in the order and with the box test a full detection uses, and the list
-    /// is sorted as it would be, so the contacts are the same, in the same order. (A round
+    /// is sorted as it would be, so the contacts are the same, in the same order, whatever
+    /// the threads (the three kinds of tests run in parallel). (A round
     /// after a response moves a few hundred of a heap's thousands of particles: a full detection
     /// repeated most of its work.)
     fn detect_changed(&mut self, model: &Model, start: &[Vec3], x: &[Vec3], h: f32) {
@@ -362,40 +360,46 @@ impl SelfCollision {
             })
             .copied()
             .collect();
-        let (found, seen) = (&mut self.candidates, &mut self.seen);
-        for p in 0..x.len() as u32 {
-            if patches.skips(&[p]) || !changed(&[p]) {
-                continue;
+        let (triangles, particles, edges) = (&self.triangles, &self.particles, &self.edges);
+        // Particles that moved, against every triangle.
+        let moved_particles = changed_in_parallel(x.len(), |p, found, seen, out| {
+            let p32 = p as u32;
+            if patches.skips(&[p32]) || !changed(&[p32]) {
+                return;
             }
-            let (lo, hi) = swept_box(&[p], start, x);
-            self.triangles.query(lo - h, hi + h, found, seen);
+            let (lo, hi) = swept_box(&[p32], start, x);
+            triangles.query(lo - h, hi + h, found, seen);
             for &t in found.iter() {
-                if let Some(side) = vertex_face(model, start, x, p as usize, t as usize, h) {
-                    contacts.push(Contact::VertexFace { particle: p, triangle: t, side });
+                if let Some(side) = vertex_face(model, start, x, p, t as usize, h) {
+                    out.push(Contact::VertexFace { particle: p32, triangle: t, side });
                 }
             }
-        }
-        for (t, corners) in tris.iter().enumerate() {
+        });
+        // Triangles that moved, against the particles that did not.
+        let moved_triangles = changed_in_parallel(tris.len(), |t, found, seen, out| {
+            let corners = &tris[t];
             if patches.skips(corners) || !changed(corners) {
-                continue;
+                return;
             }
             let (lo, hi) = swept_box(corners, start, x);
-            self.particles.query(lo - reach, hi + reach, found, seen);
+            particles.query(lo - reach, hi + reach, found, seen);
             for &p in found.iter() {
                 if !changed(&[p])
                     && meets(swept_box(&[p], start, x), (lo, hi))
                     && let Some(side) = vertex_face(model, start, x, p as usize, t, h)
                 {
-                    contacts.push(Contact::VertexFace { particle: p, triangle: t as u32, side });
+                    out.push(Contact::VertexFace { particle: p, triangle: t as u32, side });
                 }
             }
-        }
-        for (e, ends) in edge_list.iter().enumerate() {
+        });
+        // Edges that moved, against every edge.
+        let moved_edges = changed_in_parallel(edge_list.len(), |e, found, seen, out| {
+            let ends = &edge_list[e];
             if patches.skips(ends) || !changed(ends) {
-                continue;
+                return;
             }
             let (lo, hi) = swept_box(ends, start, x);
-            self.edges.query(lo - reach, hi + reach, found, seen);
+            edges.query(lo - reach, hi + reach, found, seen);
             for &f in found.iter() {
                 let f = f as usize;
                 // A pair of two changed edges is tested from the lower one.
@@ -407,16 +411,38 @@ impl SelfCollision {
                 if meets(boxes.0, boxes.1)
                     && let Some(side) = edge_edge(model, start, x, edge_list[first], edge_list[second], h)
                 {
-                    contacts.push(Contact::EdgeEdge { first: first as u32, second: second as u32, side });
+                    out.push(Contact::EdgeEdge { first: first as u32, second: second as u32, side });
                 }
             }
-        }
+        });
+        contacts.extend(moved_particles.into_iter().chain(moved_triangles).chain(moved_edges));
+        // Each pair is found once (above), so sorting by pair gives one order for any thread count.
         contacts.sort_by_key(|c| match *c {
             Contact::VertexFace { particle, triangle, .. } => (0, particle, triangle),
             Contact::EdgeEdge { first, second, .. } => (1, first, second),
         });
         self.contacts = contacts;
     }
+}
+
+/// The contacts `test(i, found, seen, out)` pushes for each of `count` primitives, tested in
+/// parallel (each task with its own query scratch), in an order to be sorted.
+fn changed_in_parallel(count: usize, test: impl Fn(usize, &mut Vec<u32>, &mut grid::Seen, &mut Vec<Contact>) + Sync) -> Vec<Contact> {
+    (0..count)
+        .into_par_iter()
+        .with_min_len(256)
+        .fold(
+            || (Vec::new(), Vec::new(), grid::Seen::default()),
+            |(mut out, mut found, mut seen), i| {
+                test(i, &mut found, &mut seen, &mut out);
+                (out, found, seen)
+            },
+        )
+        .map(|(out, _, _)| out)
+        .reduce(Vec::new, |mut a, b| {
+            a.extend(b);
+            a
+        })
 }
 
 /// Consecutive primitives that query the grids together in a first detection.
