@@ -30,8 +30,16 @@ fn run(name: &str, seconds: f32) -> Worst {
 /// [`run`] with `kind` in place of the scene's integrator when given; also returns the final
 /// largest structural stretch.
 fn run_with(name: &str, seconds: f32, kind: Option<drape_sim::IntegratorKind>) -> (Worst, f32) {
+    run_at(name, seconds, kind, None)
+}
+
+/// [`run_with`] at `resolution` particles along each side when given.
+fn run_at(name: &str, seconds: f32, kind: Option<drape_sim::IntegratorKind>, resolution: Option<u64>) -> (Worst, f32) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
-    let file = SceneFile::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    let mut file = SceneFile::load(&path).unwrap_or_else(|e| panic!("{e}"));
+    if let Some(n) = resolution {
+        file.scene.cloth.resolution = [n, n];
+    }
     let mut sim = file.simulation().unwrap_or_else(|e| panic!("{e}"));
     if let Some(kind) = kind {
         sim.set_integrator(kind);
@@ -110,6 +118,19 @@ fn the_heap_under_xpbd_never_crosses_itself_nor_stays_stretched() {
     assert_eq!(worst.crossings, 0, "triangle pairs crossing");
     assert!(worst.depth <= 0.001, "{} mm inside a collider", worst.depth * 1000.0);
     assert!(stretch <= 0.08, "the heap ends {:.1} % stretched", stretch * 100.0);
+}
+
+/// The heap at 64 × 64 under its own BDF2 and under backward Euler, through the first fold
+/// onto the floor (0.75 s): no crossing in any frame, no tear. The response's sweeps used to
+/// push bottom-layer particles into the floor and the contacts with it pushed them out again
+/// after the rounds, unseen, through the layer lying on them: 184 pairs crossed at 0.42 s,
+/// and the cloth tore at 0.55 s (BDF2).
+#[test]
+fn a_fine_heap_pressed_onto_the_floor_never_crosses_itself() {
+    for kind in [drape_sim::IntegratorKind::Bdf2, drape_sim::IntegratorKind::BackwardEuler] {
+        let (worst, _) = run_at("heap.toml", 0.75, Some(kind), Some(64));
+        assert_eq!(worst.crossings, 0, "{kind}: triangle pairs crossing");
+    }
 }
 
 /// Every preset, with every integrator for 0.5 s: nothing deeper than 1 mm in a collider.

@@ -139,6 +139,8 @@ pub struct SelfCollision {
     resolved: Vec<Contact>,
     /// Each particle's summed correction and contact count in a sweep.
     shift: Vec<(Vec3, u32)>,
+    /// Where the last sweep that moved a particle left it inside a solid (NaN: outside).
+    pressed: Vec<Vec3>,
     /// The particles' swept boxes (for detection after a response).
     particles: Grid,
     /// Positions at the last detection, and which flat regions skipped the broad phase then.
@@ -168,6 +170,9 @@ impl SelfCollision {
         self.prepare(model, h);
         self.before.clear();
         self.before.extend_from_slice(x);
+        self.pressed.clear();
+        self.pressed.resize(x.len(), Vec3::NAN);
+        let resting = crate::integrators::impacts(model, dt, dt);
         // Detection again after each response, which may have made new contacts.
         for round in 0..DETECTION_ROUNDS {
             self.detect(model, start, x, h, round > 0);
@@ -182,9 +187,21 @@ impl SelfCollision {
                         separate(model, x, &stencil, SEPARATION * h, &mut self.shift);
                     }
                 }
-                for (x, (shift, count)) in x.iter_mut().zip(&self.shift) {
+                // Each sweep leaves its particles outside the solids: a particle pushed into
+                // the ground here and out again after the rounds would pass, unseen, through
+                // the layer lying on it. Where it was pushed in is kept for its velocity.
+                let env = &model.environment;
+                for (i, (shift, count)) in self.shift.iter().enumerate() {
                     if *count > 0 {
-                        *x += *shift / *count as f32;
+                        x[i] += *shift / *count as f32;
+                        self.pressed[i] = Vec3::NAN;
+                        if contact::may_touch(env, x[i]) {
+                            let (inside, mut unused) = (x[i], Vec3::ZERO); // positions only
+                            contact::resolve_particle(env, &mut x[i], &mut unused, resting);
+                            if x[i] != inside {
+                                self.pressed[i] = inside;
+                            }
+                        }
                     }
                 }
             }
@@ -200,10 +217,16 @@ impl SelfCollision {
             }
         }
         // A particle pushed off a layer may be pushed into a collider: contacts with the
-        // solids again, for the particles moved.
-        let resting = crate::integrators::impacts(model, dt, dt);
+        // solids again, for the particles moved. Those the last sweep that moved them pushed
+        // into a solid are outside already; their contact is answered from where they were
+        // pushed in (the same position again, and the velocity of a contact of that depth:
+        // pressed in by the layers above, not arriving, they do not bounce).
         for i in 0..x.len() {
-            if x[i] != self.before[i] && !model.fixed[i] && contact::may_touch(&model.environment, x[i]) {
+            let pressed = self.pressed[i].is_finite();
+            if pressed {
+                x[i] = self.pressed[i];
+            }
+            if (pressed || x[i] != self.before[i]) && !model.fixed[i] && contact::may_touch(&model.environment, x[i]) {
                 contact::resolve_particle(&model.environment, &mut x[i], &mut v[i], resting);
             }
         }
@@ -685,18 +708,19 @@ mod tests {
     }
 
     /// Leaving the flat regions out of the broad phase changes no contact: a cloth dropped in
-    /// a heap, every step's detection with the patches and without them (every primitive in the
-    /// broad phase) finds the same contacts, in the same order.
+    /// a heap, every step's detection on the integrator's step with the patches and without
+    /// them (every primitive in the broad phase) finds the same contacts, in the same order.
     #[test]
     fn culling_flat_regions_changes_no_contact() {
         let mut sim = heap();
-        sim.model.environment.collision.self_collision = true;
         let h = sim.model.environment.collision.thickness;
-        let (mut culled, mut plain) = (SelfCollision::default(), SelfCollision::default());
+        let (mut culled, mut plain, mut stage) = (SelfCollision::default(), SelfCollision::default(), SelfCollision::default());
         let (mut isolated_steps, mut contact_steps) = (0, 0);
         for _ in 0..if cfg!(miri) { 3 } else { 200 } {
             let start = sim.state.positions.clone();
+            sim.model.environment.collision.self_collision = false;
             sim.step(1.0 / 240.0).unwrap();
+            sim.model.environment.collision.self_collision = true;
             let end = &sim.state.positions;
             culled.prepare(&sim.model, h);
             plain.prepare(&sim.model, h);
@@ -706,6 +730,9 @@ mod tests {
             assert_eq!(culled.contacts, plain.contacts);
             isolated_steps += culled.patches.isolated.iter().any(|&i| i) as usize;
             contact_steps += !plain.contacts.is_empty() as usize;
+            let (mut x, mut v) = (sim.state.positions.clone(), sim.state.velocities.clone());
+            stage.resolve(&sim.model, &start, &mut x, &mut v, 1.0 / 240.0);
+            (sim.state.positions, sim.state.velocities) = (x, v);
         }
         if !cfg!(miri) {
             assert!(isolated_steps > 10 && contact_steps > 10, "culled in {isolated_steps} steps, contacts in {contact_steps}");
