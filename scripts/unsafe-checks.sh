@@ -19,4 +19,4 @@ echo "== miri: the unsafe paths on small cloths"
 # lists), not ours; permissive provenance for its pointer-integer casts; rayon's pool threads
 # outlive the tests (ignore-leaks).
 MIRIFLAGS="-Zmiri-tree-borrows -Zmiri-permissive-provenance -Zmiri-ignore-leaks" \
-  cargo +nightly miri test -p drape-sim --lib --test reference -- forces::grid simd:: parallel:: reference
+  cargo +nightly miri test -p drape-sim --lib --test reference -- forces::grid simd:: parallel:: reference self_collision::held

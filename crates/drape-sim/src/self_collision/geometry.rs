@@ -32,10 +32,11 @@ pub(super) fn closest_on_segments(p: Vec3, q: Vec3, r: Vec3, s: Vec3) -> (f32, f
     (u, w)
 }
 
-/// How far outside a triangle (in barycentric weight) a particle behind its plane still counts
-/// as over it: neighbouring triangles overlap a little, so that a particle passing through
-/// the cloth at an edge or a corner is caught by every triangle around it.
-pub(super) const OVERLAP: f32 = 0.0;
+/// How far outside a triangle (in barycentric weight) a particle still counts as over it:
+/// neighbouring triangles overlap a little, so that a particle over the cloth at an edge or a
+/// corner — a particle right over a particle of a layer below, as where a grid lies folded on
+/// itself — is over every triangle around it, not (by the rounding of its weights) over none.
+pub(super) const OVERLAP: f32 = 1e-3;
 
 /// Barycentric weights of the projection of `p` onto the plane of abc.
 pub(super) fn plane_weights(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> Vec3 {

@@ -161,4 +161,52 @@ mod tests {
         project(&mut x, &mut held);
         assert_eq!(x, before, "a contact at its least gap is left alone");
     }
+
+    /// Two square sheets, one lying on the floor and one falling onto it at 0.5 m/s, particle
+    /// right over particle, under XPBD: the first step's response finds their contacts, the
+    /// next steps hold them inside their substeps (the integrator's parallel contact phase,
+    /// which Miri runs), and the upper sheet comes to rest on the lower one, the thickness
+    /// above it.
+    #[test]
+    fn xpbd_holds_the_contacts_of_a_sheet_fallen_on_another() {
+        use crate::{GridSpec, IntegratorKind, MeshSpec, PinSpec, Plane, Simulation};
+        let n = if cfg!(miri) { 3 } else { 10 };
+        let sheet =
+            GridSpec { size: glam::Vec2::ONE, columns: n, rows: n, mass: 0.1, center: Vec3::ZERO, plane: Plane::Xz }.build().unwrap();
+        let (h, level) = (0.004, 0.004); // the default thickness over the ground at 0
+        let lower: Vec<Vec3> = sheet.positions.iter().map(|p| *p + Vec3::Y * level).collect();
+        // Smaller, and not vertex over vertex: every particle of it over the middle of a triangle.
+        let upper: Vec<Vec3> = lower.iter().map(|p| *p + Vec3::new(0.0, 3.0 * h, 0.0)).collect();
+        let count = lower.len() as u32;
+        let mut triangles = sheet.model.triangles.clone();
+        triangles.extend(sheet.model.triangles.iter().map(|t| t.map(|i| i + count)));
+        let mesh = MeshSpec { positions: [lower, upper].concat(), triangles, uv: Vec::new(), mass: 0.2 }.build().unwrap();
+        let mut sim = Simulation::new(mesh, &PinSpec::None, Vec3::ZERO, IntegratorKind::Xpbd).unwrap();
+        let env = &mut sim.model.environment;
+        (env.sphere.enabled, env.collision.self_collision, env.collision.thickness) = (false, true, h);
+        assert_eq!(env.ground_level(), level);
+        (sim.params.substeps, sim.params.adapt_substeps) = (2, false);
+        for v in &mut sim.state.velocities[count as usize..] {
+            *v = Vec3::new(0.0, -0.5, 0.0);
+        }
+        let mut contacts = 0;
+        for _ in 0..if cfg!(miri) { 2 } else { 30 } {
+            sim.step(1.0 / 60.0).unwrap();
+            contacts += sim.self_contacts();
+            let upper_low = sim.state.positions[count as usize..].iter().map(|p| p.y).fold(f32::MAX, f32::min);
+            // The response's sweeps converge towards h from below: three quarters of it kept
+            // through the impact (a particle right over a particle of the lower sheet sank to
+            // a third of it while triangles met edge to edge without overlapping).
+            assert!(upper_low >= level + 0.75 * h, "the upper sheet is {} mm over the lower one", (upper_low - level) * 1e3);
+        }
+        assert!(contacts > 0, "the sheets met");
+        if !cfg!(miri) {
+            let upper_high = sim.state.positions[count as usize..].iter().map(|p| p.y).fold(f32::MIN, f32::max);
+            assert!(
+                upper_high <= level + 1.1 * h,
+                "the upper sheet rests on the lower one: up to {} mm over it",
+                (upper_high - level) * 1e3
+            );
+        }
+    }
 }
