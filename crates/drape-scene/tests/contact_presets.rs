@@ -22,18 +22,13 @@ struct Worst {
     resting_speed: f32,
 }
 
-/// Runs `name` for `seconds` at 60 frames per second, with its own integrator or `kind`.
+/// Runs `name` for `seconds` at 60 frames per second, at its own settings.
 fn run(name: &str, seconds: f32) -> Worst {
-    run_with(name, seconds, None).0
+    run_at(name, seconds, None, None).0
 }
 
-/// [`run`] with `kind` in place of the scene's integrator when given; also returns the final
-/// largest structural stretch.
-fn run_with(name: &str, seconds: f32, kind: Option<drape_sim::IntegratorKind>) -> (Worst, f32) {
-    run_at(name, seconds, kind, None)
-}
-
-/// [`run_with`] at `resolution` particles along each side when given.
+/// [`run`] with `kind` in place of the scene's integrator and `resolution` particles along
+/// each side, where given; also returns the final largest structural stretch.
 fn run_at(name: &str, seconds: f32, kind: Option<drape_sim::IntegratorKind>, resolution: Option<u64>) -> (Worst, f32) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
     let mut file = SceneFile::load(&path).unwrap_or_else(|e| panic!("{e}"));
@@ -114,7 +109,7 @@ fn contact_presets_never_cross_themselves_nor_enter_a_collider() {
 /// 1.9 %), so the bound is twice that.
 #[test]
 fn the_heap_under_xpbd_never_crosses_itself_nor_stays_stretched() {
-    let (worst, stretch) = run_with("heap.toml", 2.0, Some(drape_sim::IntegratorKind::Xpbd));
+    let (worst, stretch) = run_at("heap.toml", 2.0, Some(drape_sim::IntegratorKind::Xpbd), None);
     assert_eq!(worst.crossings, 0, "triangle pairs crossing");
     assert!(worst.depth <= 0.001, "{} mm inside a collider", worst.depth * 1000.0);
     assert!(stretch <= 0.08, "the heap ends {:.1} % stretched", stretch * 100.0);

@@ -133,7 +133,7 @@ impl Simulation {
         }
         let xpbd = self.integrator.kind() == IntegratorKind::Xpbd;
         // XPBD left to choose its substeps meets the tolerance by itself ([`crate::accuracy`]).
-        let adapt = (xpbd && self.params.xpbd_adapts()).then_some(self.params.tolerance);
+        let adapt = self.xpbd_adapts().then_some(self.params.tolerance);
         if xpbd {
             self.accuracy.before_step(self.time, dt, &self.backup, adapt);
         }
@@ -194,7 +194,12 @@ impl Simulation {
     /// How many times its least substeps XPBD takes while it chooses its own
     /// ([`crate::accuracy`]): a power of two up to [`crate::accuracy::MOST_FACTOR`], 1 otherwise.
     pub fn substep_factor(&self) -> u32 {
-        if self.integrator.kind() == IntegratorKind::Xpbd && self.params.xpbd_adapts() { self.accuracy.factor() } else { 1 }
+        if self.xpbd_adapts() { self.accuracy.factor() } else { 1 }
+    }
+
+    /// Whether the method is XPBD choosing its own substeps.
+    fn xpbd_adapts(&self) -> bool {
+        self.integrator.kind() == IntegratorKind::Xpbd && self.params.xpbd_adapts()
     }
 
     /// Simulated time, s.

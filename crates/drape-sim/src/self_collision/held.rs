@@ -43,16 +43,6 @@ impl HeldContacts {
         self.list.is_empty()
     }
 
-    /// How many contacts are held.
-    pub fn len(&self) -> usize {
-        self.list.len()
-    }
-
-    /// Forgets every contact.
-    pub fn clear(&mut self) {
-        self.list.clear();
-    }
-
     /// Starts a new list for contacts at least `thickness` apart among `particles` particles.
     pub(super) fn start(&mut self, thickness: f32, particles: usize) {
         self.list.clear();

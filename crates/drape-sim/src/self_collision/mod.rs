@@ -92,6 +92,17 @@ enum Contact {
     EdgeEdge { first: u32, second: u32, side: f32 },
 }
 
+impl Contact {
+    /// The pair in contact, the order of a detection's list: vertex–face contacts by particle
+    /// then triangle, then edge–edge contacts by their edges.
+    fn pair(&self) -> (u8, u32, u32) {
+        match *self {
+            Contact::VertexFace { particle, triangle, .. } => (0, particle, triangle),
+            Contact::EdgeEdge { first, second, .. } => (1, first, second),
+        }
+    }
+}
+
 /// A contact's constraint at the current positions: n · Σ w_k x_{i_k} ≥ h.
 struct Stencil {
     particles: [usize; 4],
@@ -243,13 +254,9 @@ impl SelfCollision {
         if !collision.self_collision || h <= 0.0 || self.built_for != model.triangles.len() {
             return;
         }
-        let key = |c: &Contact| match *c {
-            Contact::VertexFace { particle, triangle, .. } => (0, particle, triangle),
-            Contact::EdgeEdge { first, second, .. } => (1, first, second),
-        };
         let mut pairs: Vec<Contact> = self.resolved.clone();
-        pairs.sort_by_key(key);
-        pairs.dedup_by_key(|c| key(c));
+        pairs.sort_by_key(Contact::pair);
+        pairs.dedup_by_key(|c| c.pair());
         for c in pairs {
             let in_range = match c {
                 Contact::VertexFace { particle, triangle, .. } => {
@@ -257,11 +264,10 @@ impl SelfCollision {
                 }
                 Contact::EdgeEdge { first, second, .. } => (first.max(second) as usize) < self.edge_list.len(),
             };
-            if let Some(stencil) = in_range.then(|| stencil(model, &self.edge_list, x, c)).flatten()
-                && stencil.blend(x).length() <= 2.0 * h
-            {
-                let gap = stencil.normal.dot(stencil.blend(x));
-                held.push(stencil.particles, stencil.weights, stencil.normal, gap, &model.inv_mass);
+            let Some(stencil) = in_range.then(|| stencil(model, &self.edge_list, x, c)).flatten() else { continue };
+            let apart = stencil.blend(x);
+            if apart.length() <= 2.0 * h {
+                held.push(stencil.particles, stencil.weights, stencil.normal, stencil.normal.dot(apart), &model.inv_mass);
             }
         }
     }
@@ -440,10 +446,7 @@ impl SelfCollision {
         });
         contacts.extend(moved_particles.into_iter().chain(moved_triangles).chain(moved_edges));
         // Each pair is found once (above), so sorting by pair gives one order for any thread count.
-        contacts.sort_by_key(|c| match *c {
-            Contact::VertexFace { particle, triangle, .. } => (0, particle, triangle),
-            Contact::EdgeEdge { first, second, .. } => (1, first, second),
-        });
+        contacts.sort_by_key(Contact::pair);
         self.contacts = contacts;
     }
 }
