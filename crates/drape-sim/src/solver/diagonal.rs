@@ -5,7 +5,12 @@ use rayon::prelude::*;
 use crate::soa::{SharedSoa, Soa, raw_slice};
 
 /// Below this many particles the per-particle passes of a system run on the calling thread.
-pub const PARALLEL_PARTICLES: usize = 16384;
+/// A pass over a system's blocks (a dozen springs per particle) is heavier than the plain
+/// loops of [`crate::parallel::PARALLEL_MIN_ITEMS`]: on two threads, 4096 made BDF2 on the
+/// benchmark 13–16 % faster at N = 64 and 128 than 16384 did, while 1024 made N = 32 twice
+/// as slow (the threads' wake-ups outweigh its passes). Which blocks a pass splits into does
+/// not depend on the threads, so the results are the same bits either way.
+pub const PARALLEL_PARTICLES: usize = 4096;
 
 /// Symmetric 3 × 3 diagonal blocks d_i (xx, yy, zz, xy, xz, yz), their inverses, and which
 /// particles are free (constrained rows have d_i = I and a zero inverse).
