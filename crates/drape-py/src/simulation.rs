@@ -87,10 +87,12 @@ fn vec3(name: &str, v: [f32; 3]) -> PyResult<Vec3> {
 impl PySimulation {
     /// Advances by ``dt`` seconds (default: the scene's ``solver.dt``) with the GIL released.
     /// Returns the step's statistics (substeps, iterations, residual, measured,
-    /// linear_iterations, raised): ``residual`` is BDF2's estimated error, backward Euler's CG
-    /// residual or XPBD's measured strain error (measured twice a second of simulated time,
-    /// ``measured`` says whether this step did; ``raised``, that XPBD left to choose its
-    /// substeps took more to meet the tolerance; the README's "XPBD's accuracy check").
+    /// linear_iterations, raised, retaken): ``residual`` is BDF2's estimated error, backward
+    /// Euler's CG residual or XPBD's measured strain error (measured twice a second of
+    /// simulated time, ``measured`` says whether this step did; ``raised``, that XPBD left to
+    /// choose its substeps took more to meet the tolerance; the README's "XPBD's accuracy
+    /// check"); ``retaken``, the pieces of the step taken again in halves because
+    /// self-collision left contacts passed through (the README's "Contact").
     /// Raises :class:`drape.UnstableError` when the step fails; the state before it is kept.
     #[pyo3(signature = (dt = None))]
     fn step<'py>(&mut self, py: Python<'py>, dt: Option<f32>) -> PyResult<Bound<'py, PyDict>> {
@@ -104,6 +106,7 @@ impl PySimulation {
         d.set_item("measured", stats.measured)?;
         d.set_item("linear_iterations", stats.linear_iterations)?;
         d.set_item("raised", stats.raised)?;
+        d.set_item("retaken", stats.retaken)?;
         Ok(d)
     }
 

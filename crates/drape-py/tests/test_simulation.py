@@ -47,7 +47,7 @@ def test_arrays_are_copies():
 def test_step_and_run_advance_time_and_frames_match_steps():
     sim = small(8).simulation()
     stats = sim.step(1 / 240)
-    assert set(stats) == {"substeps", "iterations", "residual", "measured", "linear_iterations", "raised"}
+    assert set(stats) == {"substeps", "iterations", "residual", "measured", "linear_iterations", "raised", "retaken"}
     assert sim.steps == 1 and sim.time == pytest.approx(1 / 240)
     start = sim.positions
     frames = sim.run(0.25, fps=40)

@@ -61,6 +61,9 @@ pub struct Outcome {
     /// Steps whose residual stayed above the tolerance (BDF2), or XPBD's checks above it that
     /// did not raise its substeps (at its most substeps, or with a count of them given).
     pub unconverged_steps: u64,
+    /// Pieces of steps taken again as two halves for their self-contacts
+    /// ([`drape_sim::StepStats::retaken`]).
+    pub halved: u64,
 }
 
 /// Runs `timeline`, calling `on_frame(sim, k)` for k = 0 (the initial state) and after every
@@ -87,6 +90,7 @@ pub fn drive(
         substeps: 0,
         most_substeps: 0,
         unconverged_steps: 0,
+        halved: 0,
     };
     let tolerance = sim.params.tolerance;
     on_frame(sim, 0)?;
@@ -105,6 +109,7 @@ pub fn drive(
                     outcome.worst_residual = outcome.worst_residual.max(stats.residual);
                     outcome.substeps += stats.substeps as u64;
                     outcome.most_substeps = outcome.most_substeps.max(stats.substeps);
+                    outcome.halved += stats.retaken as u64;
                     if measures_accuracy(sim.integrator()) && stats.measured && stats.residual > tolerance && !stats.raised {
                         outcome.unconverged_steps += 1;
                     }

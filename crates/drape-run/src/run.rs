@@ -112,5 +112,6 @@ pub fn summarise(name: &str, sim: &Simulation, timeline: &Timeline, fps: f64, ou
         }),
         mean_substeps: if sim.steps() > 0 { outcome.substeps as f64 / sim.steps() as f64 } else { 0.0 },
         most_substeps: outcome.most_substeps,
+        halved_for_contacts: outcome.halved,
     }
 }

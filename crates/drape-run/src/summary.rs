@@ -61,6 +61,9 @@ pub struct Summary {
     pub mean_substeps: f64,
     /// Most substeps any step took.
     pub most_substeps: u32,
+    /// Pieces of steps taken again as two halves because self-collision left contacts passed
+    /// through (`drape_sim::contact_step`; 0 without self-collision, and under XPBD).
+    pub halved_for_contacts: u64,
 }
 
 /// How close a BDF2 or XPBD run came to the tolerance.

@@ -24,16 +24,26 @@ struct Worst {
 
 /// Runs `name` for `seconds` at 60 frames per second, at its own settings.
 fn run(name: &str, seconds: f32) -> Worst {
-    run_at(name, seconds, None, None).0
+    run_at(name, seconds, None, None, None).0
 }
 
-/// [`run`] with `kind` in place of the scene's integrator and `resolution` particles along
-/// each side, where given; also returns the final largest structural stretch.
-fn run_at(name: &str, seconds: f32, kind: Option<drape_sim::IntegratorKind>, resolution: Option<u64>) -> (Worst, f32) {
+/// [`run`] with `kind` in place of the scene's integrator, `resolution` particles along each
+/// side and the cloth made of `fabric` (`cloth.fabric`), where given; also returns the final
+/// largest structural stretch.
+fn run_at(
+    name: &str,
+    seconds: f32,
+    kind: Option<drape_sim::IntegratorKind>,
+    resolution: Option<u64>,
+    fabric: Option<&str>,
+) -> (Worst, f32) {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name);
     let mut file = SceneFile::load(&path).unwrap_or_else(|e| panic!("{e}"));
     if let Some(n) = resolution {
         file.scene.cloth.resolution = [n, n];
+    }
+    if let Some(fabric) = fabric {
+        file.scene.cloth.fabric = Some(fabric.to_string());
     }
     let mut sim = file.simulation().unwrap_or_else(|e| panic!("{e}"));
     if let Some(kind) = kind {
@@ -109,7 +119,7 @@ fn contact_presets_never_cross_themselves_nor_enter_a_collider() {
 /// 1.9 %), so the bound is twice that.
 #[test]
 fn the_heap_under_xpbd_never_crosses_itself_nor_stays_stretched() {
-    let (worst, stretch) = run_at("heap.toml", 2.0, Some(drape_sim::IntegratorKind::Xpbd), None);
+    let (worst, stretch) = run_at("heap.toml", 2.0, Some(drape_sim::IntegratorKind::Xpbd), None, None);
     assert_eq!(worst.crossings, 0, "triangle pairs crossing");
     assert!(worst.depth <= 0.001, "{} mm inside a collider", worst.depth * 1000.0);
     assert!(stretch <= 0.08, "the heap ends {:.1} % stretched", stretch * 100.0);
@@ -123,8 +133,21 @@ fn the_heap_under_xpbd_never_crosses_itself_nor_stays_stretched() {
 #[test]
 fn a_fine_heap_pressed_onto_the_floor_never_crosses_itself() {
     for kind in [drape_sim::IntegratorKind::Bdf2, drape_sim::IntegratorKind::BackwardEuler] {
-        let (worst, _) = run_at("heap.toml", 0.75, Some(kind), Some(64));
+        let (worst, _) = run_at("heap.toml", 0.75, Some(kind), Some(64), None);
         assert_eq!(worst.crossings, 0, "{kind}: triangle pairs crossing");
+    }
+}
+
+/// The heap made of silk and of polyester (light, nearly free to bend at the grid's scale:
+/// they crumple into grid-sized folds) under its own BDF2, through the fold onto the floor and
+/// the crumpling after it (0.75 s): no crossing in any frame. With three rounds of detection
+/// and no step taken again in halves, silk crossed in up to 65 pairs from 0.28 s on and
+/// stayed tangled.
+#[test]
+fn crumpling_fabrics_heaped_never_cross_themselves() {
+    for fabric in ["silk", "polyester"] {
+        let (worst, _) = run_at("heap.toml", 0.75, None, None, Some(fabric));
+        assert_eq!(worst.crossings, 0, "{fabric}: triangle pairs crossing");
     }
 }
 

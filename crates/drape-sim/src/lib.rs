@@ -37,6 +37,7 @@ pub mod ccd;
 pub mod colliders;
 pub mod colouring;
 pub mod contact;
+pub mod contact_step;
 pub mod control;
 pub mod diagnostics;
 pub mod environment;

@@ -4,6 +4,7 @@ use glam::Vec3;
 
 use crate::accuracy::AccuracyCheck;
 use crate::build::{Blueprint, BuildError, PinSpec};
+use crate::contact_step::{Check, MOST_HALVINGS, Stage};
 use crate::control::{Control, Grab, Pin};
 use crate::diagnostics::{self, Diagnostics};
 use crate::error::SimError;
@@ -38,7 +39,8 @@ impl Default for GrabSettings {
 /// targets by the end of the step; the wind velocity is resolved; the integrator runs
 /// (forces → integrate → collide, per substep); XPBD's result is measured against the
 /// material's equations every few steps ([`crate::accuracy`]); self-collision resolves the step's motion
-/// ([`crate::self_collision`]); fixed particles are placed exactly on their
+/// ([`crate::self_collision`]) — a step it leaves tangled is taken again in halves
+/// ([`crate::contact_step`]); fixed particles are placed exactly on their
 /// targets; the state is checked (NaN/inf, runaway speed, escape) and, on failure, restored to
 /// the state before the step and the failure reported — now and on every later step until
 /// [`reset`](Self::reset); finally smooth normals are recomputed.
@@ -70,6 +72,9 @@ pub struct Simulation {
     accuracy: AccuracyCheck,
     /// Collider moves waiting for the next step ([`Simulation::move_collider`]).
     collider_moves: Vec<Vec3>,
+    /// The states between the halves of a step taken again for its self-contacts
+    /// ([`crate::contact_step`]), one per halving.
+    halves: Vec<State>,
 }
 
 impl Simulation {
@@ -105,6 +110,7 @@ impl Simulation {
             self_collision: SelfCollision::default(),
             accuracy: AccuracyCheck::default(),
             collider_moves: Vec::new(),
+            halves: Vec::new(),
         })
     }
 
@@ -140,19 +146,20 @@ impl Simulation {
         let params = &IntegrationParameters { substeps: self.params.substeps.max(1) * self.substep_factor(), ..self.params };
         let (integrator, model, state, control) = (&mut self.integrator, &self.model, &mut self.state, &self.control);
         let (limits, faces, start, self_collision) = (&self.limits, &mut self.faces, &self.backup, &mut self.self_collision);
-        let (accuracy, time) = (&mut self.accuracy, self.time);
-        // The integrator's step, self-collision, the pins, the check and the normals: inside
-        // the thread pool (one hand-over per step), or on the calling thread for small
-        // cloths, which never start a parallel loop.
+        let (accuracy, time, halves) = (&mut self.accuracy, self.time, &mut self.halves);
+        halves.resize_with(MOST_HALVINGS, || State::new(Vec::new(), Vec3::ZERO));
+        // The integrator's step and self-collision (in halves where contacts stay passed
+        // through), the pins, the check and the normals: inside the thread pool (one
+        // hand-over per step), or on the calling thread for small cloths, which never start a
+        // parallel loop.
         let mut step = || {
             if let Some(held) = integrator.held_contacts() {
                 self_collision.hold(model, &state.positions, held);
             }
-            let mut stats = integrator.step(model, state, control, params, dt);
-            if xpbd {
-                accuracy.apply(time, dt, model, control, state, &mut stats, adapt);
-            }
-            self_collision.resolve(model, &start.positions, &mut state.positions, &mut state.velocities, dt);
+            let check = xpbd.then_some(Check { accuracy, time, adapt });
+            let mut stage = Stage { integrator: integrator.as_mut(), self_collision, model, control, params, check, limits, retaken: 0 };
+            let mut stats = stage.advance(state, start, dt, halves);
+            stats.retaken = stage.retaken;
             for pin in &control.pins {
                 state.positions[pin.particle as usize] = pin.target;
             }

@@ -92,8 +92,12 @@ fn report(result: anyhow::Result<drape_run::Summary>, verbosity: Verbosity) -> E
                     summary.wall_seconds / summary.sim_seconds.max(1e-12),
                     summary.last.max_stretch
                 );
+                let halved = match summary.halved_for_contacts {
+                    0 => String::new(),
+                    n => format!("; {n} step pieces taken again in halves for self-contacts"),
+                };
                 eprintln!(
-                    "      substeps per step: mean {:.1}, most {}{}",
+                    "      substeps per step: mean {:.1}, most {}{halved}{}",
                     summary.mean_substeps,
                     summary.most_substeps,
                     accuracy_note(&summary)

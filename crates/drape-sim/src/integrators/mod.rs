@@ -154,6 +154,9 @@ pub struct StepStats {
     /// XPBD left to choose its substeps: this step's check measured above the tolerance and
     /// raised the substeps to meet it (an error being acted on, not one left).
     pub raised: bool,
+    /// Pieces of the step taken again as two halves because self-collision left contacts
+    /// passed through ([`crate::contact_step`]); their work is in the counts above.
+    pub retaken: u32,
 }
 
 /// Advances a cloth by one step.

@@ -26,8 +26,8 @@
 //!   closest point), projected with the inverse masses (Müller et al. 2007, "Position based
 //!   dynamics"), the projections of a sweep averaged per particle (Jacobi with constraint
 //!   averaging: sequential projection pushed particles squeezed between layers back and forth
-//!   until the cloth tore), [`RESPONSE_ITERATIONS`] sweeps, up to [`DETECTION_ROUNDS`] rounds
-//!   of detection and response; then inelastic contact on the velocities, each contact's
+//!   until the cloth tore), [`RESPONSE_ITERATIONS`] sweeps, up to [`MOST_DETECTION_ROUNDS`]
+//!   rounds of detection and response ([`DETECTION_ROUNDS`] under XPBD); then inelastic contact on the velocities, each contact's
 //!   approach removed and its relative tangential velocity reduced by up to μ times that
 //!   change (Coulomb friction between layers), [`VELOCITY_ITERATIONS`] sweeps.
 //!
@@ -74,8 +74,15 @@ pub const VELOCITY_ITERATIONS: usize = 2;
 /// still violated (or new), not every resolved one again.
 const SEPARATION: f32 = 1.02;
 
-/// Most rounds of detection and response per step.
+/// Most rounds of detection and response per step for XPBD, which holds the last step's
+/// contacts inside its substeps ([`HeldContacts`]); more moved the layers resting on the floor
+/// in the `twist` preset (a particle lying on it at 0.024 m/s).
 pub const DETECTION_ROUNDS: usize = 3;
+
+/// Most rounds per step for the other methods, whose steps the response alone keeps apart: a
+/// crumpling cloth (the heap made of silk) found new contacts after three rounds in its
+/// hardest steps and crossed there.
+pub const MOST_DETECTION_ROUNDS: usize = 8;
 
 /// Pairs closer than this many thicknesses in the rest shape are neighbours, not contacts.
 const NEIGHBOUR_FACTOR: f32 = 1.5;
@@ -165,15 +172,19 @@ pub struct SelfCollision {
     built_for: usize,
     /// Contacts found by the last step, summed over its detection rounds.
     pub last_contacts: usize,
+    /// Contacts of the last step's last round still passed through after its response.
+    passed_through: usize,
 }
 
 impl SelfCollision {
     /// Keeps the cloth from passing through itself over the step from `start` to `x`
-    /// (see the module documentation), changing `x` and `v`.
-    pub fn resolve(&mut self, model: &Model, start: &[Vec3], x: &mut [Vec3], v: &mut [Vec3], dt: f32) {
+    /// (see the module documentation) in at most `rounds` rounds of detection and response,
+    /// changing `x` and `v`.
+    pub fn resolve(&mut self, model: &Model, start: &[Vec3], x: &mut [Vec3], v: &mut [Vec3], dt: f32, rounds: usize) {
         let collision = model.environment.collision;
         let h = collision.thickness;
         self.last_contacts = 0;
+        self.passed_through = 0;
         self.resolved.clear();
         if !collision.self_collision || model.triangles.is_empty() || h <= 0.0 || dt.is_nan() || dt <= 0.0 {
             return;
@@ -185,7 +196,7 @@ impl SelfCollision {
         self.pressed.resize(x.len(), Vec3::NAN);
         let resting = crate::integrators::impacts(model, dt, dt);
         // Detection again after each response, which may have made new contacts.
-        for round in 0..DETECTION_ROUNDS {
+        for round in 0..rounds {
             self.detect(model, start, x, h, round > 0);
             if self.contacts.is_empty() {
                 break;
@@ -217,6 +228,9 @@ impl SelfCollision {
                 }
             }
             self.resolved.extend_from_slice(&self.contacts);
+            if round + 1 == rounds {
+                self.passed_through = self.contacts.iter().filter(|c| self.still_through(model, x, **c)).count();
+            }
         }
         self.last_contacts = self.resolved.len();
         // Velocities: inelastic contact with Coulomb friction, relative to the other layer.
@@ -270,6 +284,20 @@ impl SelfCollision {
                 held.push(stencil.particles, stencil.weights, stencil.normal, stencil.normal.dot(apart), &model.inv_mass);
             }
         }
+    }
+
+    /// Contacts the last step left passed through: found in its last round of detection
+    /// and still on the wrong side of their constraint's plane,
+    /// n · Σ w x < 0, after that round's response. A pair left so stays tangled (each later
+    /// step takes the sides it starts on), so the step is worth taking again in shorter
+    /// pieces ([`crate::contact_step`]).
+    pub fn passed_through(&self) -> usize {
+        self.passed_through
+    }
+
+    /// Whether `contact` is on the wrong side of its plane at `x`.
+    fn still_through(&self, model: &Model, x: &[Vec3], contact: Contact) -> bool {
+        stencil(model, &self.edge_list, x, contact).is_some_and(|s| s.normal.dot(s.blend(x)) < 0.0)
     }
 
     /// Forgets the contacts of the last step (the state was replaced).
@@ -734,7 +762,7 @@ mod tests {
             isolated_steps += culled.patches.isolated.iter().any(|&i| i) as usize;
             contact_steps += !plain.contacts.is_empty() as usize;
             let (mut x, mut v) = (sim.state.positions.clone(), sim.state.velocities.clone());
-            stage.resolve(&sim.model, &start, &mut x, &mut v, 1.0 / 240.0);
+            stage.resolve(&sim.model, &start, &mut x, &mut v, 1.0 / 240.0, DETECTION_ROUNDS);
             (sim.state.positions, sim.state.velocities) = (x, v);
         }
         if !cfg!(miri) {
@@ -758,8 +786,8 @@ mod tests {
             sim.model.environment.collision.self_collision = true;
             let (mut x, mut v) = (sim.state.positions.clone(), sim.state.velocities.clone());
             let (mut x_full, mut v_full) = (x.clone(), v.clone());
-            incremental.resolve(&sim.model, &start, &mut x, &mut v, 1.0 / 240.0);
-            full.resolve(&sim.model, &start, &mut x_full, &mut v_full, 1.0 / 240.0);
+            incremental.resolve(&sim.model, &start, &mut x, &mut v, 1.0 / 240.0, DETECTION_ROUNDS);
+            full.resolve(&sim.model, &start, &mut x_full, &mut v_full, 1.0 / 240.0, DETECTION_ROUNDS);
             let bits = |p: &[Vec3]| p.iter().flat_map(|q| q.to_array().map(f32::to_bits)).collect::<Vec<_>>();
             assert_eq!((bits(&x), bits(&v)), (bits(&x_full), bits(&v_full)));
             assert_eq!(incremental.resolved, full.resolved);
