@@ -63,8 +63,8 @@ impl Stage<'_> {
         }
         let rounds = if self.check.is_some() { DETECTION_ROUNDS } else { MOST_DETECTION_ROUNDS };
         self.self_collision.resolve(self.model, &start.positions, &mut state.positions, &mut state.velocities, dt, rounds);
-        let tangled = self.self_collision.passed_through() > 0 && self.check.is_none() && self.sound(state);
-        let Some((middle, deeper)) = scratch.split_first_mut().filter(|_| tangled) else {
+        let halve = self.check.is_none() && !scratch.is_empty() && self.self_collision.passed_through() > 0 && self.sound(state);
+        let Some((middle, deeper)) = scratch.split_first_mut().filter(|_| halve) else {
             return stats;
         };
         self.retaken += 1;

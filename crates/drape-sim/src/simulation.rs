@@ -110,7 +110,7 @@ impl Simulation {
             self_collision: SelfCollision::default(),
             accuracy: AccuracyCheck::default(),
             collider_moves: Vec::new(),
-            halves: Vec::new(),
+            halves: (0..MOST_HALVINGS).map(|_| State::new(Vec::new(), Vec3::ZERO)).collect(),
         })
     }
 
@@ -147,7 +147,6 @@ impl Simulation {
         let (integrator, model, state, control) = (&mut self.integrator, &self.model, &mut self.state, &self.control);
         let (limits, faces, start, self_collision) = (&self.limits, &mut self.faces, &self.backup, &mut self.self_collision);
         let (accuracy, time, halves) = (&mut self.accuracy, self.time, &mut self.halves);
-        halves.resize_with(MOST_HALVINGS, || State::new(Vec::new(), Vec3::ZERO));
         // The integrator's step and self-collision (in halves where contacts stay passed
         // through), the pins, the check and the normals: inside the thread pool (one
         // hand-over per step), or on the calling thread for small cloths, which never start a

@@ -27,9 +27,10 @@
 //!   dynamics"), the projections of a sweep averaged per particle (Jacobi with constraint
 //!   averaging: sequential projection pushed particles squeezed between layers back and forth
 //!   until the cloth tore), [`RESPONSE_ITERATIONS`] sweeps, up to [`MOST_DETECTION_ROUNDS`]
-//!   rounds of detection and response ([`DETECTION_ROUNDS`] under XPBD); then inelastic contact on the velocities, each contact's
-//!   approach removed and its relative tangential velocity reduced by up to μ times that
-//!   change (Coulomb friction between layers), [`VELOCITY_ITERATIONS`] sweeps.
+//!   rounds of detection and response ([`DETECTION_ROUNDS`] under XPBD); then inelastic
+//!   contact on the velocities, each contact's approach removed and its relative tangential
+//!   velocity reduced by up to μ times that change (Coulomb friction between layers),
+//!   [`VELOCITY_ITERATIONS`] sweeps.
 //!
 //! - **Held contacts**: the contacts a step resolved are carried into the next step for a
 //!   method of many substeps (XPBD) to hold inside them ([`HeldContacts`], `held.rs`), so that
