@@ -324,7 +324,9 @@ impl SelfCollision {
     /// pairs that changed need testing ([`Self::detect_changed`]).
     fn detect(&mut self, model: &Model, start: &[Vec3], x: &[Vec3], h: f32, again: bool) {
         let cell = self.cell;
-        self.patches.update(&model.triangles, start, x, h, cell);
+        // After a response, the last detection's positions say which triangles moved.
+        let before = (again && self.detected_at.len() == x.len()).then_some(&self.detected_at[..]);
+        self.patches.update(&model.triangles, start, x, before, h, cell);
         // Primitives of isolated flat regions are left out of the grids (an empty box is
         // in no cell).
         let patches = &self.patches;
@@ -349,7 +351,8 @@ impl SelfCollision {
     fn detect_all(&mut self, model: &Model, start: &[Vec3], x: &[Vec3], h: f32) {
         let (triangles, edges, edge_list, patches) = (&self.triangles, &self.edges, &self.edge_list, &self.patches);
         let vertex_face = (0..x.len().div_ceil(QUERY_GROUP)).into_par_iter().fold(Found::default, |mut found, g| {
-            let (members, indices, len) = group_members(g, x.len(), patches, start, x, h, |p| [p as u32], |_| u32::MAX);
+            let unskipped = |p: usize| !patches.skips(&[p as u32]);
+            let (members, indices, len) = group_members(g, x.len(), unskipped, start, x, h, |p| [p as u32], |_| u32::MAX);
             let Found { contacts, scratch } = &mut found;
             triangles.query_group(&members[..len], scratch, |k, candidates| {
                 let p = indices[k];
@@ -362,7 +365,8 @@ impl SelfCollision {
             found
         });
         let edge_edge = (0..edge_list.len().div_ceil(QUERY_GROUP)).into_par_iter().fold(Found::default, |mut found, g| {
-            let (members, indices, len) = group_members(g, edge_list.len(), patches, start, x, h, |e| edge_list[e], |e| e as u32);
+            let unskipped = |e: usize| !patches.skips(&edge_list[e]);
+            let (members, indices, len) = group_members(g, edge_list.len(), unskipped, start, x, h, |e| edge_list[e], |e| e as u32);
             let Found { contacts, scratch } = &mut found;
             edges.query_group(&members[..len], scratch, |k, candidates| {
                 let e = indices[k];
@@ -451,27 +455,26 @@ impl SelfCollision {
             }
         });
         // Edges that moved, against every edge.
-        let moved_edges = changed_in_parallel(edge_list.len(), |e, found, seen, out| {
-            let ends = &edge_list[e];
-            if patches.skips(ends) || !changed(ends) {
-                return;
-            }
-            let (lo, hi) = swept_box(ends, start, x);
-            edges.query(lo - reach, hi + reach, found, seen);
-            for &f in found.iter() {
-                let f = f as usize;
-                // A pair of two changed edges is tested from the lower one.
-                if f == e || (f < e && changed(&edge_list[f])) {
-                    continue;
+        let moved_edges = changed_groups_in_parallel(edge_list.len(), |g, scratch, out| {
+            let moved = |e: usize| !patches.skips(&edge_list[e]) && changed(&edge_list[e]);
+            let (members, indices, len) = group_members(g, edge_list.len(), moved, start, x, reach, |e| edge_list[e], |_| u32::MAX);
+            edges.query_group(&members[..len], scratch, |k, found| {
+                let e = indices[k];
+                for &f in found {
+                    let f = f as usize;
+                    // A pair of two changed edges is tested from the lower one.
+                    if f == e || (f < e && changed(&edge_list[f])) {
+                        continue;
+                    }
+                    let (first, second) = (e.min(f), e.max(f));
+                    let boxes = (swept_box(&edge_list[first], start, x), swept_box(&edge_list[second], start, x));
+                    if meets(boxes.0, boxes.1)
+                        && let Some(side) = edge_edge(model, start, x, edge_list[first], edge_list[second], h)
+                    {
+                        out.push(Contact::EdgeEdge { first: first as u32, second: second as u32, side });
+                    }
                 }
-                let (first, second) = (e.min(f), e.max(f));
-                let boxes = (swept_box(&edge_list[first], start, x), swept_box(&edge_list[second], start, x));
-                if meets(boxes.0, boxes.1)
-                    && let Some(side) = edge_edge(model, start, x, edge_list[first], edge_list[second], h)
-                {
-                    out.push(Contact::EdgeEdge { first: first as u32, second: second as u32, side });
-                }
-            }
+            });
         });
         contacts.extend(moved_particles.into_iter().chain(moved_triangles).chain(moved_edges));
         // Each pair is found once (above), so sorting by pair gives one order for any thread count.
@@ -500,32 +503,46 @@ fn changed_in_parallel(count: usize, test: impl Fn(usize, &mut Vec<u32>, &mut gr
         })
 }
 
-/// Consecutive primitives that query the grids together in a first detection.
+/// [`changed_in_parallel`] by groups of [`QUERY_GROUP`] consecutive primitives of `count`:
+/// `test(g, scratch, out)` pushes group `g`'s contacts.
+fn changed_groups_in_parallel(count: usize, test: impl Fn(usize, &mut grid::GroupScratch, &mut Vec<Contact>) + Sync) -> Vec<Contact> {
+    (0..count.div_ceil(QUERY_GROUP))
+        .into_par_iter()
+        .with_min_len(256 / QUERY_GROUP)
+        .fold(Found::default, |mut found, g| {
+            test(g, &mut found.scratch, &mut found.contacts);
+            found
+        })
+        .map(|found| found.contacts)
+        .reduce(Vec::new, |mut a, b| {
+            a.extend(b);
+            a
+        })
+}
+
+/// Consecutive primitives that query the grids together.
 const QUERY_GROUP: usize = 4;
 
-/// The members of group `g` of `count` primitives (made of `corners(i)`) that take part in
-/// the broad phase — (the index their partners must exceed, their box swept over the step
-/// grown by h) — their indices, and how many there are.
+/// The members of group `g` of `count` primitives (made of `corners(i)`) that `takes_part`
+/// in the broad phase — (the index their partners must exceed, their box swept over the step
+/// grown by `grow`) — their indices, and how many there are.
 #[allow(clippy::too_many_arguments)]
 fn group_members<C: AsRef<[u32]>>(
     g: usize,
     count: usize,
-    patches: &Patches,
+    takes_part: impl Fn(usize) -> bool,
     start: &[Vec3],
     x: &[Vec3],
-    h: f32,
+    grow: f32,
     corners: impl Fn(usize) -> C,
     after: impl Fn(usize) -> u32,
 ) -> ([(u32, Vec3, Vec3); QUERY_GROUP], [usize; QUERY_GROUP], usize) {
     let mut members = [(0, Vec3::ZERO, Vec3::ZERO); QUERY_GROUP];
     let (mut len, mut indices) = (0, [0; QUERY_GROUP]);
-    for i in g * QUERY_GROUP..((g + 1) * QUERY_GROUP).min(count) {
-        let corners = corners(i);
-        if !patches.skips(corners.as_ref()) {
-            let (lo, hi) = swept_box(corners.as_ref(), start, x);
-            (members[len], indices[len]) = ((after(i), lo - h, hi + h), i);
-            len += 1;
-        }
+    for i in (g * QUERY_GROUP..((g + 1) * QUERY_GROUP).min(count)).filter(|&i| takes_part(i)) {
+        let (lo, hi) = swept_box(corners(i).as_ref(), start, x);
+        (members[len], indices[len]) = ((after(i), lo - grow, hi + grow), i);
+        len += 1;
     }
     (members, indices, len)
 }

@@ -22,7 +22,12 @@
 
 use glam::Vec3;
 
-use super::grid::Grid;
+use rayon::prelude::*;
+
+use super::grid::{Grid, Seen};
+
+/// Least triangles one parallel task takes.
+const PARALLEL_CHUNK: usize = 1024;
 
 /// Largest angle between a flat region's normals and its axis.
 const FLAT_ANGLE: f32 = std::f32::consts::FRAC_PI_3;
@@ -50,12 +55,10 @@ pub(super) struct Patches {
     pub(super) isolated: Vec<bool>,
     /// The patches' boxes in a grid, to find those that meet a patch.
     grid: Grid,
-    /// Scratch: each patch's sum of normals, each triangle's patch and normal vectors, the
-    /// patches a box meets.
+    /// Each triangle's patch and normals over the step (kept between the updates of a step);
+    /// scratch: each patch's sum of normals.
     sums: Vec<Vec3>,
     normals: Vec<(usize, [Vec3; 3])>,
-    met: Vec<u32>,
-    seen: super::grid::Seen,
 }
 
 impl Patches {
@@ -84,29 +87,26 @@ impl Patches {
     }
 
     /// Boxes, cones and isolation of the patches over the step from `start` to `x`, the
-    /// triangles being `triangles`; `h` the thickness, `cell` the longest rest edge.
-    pub(super) fn update(&mut self, triangles: &[[u32; 3]], start: &[Vec3], x: &[Vec3], h: f32, cell: f32) {
+    /// triangles being `triangles`; `h` the thickness, `cell` the longest rest edge. `before`,
+    /// where given, holds the positions of the last update over the same step (from the same
+    /// `start`): the normals of triangles none of whose corners moved since are kept.
+    pub(super) fn update(&mut self, triangles: &[[u32; 3]], start: &[Vec3], x: &[Vec3], before: Option<&[Vec3]>, h: f32, cell: f32) {
         if self.side == 0 {
             return;
         }
         let count = self.across * (self.rows - 1).div_ceil(self.side);
+        self.normals_over_step(triangles, start, x, before);
         self.boxes.clear();
         self.boxes.resize(count, (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)));
         self.sums.clear();
         self.sums.resize(count, Vec3::ZERO);
-        self.normals.clear();
-        for t in triangles {
-            let patch = self.of(t);
-            let (s, e) = (t.map(|i| start[i as usize]), t.map(|i| x[i as usize]));
+        for (t, &(patch, normals)) in triangles.iter().zip(&self.normals) {
             let (lo, hi) = &mut self.boxes[patch];
-            for p in s.iter().chain(&e) {
-                (*lo, *hi) = (lo.min(*p), hi.max(*p));
+            for &i in t {
+                let (s, e) = (start[i as usize], x[i as usize]);
+                (*lo, *hi) = (lo.min(s).min(e), hi.max(s).max(e));
             }
-            let (ds, de) = ((s[1] - s[0], s[2] - s[0]), (e[1] - e[0], e[2] - e[0]));
-            let middle = 0.5 * (ds.0.cross(de.1) + de.0.cross(ds.1));
-            let normals = [ds.0.cross(ds.1), middle, de.0.cross(de.1)].map(|n| n.normalize_or_zero());
             self.sums[patch] += normals[0] + normals[2];
-            self.normals.push((patch, normals));
         }
         // The cones' widths as the least cosine first (one arc cosine per patch).
         self.cones.clear();
@@ -126,19 +126,45 @@ impl Patches {
         self.grid.build(cell * self.side as f32, self.boxes.iter().copied());
         let mut isolated = std::mem::take(&mut self.isolated);
         isolated.clear();
-        for p in 0..count {
-            let mut alone = flat(self.cones[p]);
-            if alone {
-                let (lo, hi) = self.boxes[p];
-                self.grid.query(lo - h, hi + h, &mut self.met, &mut self.seen);
-                alone = self.met.iter().all(|&q| {
+        let this = &*self;
+        let alone = |(met, seen): &mut (Vec<u32>, Seen), p: usize| {
+            flat(this.cones[p]) && {
+                let (lo, hi) = this.boxes[p];
+                this.grid.query(lo - h, hi + h, met, seen);
+                met.iter().all(|&q| {
                     let q = q as usize;
-                    q == p || (self.neighbours(p, q) && flat(self.union(p, q)))
-                });
+                    q == p || (this.neighbours(p, q) && flat(this.union(p, q)))
+                })
             }
-            isolated.push(alone);
-        }
+        };
+        isolated.par_extend((0..count).into_par_iter().with_min_len(PARALLEL_CHUNK / 8).map_init(Default::default, alone));
         self.isolated = isolated;
+    }
+
+    /// Each triangle's patch and its normals at the start, the middle and the end of the step
+    /// (see the module documentation), in parallel; with `before`, only for the triangles with
+    /// a corner moved since then.
+    fn normals_over_step(&mut self, triangles: &[[u32; 3]], start: &[Vec3], x: &[Vec3], before: Option<&[Vec3]>) {
+        let kept = before.filter(|b| b.len() == x.len() && self.normals.len() == triangles.len());
+        let mut list = std::mem::take(&mut self.normals);
+        let normals = |t: &[u32; 3]| {
+            let (s, e) = (t.map(|i| start[i as usize]), t.map(|i| x[i as usize]));
+            let (ds, de) = ((s[1] - s[0], s[2] - s[0]), (e[1] - e[0], e[2] - e[0]));
+            let middle = 0.5 * (ds.0.cross(de.1) + de.0.cross(ds.1));
+            (self.of(t), [ds.0.cross(ds.1), middle, de.0.cross(de.1)].map(|n| n.normalize_or_zero()))
+        };
+        match kept {
+            Some(before) => list.par_iter_mut().zip(triangles).with_min_len(PARALLEL_CHUNK).for_each(|(n, t)| {
+                if t.iter().any(|&i| x[i as usize] != before[i as usize]) {
+                    *n = normals(t);
+                }
+            }),
+            None => {
+                list.clear();
+                list.par_extend(triangles.par_iter().with_min_len(PARALLEL_CHUNK).map(normals));
+            }
+        }
+        self.normals = list;
     }
 
     /// Whether patches `p` and `q` touch along the cloth (side by side or corner to corner).
