@@ -41,12 +41,13 @@ const LEAST_QUADS_ACROSS: usize = 2;
 /// The patches of a grid cloth and, for the step, which are isolated flat regions.
 #[derive(Debug, Default)]
 pub(super) struct Patches {
-    columns: usize,
     rows: usize,
     /// Quads along a patch's side.
     side: usize,
     /// Patches along a row of patches.
     across: usize,
+    /// Each particle's row and column of patches.
+    places: Vec<[u32; 2]>,
     /// Each patch's box over the step (its triangles' corners at the start and the end).
     boxes: Vec<(Vec3, Vec3)>,
     /// Each patch's normal cone: axis and largest angle from it (≥ π: not flat).
@@ -68,20 +69,30 @@ impl Patches {
             return Patches::default();
         }
         let side = LEAST_QUADS_ACROSS.max((columns - 1).max(rows - 1).div_ceil(MOST_PATCHES_ACROSS));
-        Patches { columns, rows, side, across: (columns - 1).div_ceil(side), ..Patches::default() }
+        // Row and column of patches of each particle's quad (the last row's and column's
+        // particles belong to the quads before them).
+        let places = (0..columns * rows)
+            .map(|i| [(i / columns).min(rows - 2) / side, (i % columns).min(columns - 2) / side].map(|p| p as u32))
+            .collect();
+        Patches { rows, side, across: (columns - 1).div_ceil(side), places, ..Patches::default() }
     }
 
     /// The patch of the quad whose first corner is the lowest row and column among
-    /// `particles` (a triangle's corners, an edge's ends, one particle).
+    /// `particles` (a triangle's corners, an edge's ends, one particle): the lowest row and
+    /// column of patches among theirs, as division by the side keeps the order.
+    #[inline]
     pub(super) fn of(&self, particles: &[u32]) -> usize {
-        let row = particles.iter().map(|&i| i as usize / self.columns).min().unwrap_or(0).min(self.rows - 2);
-        let column = particles.iter().map(|&i| i as usize % self.columns).min().unwrap_or(0).min(self.columns - 2);
-        (row / self.side) * self.across + column / self.side
+        let [row, column] = particles.iter().fold([u32::MAX; 2], |[r, c], &i| {
+            let [pr, pc] = self.places[i as usize];
+            [r.min(pr), c.min(pc)]
+        });
+        if row == u32::MAX { 0 } else { row as usize * self.across + column as usize }
     }
 
     /// Whether the primitive made of `particles` may skip the broad phase this step: it
     /// neither looks for partners nor needs to be found (whoever could find it is in a
     /// patch that forms a flat region with its own).
+    #[inline]
     pub(super) fn skips(&self, particles: &[u32]) -> bool {
         !self.isolated.is_empty() && self.isolated[self.of(particles)]
     }
