@@ -102,6 +102,8 @@ async function opens(browser, address, act, where = "messages", height = 1800) {
 }
 
 const failures = [];
+// The WebAssembly physics' time per frame, compared natively once the browsers are closed.
+let wasmMs = null;
 const check = (ok, what) => {
   console.log(`${ok ? "ok  " : "FAIL"} ${what}`);
   if (!ok) failures.push(what);
@@ -190,9 +192,15 @@ try {
   check(notice, `a dropped bad scene reports ${JSON.stringify(expected)} (page says ${JSON.stringify(shown)})`);
   await writeFile(join(shots, "bad-scene.png"), await page.screenshot());
   // The fast method's speed on the 64 x 64 benchmark cloth, physics only.
-  const ms = await page.evaluate(async () => (await import("./drape_web.js")).bench_fast_ms_per_frame(64, 2.0));
+  // The least of five runs: this host's other work only ever adds time, and V8 runs a module
+  // first as its baseline compiler (Liftoff) made it, until the optimised code is ready.
+  const ms = await page.evaluate(async () => {
+    const web = await import("./drape_web.js");
+    return Math.min(...[0, 1, 2, 3, 4].map(() => web.bench_fast_ms_per_frame(64, 2.0)));
+  });
   console.log(`info XPBD, 64 x 64 benchmark cloth: ${ms.toFixed(2)} ms of physics per 1/60 s frame in WebAssembly`);
   check(ms <= 8, `the 64 x 64 benchmark's physics fits 8 ms per frame (${ms.toFixed(2)} ms)`);
+  wasmMs = ms;
   if (process.env.DRAPE_CLI) {
     // Bit for bit the native one-thread run: 60 frames of the 16 x 16 benchmark with XPBD.
     const folder = join(shots, "native-frames");
@@ -203,11 +211,6 @@ try {
     const same = nativeFrame.length === wasm.length && nativeFrame.every((v, i) => Object.is(v, wasm[i]));
     check(same, `WebAssembly gives the native one-thread run's positions bit for bit (${wasm.length / 3} particles, 60 steps)`);
     // The same run natively on one thread, in the same sitting (a figure, not a check).
-    const out = execFileSync(process.env.DRAPE_CLI, ["run", "scenes/bench-hang.toml", "--integrator", "xpbd", "--substeps", "1", "--resolution", "64",
-      "--duration", "2", "--summary", "-", "--quiet"], { env: { ...process.env, RAYON_NUM_THREADS: "1" } });
-    const summary = JSON.parse(out);
-    const native = (summary.wall_seconds * 1e3) / (summary.frames - 1);
-    console.log(`info native, one thread (${process.env.DRAPE_CLI}): ${native.toFixed(2)} ms per frame; WebAssembly / native = ${(ms / native).toFixed(2)}`);
   }
   check(errors.length === 0, `no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
   // A preset chosen by the address.
@@ -281,6 +284,21 @@ try {
 } finally {
   await bare.close();
   server.close();
+}
+if (process.env.DRAPE_CLI && wasmMs !== null) {
+  // The same run natively on one thread, in the same sitting and with no browser drawing
+  // beside it (a figure, not a check; the least of three runs): on the CPU's widest vectors (AVX2, eight lanes) and,
+  // with --no-avx, on SSE2's four, the width of WebAssembly's SIMD.
+  // The least of three runs, as in the page.
+  const nativeMs = (extra) => Math.min(...[0, 1, 2].map(() => {
+    const out = execFileSync(process.env.DRAPE_CLI, ["run", "scenes/bench-hang.toml", "--integrator", "xpbd", "--substeps", "1", "--resolution", "64",
+      "--duration", "2", "--summary", "-", "--quiet", ...extra], { env: { ...process.env, RAYON_NUM_THREADS: "1" } });
+    const summary = JSON.parse(out);
+    return (summary.wall_seconds * 1e3) / (summary.frames - 1);
+  }));
+  const [native, narrow] = [nativeMs([]), nativeMs(["--no-avx"])];
+  console.log(`info native, one thread (${process.env.DRAPE_CLI}): ${native.toFixed(2)} ms per frame; WebAssembly / native = ${(wasmMs / native).toFixed(2)}`);
+  console.log(`info native, one thread, SSE2 only (four lanes, as WebAssembly's): ${narrow.toFixed(2)} ms per frame; WebAssembly / native SSE2 = ${(wasmMs / narrow).toFixed(2)}`);
 }
 if (failures.length) {
   console.error(`web test: ${failures.length} failed`);

@@ -84,6 +84,10 @@ pub struct RunArgs {
     /// Write the JSON summary to this file ("-" for standard output).
     #[arg(long, value_name = "FILE")]
     pub summary: Option<PathBuf>,
+    /// Run the vectorised loops with SSE2 only, even where the CPU has AVX2: four lanes, as
+    /// WebAssembly's SIMD in the browser build has (the results are the same bits).
+    #[arg(long)]
+    pub no_avx: bool,
 }
 
 /// `drape render`.

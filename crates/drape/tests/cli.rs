@@ -451,3 +451,24 @@ fn an_xpbd_run_reports_how_far_its_cloth_is_from_the_materials() {
     assert!(worst > tolerance && above == 0, "worst {worst}, {above} checks above without a raise");
     assert!(!stderr.contains("warning") && stderr.contains("each check above it raised the substeps"), "{stderr}");
 }
+
+#[test]
+fn run_on_sse2_only_gives_the_same_frames() {
+    // XPBD's grid sweeps and the spring pass are the vectorised loops; the flag gives them four
+    // lanes where the CPU has eight, and must change no bit.
+    let scene = scenes().join("bench-hang.toml");
+    let frames = |extra: &[&str]| {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().to_str().unwrap();
+        let args = [
+            &["run", scene.to_str().unwrap(), "--integrator", "xpbd", "--resolution", "24", "--duration", "0.2"][..],
+            &["--out", out, "--format", "ply"],
+            extra,
+        ]
+        .concat();
+        let result = drape(&args);
+        assert!(result.status.success(), "{}", text(&result.stderr));
+        std::fs::read(dir.path().join("frame_00012.ply")).unwrap()
+    };
+    assert_eq!(frames(&[]), frames(&["--no-avx"]));
+}

@@ -10,6 +10,7 @@ use crate::cli::RunArgs;
 
 /// Runs the scene. Instability is not an error here: the summary says `stable: false`.
 pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<Summary> {
+    drape_sim::simd::set_wide(!args.no_avx);
     let started = Instant::now();
     let driver::Prepared { scene, mut sim, .. } = driver::prepare(&args.scene)?;
     let options = RunOptions {
