@@ -46,16 +46,24 @@ pub fn resolve(env: &Environment, fixed: &[bool], x: &mut [Vec3], v: &mut [Vec3]
         return;
     }
     parallel::for_each_mut2(x, v, |i, x, v| {
-        if !fixed[i] {
+        if !fixed[i] && may_touch(env, *x) {
             resolve_particle(env, x, v, impacts);
         }
     });
 }
 
-/// Whether a particle at `x` may touch something (a cheap test before [`resolve_particle`]).
+/// Whether a particle at `x` may touch something (a cheap test before [`resolve_particle`]):
+/// false only where that would certainly leave it as it is — above the ground's level, no
+/// collider but the sphere, and clear of the sphere by more than the rounding of its distance
+/// (compared squared, with a margin of 10⁻⁵ of the reach, so no square root is taken for it).
 #[inline(always)]
 pub fn may_touch(env: &Environment, x: Vec3) -> bool {
-    env.has_solids() || x.y < env.ground_level()
+    let sphere = &env.sphere;
+    let near_sphere = || {
+        let reach = (sphere.radius + env.collision.thickness) * (1.0 + 1e-5);
+        (x - sphere.center).length_squared() <= reach * reach
+    };
+    x.y <= env.ground_level() || !env.colliders.is_empty() || (sphere.enabled && near_sphere())
 }
 
 /// Whether a particle at `x` touches a collider or the ground: within `margin` of where
@@ -83,7 +91,7 @@ pub fn resolve_run(env: &Environment, fixed: &[bool], x: [&mut [f32]; 3], v: [&m
         return;
     }
     for i in 0..fixed.len() {
-        if fixed[i] || !(solids || ys[i] < level) {
+        if fixed[i] || !may_touch(env, Vec3::new(xs[i], ys[i], zs[i])) {
             continue;
         }
         let (mut x, mut v) = (Vec3::new(xs[i], ys[i], zs[i]), Vec3::new(vx[i], vy[i], vz[i]));
@@ -245,6 +253,37 @@ mod tests {
 
     /// Impacts after a substep of 10 ms (0.1 m/s is twice what gravity adds over it).
     const FALLING: Impacts = Impacts { resting_speed: 0.1, step: 0.01 };
+
+    #[test]
+    fn a_particle_that_may_touch_nothing_is_left_as_it_is() {
+        // Points within 4 × 10⁻⁵ of the sphere's reach, relatively, on every side (the test's
+        // margin is 10⁻⁵): wherever the cheap test says no, the full response must change no bit.
+        let mut env = Environment::default();
+        env.sphere = crate::environment::Sphere { enabled: true, center: Vec3::new(0.1, 0.35, -0.2), radius: 0.3, ..Default::default() };
+        let reach = env.sphere.radius + env.collision.thickness;
+        let (mut skipped, mut near) = (0, 0);
+        for k in 0..4000 {
+            let (a, b) = (k as f32 * 0.618_034, k as f32 * 0.414_214);
+            let direction = Vec3::new(a.cos() * b.sin(), b.cos(), a.sin() * b.sin());
+            let nudge = 1.0 + ((k % 81) as f32 - 40.0) * 1e-6;
+            let x = env.sphere.center + direction * reach * nudge;
+            let v = Vec3::new(0.3, -1.0, 0.2);
+            let (mut after_x, mut after_v) = (x, v);
+            resolve_particle(&env, &mut after_x, &mut after_v, FALLING);
+            if !may_touch(&env, x) {
+                skipped += 1;
+                assert_eq!(
+                    (after_x.to_array().map(f32::to_bits), after_v.to_array().map(f32::to_bits)),
+                    (x.to_array().map(f32::to_bits), v.to_array().map(f32::to_bits)),
+                    "{x}"
+                );
+            }
+            near += usize::from(after_x != x);
+        }
+        // Far away it says no; some points of the band are inside and are pushed.
+        assert!(!may_touch(&env, env.sphere.center + Vec3::new(0.0, 0.0, 2.0 * reach)));
+        assert!(near > 0 && skipped > 0, "{near} pushed, {skipped} skipped");
+    }
 
     #[test]
     fn penetrating_particle_is_lifted_and_bounced_with_restitution() {
