@@ -53,17 +53,19 @@ pub fn resolve(env: &Environment, fixed: &[bool], x: &mut [Vec3], v: &mut [Vec3]
 }
 
 /// Whether a particle at `x` may touch something (a cheap test before [`resolve_particle`]):
-/// false only where that would certainly leave it as it is — above the ground's level, no
-/// collider but the sphere, and clear of the sphere by more than the rounding of its distance
-/// (compared squared, with a margin of 10⁻⁵ of the reach, so no square root is taken for it).
+/// false only where that would certainly leave it as it is — above the ground's level, clear
+/// of the sphere by more than the rounding of its distance (compared squared, with a margin of
+/// 10⁻⁵ of the reach, so no square root is taken for it) and outside every other collider's
+/// bounding box grown by the thickness (where [`crate::colliders::Collider::surface`] finds
+/// nothing).
 #[inline(always)]
 pub fn may_touch(env: &Environment, x: Vec3) -> bool {
-    let sphere = &env.sphere;
+    let (sphere, thickness) = (&env.sphere, env.collision.thickness);
     let near_sphere = || {
-        let reach = (sphere.radius + env.collision.thickness) * (1.0 + 1e-5);
+        let reach = (sphere.radius + thickness) * (1.0 + 1e-5);
         (x - sphere.center).length_squared() <= reach * reach
     };
-    x.y <= env.ground_level() || !env.colliders.is_empty() || (sphere.enabled && near_sphere())
+    x.y <= env.ground_level() || (sphere.enabled && near_sphere()) || env.colliders.iter().any(|c| c.may_reach(x, thickness))
 }
 
 /// Whether a particle at `x` touches a collider or the ground: within `margin` of where
@@ -283,6 +285,27 @@ mod tests {
         // Far away it says no; some points of the band are inside and are pushed.
         assert!(!may_touch(&env, env.sphere.center + Vec3::new(0.0, 0.0, 2.0 * reach)));
         assert!(near > 0 && skipped > 0, "{near} pushed, {skipped} skipped");
+        // A turned box: points on a lattice through its grown bounding box and beyond.
+        let shape = crate::colliders::ColliderShape::Box {
+            center: Vec3::new(1.5, 0.4, 0.0),
+            half_extents: Vec3::new(0.3, 0.2, 0.1),
+            rotation: 0.6,
+        };
+        env.colliders.push(crate::colliders::Collider::new(shape, ContactMaterial { friction: 0.5, restitution: 0.0 }));
+        let (mut skipped, mut pushed) = (0, 0);
+        for k in 0..27_000 {
+            let (i, j, l) = (k % 30, (k / 30) % 30, k / 900);
+            let x = Vec3::new(1.0 + i as f32 * 0.035, 0.1 + j as f32 * 0.021, -0.5 + l as f32 * 0.035);
+            let v = Vec3::new(0.0, -0.5, 0.1);
+            let (mut after_x, mut after_v) = (x, v);
+            resolve_particle(&env, &mut after_x, &mut after_v, FALLING);
+            pushed += usize::from(after_x != x);
+            if !may_touch(&env, x) {
+                skipped += 1;
+                assert_eq!((after_x, after_v), (x, v), "{x}");
+            }
+        }
+        assert!(pushed > 0 && skipped > 0, "{pushed} pushed, {skipped} skipped");
     }
 
     #[test]

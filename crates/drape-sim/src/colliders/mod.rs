@@ -77,8 +77,7 @@ impl Collider {
     /// The surface near `x`: `None` when `x` is farther than `band` outside (cheaply decided
     /// by the bounding box first).
     pub fn surface(&self, x: Vec3, band: f32) -> Option<Surface> {
-        let (lo, hi) = self.bounds();
-        if x.cmplt(lo - band).any() || x.cmpgt(hi + band).any() {
+        if !self.may_reach(x, band) {
             return None;
         }
         let surface = match &self.shape {
@@ -88,6 +87,14 @@ impl Collider {
             ColliderShape::Mesh(mesh) => mesh.surface(x, band)?,
         };
         (surface.distance <= band).then_some(surface)
+    }
+
+    /// Whether `x` lies within `band` of the bounding box ([`Self::bounds`]): outside it,
+    /// [`Self::surface`] finds nothing.
+    #[inline]
+    pub fn may_reach(&self, x: Vec3, band: f32) -> bool {
+        let (lo, hi) = self.bounds();
+        !(x.cmplt(lo - band).any() || x.cmpgt(hi + band).any())
     }
 
     /// Axis-aligned bounding box (lower and upper corners).
