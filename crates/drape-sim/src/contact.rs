@@ -260,8 +260,8 @@ mod tests {
     fn a_particle_that_may_touch_nothing_is_left_as_it_is() {
         // Points within 4 × 10⁻⁵ of the sphere's reach, relatively, on every side (the test's
         // margin is 10⁻⁵): wherever the cheap test says no, the full response must change no bit.
-        let mut env = Environment::default();
-        env.sphere = crate::environment::Sphere { enabled: true, center: Vec3::new(0.1, 0.35, -0.2), radius: 0.3, ..Default::default() };
+        let sphere = crate::environment::Sphere { enabled: true, center: Vec3::new(0.1, 0.35, -0.2), radius: 0.3, ..Default::default() };
+        let mut env = Environment { sphere, ..Environment::default() };
         let reach = env.sphere.radius + env.collision.thickness;
         let (mut skipped, mut near) = (0, 0);
         for k in 0..4000 {
