@@ -350,10 +350,9 @@ impl SelfCollision {
     /// member's box, for a fraction of the cells and buckets visited.
     fn detect_all(&mut self, model: &Model, start: &[Vec3], x: &[Vec3], h: f32) {
         let (triangles, edges, edge_list, patches) = (&self.triangles, &self.edges, &self.edge_list, &self.patches);
-        let vertex_face = (0..x.len().div_ceil(QUERY_GROUP)).into_par_iter().fold(Found::default, |mut found, g| {
+        let vertex_face = in_groups_in_parallel(x.len(), |g, scratch, contacts| {
             let unskipped = |p: usize| !patches.skips(&[p as u32]);
             let (members, indices, len) = group_members(g, x.len(), unskipped, start, x, h, |p| [p as u32], |_| u32::MAX);
-            let Found { contacts, scratch } = &mut found;
             triangles.query_group(&members[..len], scratch, |k, candidates| {
                 let p = indices[k];
                 for &t in candidates {
@@ -362,12 +361,10 @@ impl SelfCollision {
                     }
                 }
             });
-            found
         });
-        let edge_edge = (0..edge_list.len().div_ceil(QUERY_GROUP)).into_par_iter().fold(Found::default, |mut found, g| {
+        let edge_edge = in_groups_in_parallel(edge_list.len(), |g, scratch, contacts| {
             let unskipped = |e: usize| !patches.skips(&edge_list[e]);
             let (members, indices, len) = group_members(g, edge_list.len(), unskipped, start, x, h, |e| edge_list[e], |e| e as u32);
-            let Found { contacts, scratch } = &mut found;
             edges.query_group(&members[..len], scratch, |k, candidates| {
                 let e = indices[k];
                 for &f in candidates {
@@ -376,14 +373,10 @@ impl SelfCollision {
                     }
                 }
             });
-            found
         });
-        // Folded pieces come back in index order: the list is the same for any thread count.
-        let pieces: Vec<Found> = vertex_face.collect::<Vec<_>>().into_iter().chain(edge_edge.collect::<Vec<_>>()).collect();
+        // The groups' contacts come back in index order: the list is the same for any thread count.
         self.contacts.clear();
-        for piece in pieces {
-            self.contacts.extend(piece.contacts);
-        }
+        self.contacts.extend(vertex_face.into_iter().chain(edge_edge));
     }
 }
 
@@ -455,7 +448,7 @@ impl SelfCollision {
             }
         });
         // Edges that moved, against every edge.
-        let moved_edges = changed_groups_in_parallel(edge_list.len(), |g, scratch, out| {
+        let moved_edges = in_groups_in_parallel(edge_list.len(), |g, scratch, out| {
             let moved = |e: usize| !patches.skips(&edge_list[e]) && changed(&edge_list[e]);
             let (members, indices, len) = group_members(g, edge_list.len(), moved, start, x, reach, |e| edge_list[e], |_| u32::MAX);
             edges.query_group(&members[..len], scratch, |k, found| {
@@ -503,9 +496,10 @@ fn changed_in_parallel(count: usize, test: impl Fn(usize, &mut Vec<u32>, &mut gr
         })
 }
 
-/// [`changed_in_parallel`] by groups of [`QUERY_GROUP`] consecutive primitives of `count`:
-/// `test(g, scratch, out)` pushes group `g`'s contacts.
-fn changed_groups_in_parallel(count: usize, test: impl Fn(usize, &mut grid::GroupScratch, &mut Vec<Contact>) + Sync) -> Vec<Contact> {
+/// The contacts `test(g, scratch, out)` pushes for each group `g` of [`QUERY_GROUP`]
+/// consecutive primitives of `count`, tested in parallel (each task with its own query
+/// scratch) and joined in the groups' order.
+fn in_groups_in_parallel(count: usize, test: impl Fn(usize, &mut grid::GroupScratch, &mut Vec<Contact>) + Sync) -> Vec<Contact> {
     (0..count.div_ceil(QUERY_GROUP))
         .into_par_iter()
         .with_min_len(256 / QUERY_GROUP)
