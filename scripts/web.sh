@@ -3,10 +3,15 @@
 #   bash scripts/web.sh build   compiles the app to WebAssembly and writes the static site into
 #                               dist/ (index.html, drape_web.js, drape_web_bg.wasm): serve it with
 #                               any static file server, e.g. `python3 -m http.server -d dist`
+#                               (the physics on the page's one thread), or with
+#   bash scripts/web.sh serve [PORT]   which also sends the cross-origin isolation headers
+#                               (COOP/COEP) under which the page loads dist/threads/, the build
+#                               whose physics runs on rayon's pool of Web Workers
 #   bash scripts/web.sh test    builds, serves dist/ on 127.0.0.1 and drives Debian's headless
-#                               Chromium through web/test (Playwright)
-# Installs what it needs once: the wasm32 target (rustup), wasm-bindgen-cli at the version
-# Cargo.lock pins (into target/tools), and for `test` the npm packages of web/test.
+#                               Chromium through web/test (Playwright), with and without threads
+# Installs what it needs once: the wasm32 target (rustup), the nightly toolchain's standard
+# library sources (the threaded build rebuilds std with atomics: -Z build-std), wasm-bindgen-cli
+# at the version Cargo.lock pins (into target/tools), and for `test` the npm packages of web/test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -16,6 +21,9 @@ bindgen_version=$(grep -A1 '^name = "wasm-bindgen"$' Cargo.lock | sed -n 's/^ver
 need_tools() {
   if command -v rustup >/dev/null && ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
     rustup target add wasm32-unknown-unknown
+  fi
+  if ! rustup +nightly component list --installed 2>/dev/null | grep -q '^rust-src'; then
+    rustup toolchain install nightly --profile minimal --component rust-src
   fi
   if ! "$tools/bin/wasm-bindgen" --version 2>/dev/null | grep -qF " $bindgen_version"; then
     echo "web: installing wasm-bindgen-cli $bindgen_version into $tools"
@@ -29,21 +37,55 @@ build() {
   rm -rf dist.partial
   "$tools/bin/wasm-bindgen" --target web --no-typescript --out-dir dist.partial \
     target/wasm32-unknown-unknown/release/drape_web.wasm
+  # The threaded build: atomics (and simd128, which .cargo/config.toml gives the other build: RUSTFLAGS
+  # replaces it), std rebuilt with them on nightly, in its own target directory so
+  # that neither build invalidates the other; the module linked with a shared memory (imported,
+  # so that the workers get the page's; up to 4 GiB, WebAssembly's most) and the thread-local
+  # storage exports wasm-bindgen's thread start-up calls (rustc stopped implying these with
+  # atomics in 2025, rust-lang/rust#147225). Link arguments go to the last crate alone.
+  RUSTFLAGS="-C target-feature=+atomics,+bulk-memory,+mutable-globals,+simd128" \
+    cargo +nightly rustc --release --target wasm32-unknown-unknown -p drape-web --lib --features threads \
+    -Z build-std=panic_abort,std --target-dir target/web-threads -- \
+    -C link-arg=--shared-memory -C link-arg=--import-memory -C link-arg=--max-memory=4294967296 \
+    -C link-arg=--export=__wasm_init_tls -C link-arg=--export=__tls_size \
+    -C link-arg=--export=__tls_align -C link-arg=--export=__tls_base
+  "$tools/bin/wasm-bindgen" --target web --no-typescript --out-dir dist.partial/threads \
+    target/web-threads/wasm32-unknown-unknown/release/drape_web.wasm
   cp web/index.html dist.partial/
   rm -rf dist
   mv dist.partial dist
-  echo "web: dist/ written ($(du -sh dist | cut -f1)); serve it with: python3 -m http.server -d dist"
+  echo "web: dist/ written ($(du -sh dist | cut -f1)); serve it with: bash scripts/web.sh serve (threads)" \
+    "or python3 -m http.server -d dist (one thread)"
+}
+
+# dist/ on 127.0.0.1:PORT with the headers that make the page cross-origin isolated.
+serve() {
+  [ -f dist/index.html ] || { echo "web: no dist/; run: bash scripts/web.sh build" >&2; exit 1; }
+  echo "web: serving dist/ on http://127.0.0.1:${1:-8000}/ (cross-origin isolated: the physics on threads with three cores or more, or ?threads=N)"
+  python3 - "${1:-8000}" <<'EOF'
+import functools, http.server, sys
+
+class Isolated(http.server.SimpleHTTPRequestHandler):
+    def end_headers(self):
+        self.send_header("Cross-Origin-Opener-Policy", "same-origin")
+        self.send_header("Cross-Origin-Embedder-Policy", "require-corp")
+        super().end_headers()
+
+handler = functools.partial(Isolated, directory="dist")
+http.server.ThreadingHTTPServer(("127.0.0.1", int(sys.argv[1])), handler).serve_forever()
+EOF
 }
 
 case "${1:-}" in
   build) build ;;
+  serve) serve "${2:-8000}" ;;
   test)
     build
     (cd web/test && npm ci --silent --no-audit --no-fund)
     node web/test/browser.mjs dist
     ;;
   *)
-    echo "usage: bash scripts/web.sh build|test" >&2
+    echo "usage: bash scripts/web.sh build|serve [PORT]|test" >&2
     exit 2
     ;;
 esac

@@ -2,7 +2,10 @@
 // the first frame comes within 3 s, the canvas shows the cloth, holding D moves the pins, a
 // narrow window still draws, a dropped bad scene gets the desktop's message, presets switch
 // from the panel and the address (mesh presets too), a scene opens from the file chooser, a
-// panic is shown on the page, and a browser without WebGL is told why.
+// panic is shown on the page, and a browser without WebGL is told why. Served cross-origin
+// isolated (as `scripts/web.sh serve` does) the page runs the threaded build, its physics on
+// rayon's pool of Web Workers and bit for bit the native one-thread run's; served without the
+// headers (as any static server), the build without threads, likewise.
 // Usage: node web/test/browser.mjs DIST_DIR   (scripts/web.sh test). Screenshots go to
 // target/web-test/.
 import { execFileSync } from "node:child_process";
@@ -16,13 +19,15 @@ const dist = resolve(process.argv[2] ?? "dist");
 const shots = resolve("target/web-test");
 const types = { ".html": "text/html", ".js": "text/javascript", ".wasm": "application/wasm", ".toml": "text/plain" };
 
-function serve() {
+/** Serves `dist`; `isolated`: with the headers that make the page cross-origin isolated. */
+function serve(isolated) {
+  const headers = isolated ? { "cross-origin-opener-policy": "same-origin", "cross-origin-embedder-policy": "require-corp" } : {};
   const server = createServer(async (req, res) => {
     const asked = new URL(req.url, "http://x").pathname;
     const path = asked.endsWith("/") ? asked + "index.html" : asked;
     try {
       const body = await readFile(join(dist, path));
-      res.writeHead(200, { "content-type": types[extname(path)] ?? "application/octet-stream" });
+      res.writeHead(200, { "content-type": types[extname(path)] ?? "application/octet-stream", ...headers });
       res.end(body);
     } catch {
       res.writeHead(404);
@@ -109,8 +114,38 @@ const check = (ok, what) => {
   if (!ok) failures.push(what);
 };
 
-const server = await serve();
+/** The least of `runs` in-page runs of the fast method on the n x n benchmark cloth, physics
+ *  ms per 1/60 s frame. The least: this host's other work only ever adds time, and V8 runs a
+ *  module first as its baseline compiler (Liftoff) made it, until the optimised code is ready. */
+const benchMs = (page, n, seconds, runs) =>
+  page.evaluate(([n, seconds, runs]) => Math.min(...Array.from({ length: runs }, () => window.drape.bench_fast_ms_per_frame(n, seconds))), [n, seconds, runs]);
+
+/** 60 frames of the 16 x 16 benchmark with XPBD natively on one thread (`drape run`), x y z. */
+let nativeFrame = null;
+async function nativePositions() {
+  if (!nativeFrame) {
+    const folder = join(shots, "native-frames");
+    execFileSync(process.env.DRAPE_CLI, ["run", "scenes/bench-hang.toml", "--integrator", "xpbd", "--substeps", "1", "--resolution", "16",
+      "--duration", "1", "--fps", "60", "--out", folder, "--format", "ply", "--quiet"], { env: { ...process.env, RAYON_NUM_THREADS: "1" } });
+    nativeFrame = plyPositions(await readFile(join(folder, "frame_00060.ply")));
+  }
+  return nativeFrame;
+}
+
+/** Checks that the page's build gives the native one-thread run's positions bit for bit. */
+async function sameAsNative(page, build) {
+  const native = await nativePositions();
+  const wasm = await page.evaluate(() => Array.from(window.drape.bench_fast_positions(16, 60)));
+  const same = native.length === wasm.length && native.every((v, i) => Object.is(v, wasm[i]));
+  check(same, `${build} gives the native one-thread run's positions bit for bit (${wasm.length / 3} particles, 60 steps)`);
+}
+
+const server = await serve(true);
 const url = `http://127.0.0.1:${server.address().port}/`;
+const plainServer = await serve(false);
+const plainUrl = `http://127.0.0.1:${plainServer.address().port}/`;
+// The threaded build's figures at N = 128, where the cloth is large enough to split.
+let threadedMs = null;
 await mkdir(shots, { recursive: true });
 const browser = await chromium.launch({ executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium", args: FLAGS, headless: true });
 try {
@@ -119,10 +154,15 @@ try {
   page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
   page.on("pageerror", (e) => errors.push(String(e)));
   const loading = Date.now();
-  await page.goto(url);
+  // Two workers, whatever the cores (by itself the page takes one fewer than the cores, so on
+  // two cores none: this machine's CI has two).
+  await page.goto(url + "?threads=2");
   await page.waitForFunction(() => document.getElementById("status")?.className !== "", null, { timeout: 60000 });
   const status = await page.$eval("#status", (e) => `${e.className}: ${e.textContent}`);
   check(status.startsWith("hidden"), `the app started (status ${JSON.stringify(status)})`);
+  const isolation = await page.evaluate(() => ({ isolated: self.crossOriginIsolated, cores: navigator.hardwareConcurrency, threads: window.drape.physics_threads() }));
+  check(isolation.isolated && isolation.threads === 2,
+    `served cross-origin isolated with ?threads=2, the physics runs on ${isolation.threads} threads (${isolation.cores} cores)`);
   // The first frame with cloth in it.
   let first = null, red = { count: 0 };
   while (Date.now() - loading < 60000) {
@@ -191,28 +231,18 @@ try {
   const shown = await page.$eval("#messages", (e) => e.textContent);
   check(notice, `a dropped bad scene reports ${JSON.stringify(expected)} (page says ${JSON.stringify(shown)})`);
   await writeFile(join(shots, "bad-scene.png"), await page.screenshot());
-  // The fast method's speed on the 64 x 64 benchmark cloth, physics only.
-  // The least of five runs: this host's other work only ever adds time, and V8 runs a module
-  // first as its baseline compiler (Liftoff) made it, until the optimised code is ready.
-  const ms = await page.evaluate(async () => {
-    const web = await import("./drape_web.js");
-    return Math.min(...[0, 1, 2, 3, 4].map(() => web.bench_fast_ms_per_frame(64, 2.0)));
-  });
-  console.log(`info XPBD, 64 x 64 benchmark cloth: ${ms.toFixed(2)} ms of physics per 1/60 s frame in WebAssembly`);
-  check(ms <= 8, `the 64 x 64 benchmark's physics fits 8 ms per frame (${ms.toFixed(2)} ms)`);
-  wasmMs = ms;
-  if (process.env.DRAPE_CLI) {
-    // Bit for bit the native one-thread run: 60 frames of the 16 x 16 benchmark with XPBD.
-    const folder = join(shots, "native-frames");
-    execFileSync(process.env.DRAPE_CLI, ["run", "scenes/bench-hang.toml", "--integrator", "xpbd", "--substeps", "1", "--resolution", "16",
-      "--duration", "1", "--fps", "60", "--out", folder, "--format", "ply", "--quiet"], { env: { ...process.env, RAYON_NUM_THREADS: "1" } });
-    const nativeFrame = plyPositions(await readFile(join(folder, "frame_00060.ply")));
-    const wasm = await page.evaluate(async () => Array.from((await import("./drape_web.js")).bench_fast_positions(16, 60)));
-    const same = nativeFrame.length === wasm.length && nativeFrame.every((v, i) => Object.is(v, wasm[i]));
-    check(same, `WebAssembly gives the native one-thread run's positions bit for bit (${wasm.length / 3} particles, 60 steps)`);
-    // The same run natively on one thread, in the same sitting (a figure, not a check).
-  }
+  // The fast method's speed on the 64 x 64 benchmark cloth, physics only, and at 128 x 128
+  // (where the cloth is large enough to be split between threads).
+  const ms = await benchMs(page, 64, 2.0, 5);
+  // Figures, not checks: two workers and the page's spinning thread on two cores are more
+  // threads than cores (the page by itself takes one worker fewer than the cores).
+  console.log(`info XPBD, 64 x 64 benchmark cloth: ${ms.toFixed(2)} ms of physics per 1/60 s frame in WebAssembly on ${isolation.threads} threads`);
+  threadedMs = await benchMs(page, 128, 1.0, 3);
+  console.log(`info XPBD, 128 x 128 benchmark cloth: ${threadedMs.toFixed(2)} ms per frame in WebAssembly on ${isolation.threads} threads`);
+  if (process.env.DRAPE_CLI) await sameAsNative(page, `the threaded build on ${isolation.threads} threads`);
   check(errors.length === 0, `no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
+  // Closed before the next pages open: its threads would share the two cores with them.
+  await page.close();
   // A preset chosen by the address.
   const preset = await browser.newPage({ viewport: { width: 1280, height: 800 } });
   await preset.goto(url + "?scene=flag");
@@ -223,7 +253,6 @@ try {
   await preset.waitForTimeout(1000);
   await writeFile(join(shots, "preset-flag.png"), await preset.screenshot());
   await preset.close();
-  await page.close();
   // A preset with a mesh collider, built into the page with its OBJ file.
   const table = await opens(browser, url + "?scene=table", null, "messages", 800);
   check(table.said.includes('Opened "Tablecloth on a table"') && table.errors.length === 0,
@@ -259,10 +288,31 @@ try {
   check(chooser.said.includes('Opened "Curtain in a breeze"'), `a scene picked in the file chooser opens (${JSON.stringify(chooser.said)})`);
   await chooser.page.close();
   // A panic (raised on purpose) is shown on the page, not left as a frozen canvas.
-  const panic = await opens(browser, url, (page) => page.evaluate(() => import("./drape_web.js").then((m) => m.raise_test_panic()).catch(() => {})), "status");
+  const panic = await opens(browser, url, (page) => page.evaluate(() => { try { window.drape.raise_test_panic(); } catch {} }), "status");
   check(/Drape stopped with an error[\s\S]*raised on purpose/.test(panic.said), `a panic is shown on the page (${JSON.stringify(panic.said)})`);
   await writeFile(join(shots, "panic.png"), await panic.page.screenshot());
   await panic.page.close();
+  // Served without the isolation headers (any static server): the build without threads.
+  const plain = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+  const plainErrors = [];
+  plain.on("console", (m) => { if (m.type() === "error") plainErrors.push(m.text()); });
+  plain.on("pageerror", (e) => plainErrors.push(String(e)));
+  await plain.goto(plainUrl);
+  await plain.waitForFunction(() => document.documentElement.dataset.firstFrame, null, { timeout: 60000 });
+  const single = await plain.evaluate(() => ({ isolated: self.crossOriginIsolated, threads: window.drape.physics_threads() }));
+  await plain.waitForTimeout(500);
+  const plainShot = await plain.screenshot();
+  await writeFile(join(shots, "page-one-thread.png"), plainShot);
+  check(!single.isolated && single.threads === 1 && redPixels(plainShot).count > 500,
+    `served without the isolation headers, the build without threads draws the cloth (${single.threads} thread, ${redPixels(plainShot).count} red pixels)`);
+  wasmMs = await benchMs(plain, 64, 2.0, 5);
+  console.log(`info XPBD, 64 x 64 benchmark cloth: ${wasmMs.toFixed(2)} ms of physics per 1/60 s frame in WebAssembly on one thread`);
+  check(wasmMs <= 8, `the 64 x 64 benchmark's physics fits 8 ms per frame on one thread (${wasmMs.toFixed(2)} ms)`);
+  const singleMs = await benchMs(plain, 128, 1.0, 3);
+  console.log(`info XPBD, 128 x 128 benchmark cloth: ${singleMs.toFixed(2)} ms per frame on one thread; one thread / ${isolation.threads} threads = ${(singleMs / threadedMs).toFixed(2)}`);
+  if (process.env.DRAPE_CLI) await sameAsNative(plain, "the build without threads");
+  check(plainErrors.length === 0, `no console errors without threads${plainErrors.length ? ": " + plainErrors.join(" | ") : ""}`);
+  await plain.close();
 } finally {
   await browser.close();
 }
@@ -284,6 +334,7 @@ try {
 } finally {
   await bare.close();
   server.close();
+  plainServer.close();
 }
 if (process.env.DRAPE_CLI && wasmMs !== null) {
   // The same run natively on one thread, in the same sitting and with no browser drawing

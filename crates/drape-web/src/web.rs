@@ -7,8 +7,15 @@ use drape_scene::SceneFile;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 
-/// Starts Drape on the canvas `#drape`; failures are written into `#status`.
-#[wasm_bindgen(start)]
+/// The threaded build's pool: the page awaits `initThreadPool(n)` before [`start`], so that
+/// rayon's global pool is n Web Workers sharing the module's memory (the page's own thread
+/// only hands them work and waits, spinning, as a browser's main thread may not block).
+#[cfg(feature = "threads")]
+pub use wasm_bindgen_rayon::init_thread_pool;
+
+/// Starts Drape on the canvas `#drape`; failures are written into `#status`. The page calls
+/// it once the module is loaded (and, in the threaded build, its pool started).
+#[wasm_bindgen]
 pub fn start() {
     wasm_bindgen_futures::spawn_local(async {
         if let Err(message) = run().await {
@@ -89,6 +96,13 @@ fn step_frames(sim: &mut drape_sim::Simulation, frames: u32) -> Result<(), JsVal
         sim.step(1.0 / 60.0).map_err(|e| JsValue::from_str(&e.to_string()))?;
     }
     Ok(())
+}
+
+/// How many threads the physics runs on: rayon's pool, one thread in the build without
+/// threads (and in the threaded one before `initThreadPool`).
+#[wasm_bindgen]
+pub fn physics_threads() -> usize {
+    rayon::current_num_threads()
 }
 
 /// Panics, as a bug in Drape would: the browser test calls it to check that the page then

@@ -127,7 +127,8 @@ pub fn ui(ui: &mut Ui, session: &mut Session, stats: FrameStats) {
         ui.label(format!("{:.0} fps", stats.fps));
         ui.end_row();
         ui.label("Physics / frame");
-        ui.label(format!("{:.2} ms", session.physics_ms));
+        let threads = rayon::current_num_threads();
+        ui.label(format!("{:.2} ms on {threads} thread{}", session.physics_ms, if threads == 1 { "" } else { "s" }));
         ui.end_row();
         ui.label("Render / frame");
         ui.label(format!("{:.2} ms", stats.render_ms));
