@@ -7,11 +7,12 @@ use drape_scene::SceneFile;
 use wasm_bindgen::JsCast;
 use wasm_bindgen::prelude::*;
 
-/// The threaded build's pool: the page awaits `initThreadPool(n)` before [`start`], so that
-/// rayon's global pool is n Web Workers sharing the module's memory (the page's own thread
-/// only hands them work and waits, spinning, as a browser's main thread may not block).
+// The threaded build's pool: the page awaits `initThreadPool(n)` (wasm-bindgen-rayon's export,
+// linked in by this `use`) before `start`, so that rayon's global pool is n Web Workers sharing
+// the module's memory (the page's own thread only hands them work and waits, spinning, as a
+// browser's main thread may not block).
 #[cfg(feature = "threads")]
-pub use wasm_bindgen_rayon::init_thread_pool;
+use wasm_bindgen_rayon as _;
 
 /// Starts Drape on the canvas `#drape`; failures are written into `#status`. The page calls
 /// it once the module is loaded (and, in the threaded build, its pool started).
