@@ -140,19 +140,23 @@ async function sameAsNative(page, build) {
   check(same, `${build} gives the native one-thread run's positions bit for bit (${wasm.length / 3} particles, 60 steps)`);
 }
 
-const server = await serve(true);
-const url = `http://127.0.0.1:${server.address().port}/`;
-const plainServer = await serve(false);
-const plainUrl = `http://127.0.0.1:${plainServer.address().port}/`;
-// The threaded build's figures at N = 128, where the cloth is large enough to split.
-let threadedMs = null;
-await mkdir(shots, { recursive: true });
-const browser = await chromium.launch({ executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium", args: FLAGS, headless: true });
-try {
+/** A 1280 x 800 page and the console errors and uncaught exceptions it reports. */
+async function watchedPage(browser) {
   const page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
   const errors = [];
   page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
   page.on("pageerror", (e) => errors.push(String(e)));
+  return { page, errors };
+}
+
+const server = await serve(true);
+const url = `http://127.0.0.1:${server.address().port}/`;
+const plainServer = await serve(false);
+const plainUrl = `http://127.0.0.1:${plainServer.address().port}/`;
+await mkdir(shots, { recursive: true });
+const browser = await chromium.launch({ executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium", args: FLAGS, headless: true });
+try {
+  const { page, errors } = await watchedPage(browser);
   const loading = Date.now();
   // Two workers, whatever the cores (by itself the page takes one fewer than the cores, so on
   // two cores none: this machine's CI has two).
@@ -239,7 +243,7 @@ try {
   // Figures, not checks: two workers and the page's spinning thread on two cores are more
   // threads than cores (the page by itself takes one worker fewer than the cores).
   console.log(`info XPBD, 64 x 64 benchmark cloth: ${ms.toFixed(2)} ms of physics per 1/60 s frame in WebAssembly on ${isolation.threads} threads`);
-  threadedMs = await benchMs(page, 128, 1.0, 3);
+  const threadedMs = await benchMs(page, 128, 1.0, 3);
   console.log(`info XPBD, 128 x 128 benchmark cloth: ${threadedMs.toFixed(2)} ms per frame in WebAssembly on ${isolation.threads} threads`);
   if (process.env.DRAPE_CLI) await sameAsNative(page, `the threaded build on ${isolation.threads} threads`);
   check(errors.length === 0, `no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
@@ -295,10 +299,7 @@ try {
   await writeFile(join(shots, "panic.png"), await panic.page.screenshot());
   await panic.page.close();
   // Served without the isolation headers (any static server): the build without threads.
-  const plain = await browser.newPage({ viewport: { width: 1280, height: 800 } });
-  const plainErrors = [];
-  plain.on("console", (m) => { if (m.type() === "error") plainErrors.push(m.text()); });
-  plain.on("pageerror", (e) => plainErrors.push(String(e)));
+  const { page: plain, errors: plainErrors } = await watchedPage(browser);
   await plain.goto(plainUrl);
   await plain.waitForFunction(() => document.documentElement.dataset.firstFrame, null, { timeout: 60000 });
   const single = await plain.evaluate(() => ({ isolated: self.crossOriginIsolated, threads: window.drape.physics_threads() }));
