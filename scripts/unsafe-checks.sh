@@ -10,11 +10,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-echo "== loom: the phase scheduler"
+echo "== loom: the phase scheduler ($(date +%T))"
 RUSTFLAGS="--cfg loom" CARGO_TARGET_DIR=target/loom \
   cargo test -p drape-sim --lib --release parallel::phases_loom
 
-echo "== miri: the unsafe paths on small cloths"
+echo "== miri: the unsafe paths on small cloths ($(date +%T))"
 # Tree Borrows: rayon's crossbeam-epoch breaks the older Stacked Borrows rules (its intrusive
 # lists), not ours; permissive provenance for its pointer-integer casts; rayon's pool threads
 # outlive the tests (ignore-leaks).

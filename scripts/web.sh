@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Drape in the browser.
-#   bash scripts/web.sh build   compiles the app to WebAssembly and writes the static site into
-#                               dist/ (index.html, drape_web.js, drape_web_bg.wasm): serve it with
-#                               any static file server, e.g. `python3 -m http.server -d dist`
+#   bash scripts/web.sh build   compiles the app to WebAssembly and writes the
+#                               static site into dist/ (index.html, drape_web.js,
+#                               drape_web_bg.wasm): serve it with any static file server,
+#                               e.g. `python3 -m http.server -d dist`
 #                               (the physics on the page's one thread), or with
 #   bash scripts/web.sh serve [PORT]   which also sends the cross-origin isolation headers
 #                               (COOP/COEP) under which the page loads dist/threads/, the build
@@ -31,12 +32,21 @@ need_tools() {
   fi
 }
 
+# wasm-bindgen's JS glue and module, without the names and producers sections (a sixth of the
+# module: function names in stack traces, which the page's panic message does not need).
+# binaryen's wasm-opt would take off another 7 %, but Debian's (108) writes the externref table's
+# export with the wrong index, and binaryen.js from npm takes 3 minutes a module.
+bindgen() {
+  "$tools/bin/wasm-bindgen" --target web --no-typescript --remove-name-section \
+    --remove-producers-section --out-dir "$2" "$1"
+}
+
 build() {
   need_tools
-  cargo build --release --target wasm32-unknown-unknown -p drape-web
+  # Cargo.toml's `web` profile: fat LTO, the physics at opt-level 3, the rest for size.
+  cargo build --profile web --target wasm32-unknown-unknown -p drape-web
   rm -rf dist.partial
-  "$tools/bin/wasm-bindgen" --target web --no-typescript --out-dir dist.partial \
-    target/wasm32-unknown-unknown/release/drape_web.wasm
+  bindgen target/wasm32-unknown-unknown/web/drape_web.wasm dist.partial
   # The threaded build: atomics (and simd128, which .cargo/config.toml gives the other build: RUSTFLAGS
   # replaces it), std rebuilt with them on nightly, in its own target directory so
   # that neither build invalidates the other; the module linked with a shared memory (imported,
@@ -44,13 +54,12 @@ build() {
   # storage exports wasm-bindgen's thread start-up calls (rustc stopped implying these with
   # atomics in 2025, rust-lang/rust#147225). Link arguments go to the last crate alone.
   RUSTFLAGS="-C target-feature=+atomics,+bulk-memory,+mutable-globals,+simd128" \
-    cargo +nightly rustc --release --target wasm32-unknown-unknown -p drape-web --lib --features threads \
+    cargo +nightly rustc --profile web --target wasm32-unknown-unknown -p drape-web --lib --features threads \
     -Z build-std=panic_abort,std --target-dir target/web-threads -- \
     -C link-arg=--shared-memory -C link-arg=--import-memory -C link-arg=--max-memory=4294967296 \
     -C link-arg=--export=__wasm_init_tls -C link-arg=--export=__tls_size \
     -C link-arg=--export=__tls_align -C link-arg=--export=__tls_base
-  "$tools/bin/wasm-bindgen" --target web --no-typescript --out-dir dist.partial/threads \
-    target/web-threads/wasm32-unknown-unknown/release/drape_web.wasm
+  bindgen target/web-threads/wasm32-unknown-unknown/web/drape_web.wasm dist.partial/threads
   cp web/index.html dist.partial/
   rm -rf dist
   mv dist.partial dist

@@ -1,16 +1,17 @@
-// Drives the web build in Debian's headless Chromium: the page loads without console errors,
-// the first frame comes within 3 s, the canvas shows the cloth, holding D moves the pins, a
-// narrow window still draws, a dropped bad scene gets the desktop's message, presets switch
-// from the panel and the address (mesh presets too), a scene opens from the file chooser, a
-// panic is shown on the page, and a browser without WebGL is told why. Served cross-origin
-// isolated (as `scripts/web.sh serve` does) the page runs the threaded build, its physics on
-// rayon's pool of Web Workers and bit for bit the native one-thread run's; served without the
-// headers (as any static server), the build without threads, likewise.
+// Checks that dist/ is at most 15 MB, then drives the web build in Debian's headless Chromium:
+// the page loads without console errors, the first frame comes within 3 s, the canvas shows
+// the cloth, holding D moves the pins, a narrow window still draws, a dropped bad scene gets
+// the desktop's message, presets switch from the panel and the address (mesh presets too), a
+// scene opens from the file chooser, a panic is shown on the page, and a browser without WebGL
+// is told why. Served cross-origin isolated (as `scripts/web.sh serve` does) the page runs the
+// threaded build, its physics on rayon's pool of Web Workers and bit for bit the native
+// one-thread run's; served without the headers (as any static server), the build without
+// threads, likewise.
 // Usage: node web/test/browser.mjs DIST_DIR   (scripts/web.sh test). Screenshots go to
 // target/web-test/.
 import { execFileSync } from "node:child_process";
 import { createServer } from "node:http";
-import { readFile, mkdir, writeFile } from "node:fs/promises";
+import { readFile, readdir, stat, mkdir, writeFile } from "node:fs/promises";
 import { extname, join, resolve } from "node:path";
 import { chromium } from "playwright-core";
 import { PNG } from "pngjs";
@@ -154,6 +155,16 @@ const url = `http://127.0.0.1:${server.address().port}/`;
 const plainServer = await serve(false);
 const plainUrl = `http://127.0.0.1:${plainServer.address().port}/`;
 await mkdir(shots, { recursive: true });
+/** Bytes of every file under `dir`. */
+async function bytesUnder(dir) {
+  let total = 0;
+  for (const entry of await readdir(dir, { withFileTypes: true, recursive: true })) {
+    if (entry.isFile()) total += (await stat(join(entry.parentPath, entry.name))).size;
+  }
+  return total;
+}
+const distMB = (await bytesUnder(dist)) / 1e6;
+check(distMB <= 15, `dist/ (both builds) is ${distMB.toFixed(2)} MB, at most 15 MB`);
 const browser = await chromium.launch({ executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium", args: FLAGS, headless: true });
 try {
   const { page, errors } = await watchedPage(browser);
