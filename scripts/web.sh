@@ -1,18 +1,20 @@
 #!/usr/bin/env bash
 # Drape in the browser.
-#   bash scripts/web.sh build   compiles the app to WebAssembly and writes the
-#                               static site into dist/ (index.html, drape_web.js,
-#                               drape_web_bg.wasm): serve it with any static file server,
-#                               e.g. `python3 -m http.server -d dist`
-#                               (the physics on the page's one thread), or with
-#   bash scripts/web.sh serve [PORT]   which also sends the cross-origin isolation headers
-#                               (COOP/COEP) under which the page loads dist/threads/, the build
-#                               whose physics runs on rayon's pool of Web Workers
-#   bash scripts/web.sh test    builds, serves dist/ on 127.0.0.1 and drives Debian's headless
-#                               Chromium through web/test (Playwright), with and without threads
-# Installs what it needs once: the wasm32 target (rustup), the nightly toolchain's standard
-# library sources (the threaded build rebuilds std with atomics: -Z build-std), wasm-bindgen-cli
-# at the version Cargo.lock pins (into target/tools), and for `test` the npm packages of web/test.
+#   bash scripts/web.sh build [--threads]
+#       compiles the app to WebAssembly and writes the static site into dist/ (index.html,
+#       drape_web.js, drape_web_bg.wasm): serve it with any static file server, e.g.
+#       `python3 -m http.server -d dist` (the physics on the page's one thread). --threads adds
+#       dist/threads/, the build whose physics runs on rayon's pool of Web Workers, which the
+#       page loads where it is cross-origin isolated:
+#   bash scripts/web.sh serve [PORT]
+#       serves dist/ with the cross-origin isolation headers (COOP/COEP)
+#   bash scripts/web.sh test [--threads]
+#       builds, serves dist/ on 127.0.0.1 and drives Debian's headless Chromium through web/test
+#       (Playwright); with --threads the threaded build too (not in CI: see `threads` below)
+# Installs what it needs once: the wasm32 target (rustup), wasm-bindgen-cli at the version
+# Cargo.lock pins (into target/tools), for --threads the nightly toolchain's standard library
+# sources (the threaded build rebuilds std with atomics: -Z build-std), and for `test` the npm
+# packages of web/test.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -22,9 +24,6 @@ bindgen_version=$(grep -A1 '^name = "wasm-bindgen"$' Cargo.lock | sed -n 's/^ver
 need_tools() {
   if command -v rustup >/dev/null && ! rustup target list --installed | grep -qx wasm32-unknown-unknown; then
     rustup target add wasm32-unknown-unknown
-  fi
-  if ! rustup +nightly component list --installed 2>/dev/null | grep -q '^rust-src'; then
-    rustup toolchain install nightly --profile minimal --component rust-src
   fi
   if ! "$tools/bin/wasm-bindgen" --version 2>/dev/null | grep -qF " $bindgen_version"; then
     echo "web: installing wasm-bindgen-cli $bindgen_version into $tools"
@@ -42,17 +41,35 @@ bindgen() {
 }
 
 build() {
+  case "${1:-}" in "" | --threads) ;; *) echo "web: unknown option $1 (build [--threads])" >&2; exit 2 ;; esac
   need_tools
-  # Cargo.toml's `web` profile: fat LTO, the physics at opt-level 3, the rest for size.
+  # Cargo.toml's `web` profile: the physics at opt-level 3, the rest for size.
   cargo build --profile web --target wasm32-unknown-unknown -p drape-web
   rm -rf dist.partial
   bindgen target/wasm32-unknown-unknown/web/drape_web.wasm dist.partial
-  # The threaded build: atomics (and simd128, which .cargo/config.toml gives the other build: RUSTFLAGS
-  # replaces it), std rebuilt with them on nightly, in its own target directory so
-  # that neither build invalidates the other; the module linked with a shared memory (imported,
-  # so that the workers get the page's; up to 4 GiB, WebAssembly's most) and the thread-local
-  # storage exports wasm-bindgen's thread start-up calls (rustc stopped implying these with
-  # atomics in 2025, rust-lang/rust#147225). Link arguments go to the last crate alone.
+  cp web/index.html dist.partial/
+  if [ "${1:-}" = --threads ]; then
+    threads
+    sed -i 's/<meta name="drape-threads" content="no">/<meta name="drape-threads" content="yes">/' dist.partial/index.html
+  fi
+  rm -rf dist
+  mv dist.partial dist
+  echo "web: dist/ written ($(du -sh dist | cut -f1)); serve it with: python3 -m http.server -d dist" \
+    "${1:+or, for the threads, bash scripts/web.sh serve}"
+}
+
+# The threaded build (`build --threads`), into dist.partial/threads: atomics (and simd128, which
+# .cargo/config.toml gives the other build: RUSTFLAGS replaces it), std rebuilt with them on
+# nightly, in its own target directory so that neither build invalidates the other; the module
+# linked with a shared memory (imported, so that the workers get the page's; up to 4 GiB,
+# WebAssembly's most) and the thread-local storage exports wasm-bindgen's thread start-up calls
+# (rustc stopped implying these with atomics in 2025, rust-lang/rust#147225). Link arguments go
+# to the last crate alone. Not built by default: on two cores it is slower than the build
+# without threads, and it doubles the build's time and the site's size (README, "Threads").
+threads() {
+  if ! rustup +nightly component list --installed 2>/dev/null | grep -q '^rust-src'; then
+    rustup toolchain install nightly --profile minimal --component rust-src
+  fi
   RUSTFLAGS="-C target-feature=+atomics,+bulk-memory,+mutable-globals,+simd128" \
     cargo +nightly rustc --profile web --target wasm32-unknown-unknown -p drape-web --lib --features threads \
     -Z build-std=panic_abort,std --target-dir target/web-threads -- \
@@ -60,11 +77,6 @@ build() {
     -C link-arg=--export=__wasm_init_tls -C link-arg=--export=__tls_size \
     -C link-arg=--export=__tls_align -C link-arg=--export=__tls_base
   bindgen target/web-threads/wasm32-unknown-unknown/web/drape_web.wasm dist.partial/threads
-  cp web/index.html dist.partial/
-  rm -rf dist
-  mv dist.partial dist
-  echo "web: dist/ written ($(du -sh dist | cut -f1)); serve it with: bash scripts/web.sh serve (threads)" \
-    "or python3 -m http.server -d dist (one thread)"
 }
 
 # dist/ on 127.0.0.1:PORT with the headers that make the page cross-origin isolated.
@@ -86,15 +98,15 @@ EOF
 }
 
 case "${1:-}" in
-  build) build ;;
+  build) build "${2:-}" ;;
   serve) serve "${2:-8000}" ;;
   test)
-    build
+    build "${2:-}"
     (cd web/test && npm ci --silent --no-audit --no-fund)
     node web/test/browser.mjs dist
     ;;
   *)
-    echo "usage: bash scripts/web.sh build|serve [PORT]|test" >&2
+    echo "usage: bash scripts/web.sh build [--threads] | serve [PORT] | test [--threads]" >&2
     exit 2
     ;;
 esac

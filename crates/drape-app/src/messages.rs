@@ -20,8 +20,9 @@ pub struct Message {
     pub level: Level,
     /// Text.
     pub text: String,
-    /// When it was posted.
-    pub at: Instant,
+    /// When it was first on screen (None: not yet; its lifetime counts from then, so a
+    /// notice posted before a slow first frame is still seen).
+    pub shown: Option<Instant>,
 }
 
 /// The notices.
@@ -48,14 +49,41 @@ impl Messages {
         if self.list.last().is_some_and(|m| m.text == text) {
             return;
         }
-        self.list.push(Message { level, text, at: Instant::now() });
+        self.list.push(Message { level, text, shown: None });
         if self.list.len() > 6 {
             self.list.remove(0);
         }
     }
 
-    /// Drops expired information.
+    /// Drops expired information; called once a frame, before the notices are drawn.
     pub fn expire(&mut self) {
-        self.list.retain(|m| m.level == Level::Error || m.at.elapsed() < INFO_LIFETIME);
+        self.expire_at(Instant::now());
+    }
+
+    /// [`Self::expire`] at time `now`: information lives [`INFO_LIFETIME`] from the first
+    /// frame that shows it.
+    fn expire_at(&mut self, now: Instant) {
+        self.list.retain_mut(|m| m.level == Level::Error || now.duration_since(*m.shown.get_or_insert(now)) < INFO_LIFETIME);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn information_lives_from_the_first_frame_that_shows_it() {
+        let mut messages = Messages::default();
+        let posted = Instant::now();
+        messages.info("Opened \"Flag in wind\"");
+        messages.error("bad.toml:2:1: `cloth.mass`: must be greater than 0");
+        // A first frame 10 s after the notice was posted (a slow start) still shows it.
+        messages.expire_at(posted + Duration::from_secs(10));
+        assert_eq!(messages.list.len(), 2);
+        messages.expire_at(posted + Duration::from_secs(14));
+        assert_eq!(messages.list.len(), 2);
+        messages.expire_at(posted + Duration::from_secs(16));
+        assert_eq!(messages.list.len(), 1, "the information expired 5 s after it was first shown, the error stays");
+        assert_eq!(messages.list[0].level, Level::Error);
     }
 }
