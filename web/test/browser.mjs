@@ -167,9 +167,10 @@ async function bytesUnder(dir) {
 }
 // The threaded build is there when it was asked for (`scripts/web.sh build --threads`).
 const threaded = existsSync(join(dist, "threads"));
-const distMB = ((await bytesUnder(dist)) - (threaded ? await bytesUnder(join(dist, "threads")) : 0)) / 1e6;
+const siteBytes = await bytesUnder(dist);
+const distMB = (siteBytes - (threaded ? await bytesUnder(join(dist, "threads")) : 0)) / 1e6;
 check(distMB <= 15, `dist/ without the threaded build is ${distMB.toFixed(2)} MB, at most 15 MB`);
-if (threaded) console.log(`info dist/ with the threaded build is ${((await bytesUnder(dist)) / 1e6).toFixed(2)} MB`);
+if (threaded) console.log(`info dist/ with the threaded build is ${(siteBytes / 1e6).toFixed(2)} MB`);
 const wanted = threaded ? 2 : 1;
 const browser = await chromium.launch({ executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium", args: FLAGS, headless: true });
 try {
@@ -256,18 +257,23 @@ try {
   await writeFile(join(shots, "bad-scene.png"), await page.screenshot());
   // The fast method's speed on the 64 x 64 benchmark cloth, physics only, and at 128 x 128
   // (where the cloth is large enough to be split between threads).
-  const ms = await benchMs(page, 64, 2.0, 5);
-  // Figures, not checks: two workers and the page's spinning thread on two cores are more
-  // threads than cores (the page by itself takes one worker fewer than the cores).
-  console.log(`info XPBD, 64 x 64 benchmark cloth: ${ms.toFixed(2)} ms of physics per 1/60 s frame in WebAssembly on ${isolation.threads} threads`);
-  const threadedMs = await benchMs(page, 128, 1.0, 3);
-  console.log(`info XPBD, 128 x 128 benchmark cloth: ${threadedMs.toFixed(2)} ms per frame in WebAssembly on ${isolation.threads} threads`);
+  // Measured on the threaded build only: without it this page runs what the page without the
+  // headers below measures.
+  let threadedMs = null;
+  if (threaded) {
+    const ms = await benchMs(page, 64, 2.0, 5);
+    // Figures, not checks: two workers and the page's spinning thread on two cores are more
+    // threads than cores (the page by itself takes one worker fewer than the cores).
+    console.log(`info XPBD, 64 x 64 benchmark cloth: ${ms.toFixed(2)} ms of physics per 1/60 s frame in WebAssembly on ${isolation.threads} threads`);
+    threadedMs = await benchMs(page, 128, 1.0, 3);
+    console.log(`info XPBD, 128 x 128 benchmark cloth: ${threadedMs.toFixed(2)} ms per frame in WebAssembly on ${isolation.threads} threads`);
+  }
   if (process.env.DRAPE_CLI) await sameAsNative(page, threaded ? `the threaded build on ${isolation.threads} threads` : "the build without threads, isolated");
   check(errors.length === 0, `no console errors${errors.length ? ": " + errors.join(" | ") : ""}`);
   // Closed before the next pages open: its threads would share the two cores with them.
   await page.close();
   // A preset chosen by the address.
-  // (Other notices may come before the preset's: the flag's first ones say "Opened" second.)
+  // (Its notice lives 5 s from the first frame that shows it, which comes late on a loaded host.)
   const flag = await opens(browser, url + "?scene=flag", null, "messages", 800);
   check(flag.said.includes('Opened "Flag in wind"'), `?scene=flag opens the preset (${JSON.stringify(flag.said)})`);
   await flag.page.waitForTimeout(1000);
@@ -331,7 +337,7 @@ try {
   console.log(`info XPBD, 64 x 64 benchmark cloth: ${wasmMs.toFixed(2)} ms of physics per 1/60 s frame in WebAssembly on one thread`);
   console.log(`info the 64 x 64 benchmark's physics against the target of 8 ms per frame on one thread: ${wasmMs.toFixed(2)} ms, ${wasmMs <= 8 ? "met" : "NOT met"}`);
   const singleMs = await benchMs(plain, 128, 1.0, 3);
-  console.log(`info XPBD, 128 x 128 benchmark cloth: ${singleMs.toFixed(2)} ms per frame on one thread; one thread / ${isolation.threads} threads = ${(singleMs / threadedMs).toFixed(2)}`);
+  console.log(`info XPBD, 128 x 128 benchmark cloth: ${singleMs.toFixed(2)} ms per frame on one thread${threaded ? `; one thread / ${isolation.threads} threads = ${(singleMs / threadedMs).toFixed(2)}` : ""}`);
   if (process.env.DRAPE_CLI) await sameAsNative(plain, "the build without threads");
   check(plainErrors.length === 0, `no console errors without threads${plainErrors.length ? ": " + plainErrors.join(" | ") : ""}`);
   await plain.close();
