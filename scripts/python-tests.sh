@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The Python package's tests: builds the `drape` wheel (maturin, release), installs it into a
+# The Python package's tests: builds the `drape` wheel (maturin), installs it into a
 # fresh virtual environment with the pinned test requirements (NumPy, pytest, Ray), and runs
 # pytest on crates/drape-py/tests — the API, errors, array shapes, bit-for-bit agreement with
 # the `drape` command line (built here if missing), the GIL released, and a 4-task Ray sweep.
@@ -10,7 +10,9 @@ venv="$PWD/target/py-venv"
 rm -rf "$venv" target/wheels
 python3 -m venv "$venv"
 "$venv/bin/pip" install -q --disable-pip-version-check -r crates/drape-py/requirements-test.txt
-"$venv/bin/maturin" build --release --quiet -m crates/drape-py/Cargo.toml --out target/wheels
+# The dev profile (the physics at opt-level 2, as the tests' own build): a release wheel
+# compiled every dependency again, 6 of CI's minutes; users' `pip install` builds release.
+"$venv/bin/maturin" build --profile dev --quiet -m crates/drape-py/Cargo.toml --out target/wheels
 "$venv/bin/pip" install -q --disable-pip-version-check --no-deps target/wheels/drape-*.whl
 # The binary `cargo test --workspace` builds (same features: no rebuild after it).
 cargo test --workspace --no-run --quiet

@@ -27,7 +27,9 @@ need_tools() {
   fi
   if ! "$tools/bin/wasm-bindgen" --version 2>/dev/null | grep -qF " $bindgen_version"; then
     echo "web: installing wasm-bindgen-cli $bindgen_version into $tools"
-    cargo install --quiet --root "$tools" wasm-bindgen-cli --version "$bindgen_version"
+    # At opt-level 1, to compile sooner: its one pass over the module takes 1.9 s so.
+    CARGO_PROFILE_RELEASE_OPT_LEVEL=1 \
+      cargo install --quiet --root "$tools" wasm-bindgen-cli --version "$bindgen_version"
   fi
 }
 
@@ -43,8 +45,13 @@ bindgen() {
 build() {
   case "${1:-}" in "" | --threads) ;; *) echo "web: unknown option $1 (build [--threads])" >&2; exit 2 ;; esac
   need_tools
-  # Cargo.toml's `web` profile: the physics at opt-level 3, the rest for size.
-  cargo build --profile web --target wasm32-unknown-unknown -p drape-web
+  # Cargo.toml's `web` profile: the physics at opt-level 3, the rest for size. DRAPE_WEB_LINT=1
+  # (CI) lints drape-app and drape-web for wasm32 as they compile (scripts/clippy-wrapper.sh).
+  local lint=()
+  if [ -n "${DRAPE_WEB_LINT:-}" ]; then
+    lint=(env RUSTC_WORKSPACE_WRAPPER="$PWD/scripts/clippy-wrapper.sh")
+  fi
+  "${lint[@]}" cargo build --profile web --target wasm32-unknown-unknown -p drape-web
   rm -rf dist.partial
   bindgen target/wasm32-unknown-unknown/web/drape_web.wasm dist.partial
   cp web/index.html dist.partial/
