@@ -10,13 +10,39 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-echo "== loom: the phase scheduler ($(date +%T))"
-RUSTFLAGS="--cfg loom" CARGO_TARGET_DIR=target/loom \
-  cargo test -p drape-sim --lib --release parallel::phases_loom
-
-echo "== miri: the unsafe paths on small cloths ($(date +%T))"
-# Tree Borrows: rayon's crossbeam-epoch breaks the older Stacked Borrows rules (its intrusive
-# lists), not ours; permissive provenance for its pointer-integer casts; rayon's pool threads
-# outlive the tests (ignore-leaks).
-MIRIFLAGS="-Zmiri-tree-borrows -Zmiri-permissive-provenance -Zmiri-ignore-leaks" \
-  cargo +nightly miri test -p drape-sim --lib --test reference -- forces::grid simd:: parallel:: reference self_collision::held
+# Two lanes side by side, one per core: Miri interprets on one thread (the reference
+# comparisons alone take about 6 minutes here), and cargo holds a target directory's lock while
+# its tests run, so the lanes build into their own. One after the other they took 15 minutes.
+miri_flags="-Zmiri-tree-borrows -Zmiri-permissive-provenance -Zmiri-ignore-leaks"
+logs=target/unsafe-checks
+mkdir -p "$logs"
+cargo +nightly miri setup
+lane_loom_and_units() {
+  echo "== loom: the phase scheduler ($(date +%T))"
+  RUSTFLAGS="--cfg loom" CARGO_TARGET_DIR=target/loom \
+    cargo test -p drape-sim --lib --release parallel::phases_loom
+  echo "== miri: the grid force passes, SIMD loops, scheduler and held contacts ($(date +%T))"
+  # Tree Borrows: rayon's crossbeam-epoch breaks the older Stacked Borrows rules (its
+  # intrusive lists), not ours; permissive provenance for its pointer-integer casts; rayon's
+  # pool threads outlive the tests (ignore-leaks).
+  MIRIFLAGS="$miri_flags" cargo +nightly miri test -p drape-sim --lib -- forces::grid simd:: parallel:: self_collision::held
+  echo "== lane done ($(date +%T))"
+}
+lane_reference() {
+  echo "== miri: the fast steps against the plain reference steps, 5 x 5 cloths ($(date +%T))"
+  MIRIFLAGS="$miri_flags" CARGO_TARGET_DIR=target/miri-reference cargo +nightly miri test -p drape-sim --test reference
+  echo "== lane done ($(date +%T))"
+}
+lane_loom_and_units > "$logs/loom-and-units.log" 2>&1 &
+first=$!
+lane_reference > "$logs/reference.log" 2>&1 &
+second=$!
+failed=0
+wait "$first" || failed=1
+wait "$second" || failed=1
+cat "$logs/loom-and-units.log" "$logs/reference.log"
+if [ "$failed" != 0 ]; then
+  echo "unsafe checks: FAILED (logs above, and in $logs)" >&2
+  exit 1
+fi
+echo "unsafe checks: all passed ($(date +%T))"
