@@ -10,8 +10,9 @@ venv="$PWD/target/py-venv"
 rm -rf "$venv" target/wheels
 python3 -m venv "$venv"
 "$venv/bin/pip" install -q --disable-pip-version-check -r crates/drape-py/requirements-test.txt
-# The dev profile (the physics at opt-level 2, as the tests' own build): a release wheel
-# compiled every dependency again, 6 of CI's minutes; users' `pip install` builds release.
+# The dev profile (the physics at opt-level 2, as the tests' own build), so that the wheel
+# reuses that build's dependencies: a release wheel compiled them all again (this stage took
+# 6.4 min in CI then, 2.0-2.6 now). Users' `pip install` builds release.
 "$venv/bin/maturin" build --profile dev --quiet -m crates/drape-py/Cargo.toml --out target/wheels
 "$venv/bin/pip" install -q --disable-pip-version-check --no-deps target/wheels/drape-*.whl
 # The binary `cargo test --workspace` builds (same features: no rebuild after it).

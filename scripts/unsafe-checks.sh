@@ -13,6 +13,9 @@ cd "$(dirname "$0")/.."
 # Two lanes side by side, one per core: Miri interprets on one thread (the reference
 # comparisons alone take about 6 minutes here), and cargo holds a target directory's lock while
 # its tests run, so the lanes build into their own. One after the other they took 15 minutes.
+# Miri's flags, both lanes: Tree Borrows (rayon's crossbeam-epoch breaks the older Stacked
+# Borrows rules with its intrusive lists, not ours), permissive provenance for its
+# pointer-integer casts, and ignore-leaks (rayon's pool threads outlive the tests).
 miri_flags="-Zmiri-tree-borrows -Zmiri-permissive-provenance -Zmiri-ignore-leaks"
 logs=target/unsafe-checks
 mkdir -p "$logs"
@@ -22,9 +25,6 @@ lane_loom_and_units() {
   RUSTFLAGS="--cfg loom" CARGO_TARGET_DIR=target/loom \
     cargo test -p drape-sim --lib --release parallel::phases_loom
   echo "== miri: the grid force passes, SIMD loops, scheduler and held contacts ($(date +%T))"
-  # Tree Borrows: rayon's crossbeam-epoch breaks the older Stacked Borrows rules (its
-  # intrusive lists), not ours; permissive provenance for its pointer-integer casts; rayon's
-  # pool threads outlive the tests (ignore-leaks).
   MIRIFLAGS="$miri_flags" cargo +nightly miri test -p drape-sim --lib -- forces::grid simd:: parallel:: self_collision::held
   echo "== lane done ($(date +%T))"
 }

@@ -27,7 +27,7 @@ need_tools() {
   fi
   if ! "$tools/bin/wasm-bindgen" --version 2>/dev/null | grep -qF " $bindgen_version"; then
     echo "web: installing wasm-bindgen-cli $bindgen_version into $tools"
-    # At opt-level 1, to compile sooner: its one pass over the module takes 1.9 s so.
+    # At opt-level 1, to compile sooner: its one pass over the module still takes 1.9 s.
     CARGO_PROFILE_RELEASE_OPT_LEVEL=1 \
       cargo install --quiet --root "$tools" wasm-bindgen-cli --version "$bindgen_version"
   fi
