@@ -85,6 +85,12 @@ pub const DETECTION_ROUNDS: usize = 3;
 /// hardest steps and crossed there.
 pub const MOST_DETECTION_ROUNDS: usize = 8;
 
+/// A round whose contacts are all at most this fraction of the thickness h deep (and none
+/// passed through) is the step's last: at rest in a heap, the rounds after the second found
+/// only contacts 0.91–0.99 h apart, the response's averaging closing the last few per cent of
+/// h a round at a time, and a step took all [`MOST_DETECTION_ROUNDS`].
+const SETTLED_DEPTH: f32 = 0.1;
+
 /// Pairs closer than this many thicknesses in the rest shape are neighbours, not contacts.
 const NEIGHBOUR_FACTOR: f32 = 1.5;
 
@@ -202,6 +208,8 @@ impl SelfCollision {
             if self.contacts.is_empty() {
                 break;
             }
+            // Contacts all nearly apart and none through: this round's response is the last.
+            let settled = self.contacts.iter().all(|c| self.nearly_apart(model, x, *c, h));
             for _ in 0..RESPONSE_ITERATIONS {
                 self.shift.clear();
                 self.shift.resize(x.len(), (Vec3::ZERO, 0));
@@ -231,6 +239,9 @@ impl SelfCollision {
             self.resolved.extend_from_slice(&self.contacts);
             if round + 1 == rounds {
                 self.passed_through = self.contacts.iter().filter(|c| self.still_through(model, x, **c)).count();
+            }
+            if settled {
+                break;
             }
         }
         self.last_contacts = self.resolved.len();
@@ -299,6 +310,14 @@ impl SelfCollision {
     /// Whether `contact` is on the wrong side of its plane at `x`.
     fn still_through(&self, model: &Model, x: &[Vec3], contact: Contact) -> bool {
         stencil(model, &self.edge_list, x, contact).is_some_and(|s| s.normal.dot(s.blend(x)) < 0.0)
+    }
+
+    /// Whether `contact` is on its own side of its plane at `x` and at least
+    /// (1 − [`SETTLED_DEPTH`]) h apart: its response (to [`SEPARATION`] h) moves its particles
+    /// by at most 0.12 h, which cannot carry one through a layer at least 0.9 h away (every
+    /// pair nearer than h was found by this round's detection), so no detection need follow.
+    fn nearly_apart(&self, model: &Model, x: &[Vec3], contact: Contact, h: f32) -> bool {
+        stencil(model, &self.edge_list, x, contact).is_none_or(|s| s.normal.dot(s.blend(x)) >= (1.0 - SETTLED_DEPTH) * h)
     }
 
     /// Forgets the contacts of the last step (the state was replaced).
@@ -417,35 +436,34 @@ impl SelfCollision {
             .collect();
         let (triangles, particles, edges) = (&self.triangles, &self.particles, &self.edges);
         // Particles that moved, against every triangle.
-        let moved_particles = changed_in_parallel(x.len(), |p, found, seen, out| {
-            let p32 = p as u32;
-            if patches.skips(&[p32]) || !changed(&[p32]) {
-                return;
-            }
-            let (lo, hi) = swept_box(&[p32], start, x);
-            triangles.query(lo - h, hi + h, found, seen);
-            for &t in found.iter() {
-                if let Some(side) = vertex_face(model, start, x, p, t as usize, h) {
-                    out.push(Contact::VertexFace { particle: p32, triangle: t, side });
+        let moved_particles = in_groups_in_parallel(x.len(), |g, scratch, out| {
+            let moved = |p: usize| !patches.skips(&[p as u32]) && changed(&[p as u32]);
+            let (members, indices, len) = group_members(g, x.len(), moved, start, x, h, |p| [p as u32], |_| u32::MAX);
+            triangles.query_group(&members[..len], scratch, |k, found| {
+                let p = indices[k];
+                for &t in found {
+                    if let Some(side) = vertex_face(model, start, x, p, t as usize, h) {
+                        out.push(Contact::VertexFace { particle: p as u32, triangle: t, side });
+                    }
                 }
-            }
+            });
         });
         // Triangles that moved, against the particles that did not.
-        let moved_triangles = changed_in_parallel(tris.len(), |t, found, seen, out| {
-            let corners = &tris[t];
-            if patches.skips(corners) || !changed(corners) {
-                return;
-            }
-            let (lo, hi) = swept_box(corners, start, x);
-            particles.query(lo - reach, hi + reach, found, seen);
-            for &p in found.iter() {
-                if !changed(&[p])
-                    && meets(swept_box(&[p], start, x), (lo, hi))
-                    && let Some(side) = vertex_face(model, start, x, p as usize, t, h)
-                {
-                    out.push(Contact::VertexFace { particle: p, triangle: t as u32, side });
+        let moved_triangles = in_groups_in_parallel(tris.len(), |g, scratch, out| {
+            let moved = |t: usize| !patches.skips(&tris[t]) && changed(&tris[t]);
+            let (members, indices, len) = group_members(g, tris.len(), moved, start, x, reach, |t| tris[t], |_| u32::MAX);
+            particles.query_group(&members[..len], scratch, |k, found| {
+                let t = indices[k];
+                let swept = swept_box(&tris[t], start, x);
+                for &p in found {
+                    if !changed(&[p])
+                        && meets(swept_box(&[p], start, x), swept)
+                        && let Some(side) = vertex_face(model, start, x, p as usize, t, h)
+                    {
+                        out.push(Contact::VertexFace { particle: p, triangle: t as u32, side });
+                    }
                 }
-            }
+            });
         });
         // Edges that moved, against every edge.
         let moved_edges = in_groups_in_parallel(edge_list.len(), |g, scratch, out| {
@@ -474,26 +492,6 @@ impl SelfCollision {
         contacts.sort_by_key(Contact::pair);
         self.contacts = contacts;
     }
-}
-
-/// The contacts `test(i, found, seen, out)` pushes for each of `count` primitives, tested in
-/// parallel (each task with its own query scratch), in an order to be sorted.
-fn changed_in_parallel(count: usize, test: impl Fn(usize, &mut Vec<u32>, &mut grid::Seen, &mut Vec<Contact>) + Sync) -> Vec<Contact> {
-    (0..count)
-        .into_par_iter()
-        .with_min_len(256)
-        .fold(
-            || (Vec::new(), Vec::new(), grid::Seen::default()),
-            |(mut out, mut found, mut seen), i| {
-                test(i, &mut found, &mut seen, &mut out);
-                (out, found, seen)
-            },
-        )
-        .map(|(out, _, _)| out)
-        .reduce(Vec::new, |mut a, b| {
-            a.extend(b);
-            a
-        })
 }
 
 /// The contacts `test(g, scratch, out)` pushes for each group `g` of [`QUERY_GROUP`]
