@@ -45,13 +45,8 @@ impl Grid {
     }
 
     /// The boxes that overlap [lo, hi], sorted, each once (`seen`: the querying task's
-    /// scratch).
-    pub(super) fn query(&self, lo: Vec3, hi: Vec3, found: &mut Vec<u32>, seen: &mut Seen) {
-        self.query_after(u32::MAX, lo, hi, found, seen);
-    }
-
-    /// [`Grid::query`] of the boxes with an index above `after` only (`u32::MAX`: all; each
-    /// pair of edges is then looked at once). A bucket lists its boxes in index order, so
+    /// scratch), of those with an index above `after` only (`u32::MAX`: all; each pair of
+    /// edges is then looked at once). A bucket lists its boxes in index order, so
     /// those up to `after` are skipped by a binary search; a box met again in another cell
     /// of the query is skipped by its mark in `seen`.
     pub(super) fn query_after(&self, after: u32, lo: Vec3, hi: Vec3, found: &mut Vec<u32>, seen: &mut Seen) {
@@ -69,6 +64,24 @@ impl Grid {
             }
         });
         found.sort_unstable();
+    }
+
+    /// Whether any box that overlaps [lo, hi] is one `wanted` accepts: [`Grid::query_after`]'s
+    /// boxes tested one by one as they are met, stopping at the first (nothing collected or
+    /// sorted).
+    pub(super) fn any(&self, lo: Vec3, hi: Vec3, seen: &mut Seen, mut wanted: impl FnMut(u32) -> bool) -> bool {
+        seen.start(self.boxes.len());
+        let buckets = self.starts.len() - 1;
+        let mut met = false;
+        for_cells(lo, hi, self.cell, |key| {
+            if met {
+                return;
+            }
+            let b = bucket(key, buckets);
+            let entries = &self.entries[self.starts[b] as usize..self.starts[b + 1] as usize];
+            met = entries.iter().any(|&i| seen.mark(i) && self.meets(i, lo, hi) && wanted(i));
+        });
+        met
     }
 
     /// [`Grid::query_after`] for each of a group of boxes, `members` (each with its `after`):

@@ -138,14 +138,14 @@ impl Patches {
         let mut isolated = std::mem::take(&mut self.isolated);
         isolated.clear();
         let this = &*self;
-        let alone = |(met, seen): &mut (Vec<u32>, Seen), p: usize| {
+        let alone = |seen: &mut Seen, p: usize| {
             flat(this.cones[p]) && {
                 let (lo, hi) = this.boxes[p];
-                this.grid.query(lo - h, hi + h, met, seen);
-                met.iter().all(|&q| {
+                let apart = |q: u32| {
                     let q = q as usize;
-                    q == p || (this.neighbours(p, q) && flat(this.union(p, q)))
-                })
+                    q != p && !(this.neighbours(p, q) && flat(this.union(p, q)))
+                };
+                !this.grid.any(lo - h, hi + h, seen, apart)
             }
         };
         isolated.par_extend((0..count).into_par_iter().with_min_len(PARALLEL_CHUNK / 8).map_init(Default::default, alone));
