@@ -20,6 +20,8 @@ struct Worst {
     /// Over the last half second, the largest vertical speed (m/s) of a particle lying on
     /// the ground (within 0.01 mm of where contacts keep it) at two frames in a row.
     resting_speed: f32,
+    /// The largest structural stretch of any frame.
+    stretch: f32,
 }
 
 /// Runs `name` for `seconds` at 60 frames per second, at its own settings.
@@ -51,7 +53,7 @@ fn run_at(
     }
     let dt = file.scene.solver.dt;
     let steps_per_frame = ((1.0 / 60.0) / dt).round().max(1.0) as usize;
-    let mut worst = Worst { crossings: 0, depth: 0.0, resting_speed: 0.0 };
+    let mut worst = Worst { crossings: 0, depth: 0.0, resting_speed: 0.0, stretch: 0.0 };
     let frames = (seconds * 60.0) as usize;
     let level = sim.model.environment.ground_level();
     let on_ground = |y: f32| y <= level + 1e-5;
@@ -64,6 +66,7 @@ fn run_at(
         assert!(crossings == 0 || frame > 0, "{name}: crossings at the start");
         worst.crossings = worst.crossings.max(crossings);
         worst.depth = worst.depth.max(penetration(&sim));
+        worst.stretch = worst.stretch.max(sim.diagnostics().max_stretch);
         if frame + 30 >= frames {
             for (i, x) in sim.state.positions.iter().enumerate() {
                 if before[i] && on_ground(x.y) {
@@ -136,6 +139,20 @@ fn a_fine_heap_pressed_onto_the_floor_never_crosses_itself() {
         let (worst, _) = run_at("heap.toml", 0.75, Some(kind), Some(64), None);
         assert_eq!(worst.crossings, 0, "{kind}: triangle pairs crossing");
     }
+}
+
+/// The heap at 80 × 80 under its own BDF2 through its first folds (0.5 s), where the
+/// thickness is a third of a spring (h / L₀ = 0.32): no crossing, and never more than 35 %
+/// stretched. The response, which moves particles by up to about h whatever their springs,
+/// stretched it to 56 % at 0.47 s (at 128 × 128 to 91 %, or it tore) before a step whose
+/// response adds more than 10 points of strain was taken again in halves; 27 % since (18 %
+/// with steps of exactly 1/240 s instead of the preset's 0.0041667 s: the crumpling is
+/// chaotic, hence the margin). The same fall without self-collision peaks at 8 %.
+#[test]
+fn a_heap_finer_than_its_thickness_is_not_torn_by_its_contacts() {
+    let (worst, _) = run_at("heap.toml", 0.5, Some(drape_sim::IntegratorKind::Bdf2), Some(80), None);
+    assert_eq!(worst.crossings, 0, "triangle pairs crossing");
+    assert!(worst.stretch <= 0.35, "the heap stretched {:.1} %", worst.stretch * 100.0);
 }
 
 /// The heap made of silk and of polyester (light, nearly free to bend at the grid's scale:

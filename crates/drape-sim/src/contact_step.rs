@@ -1,6 +1,7 @@
 //! A step limited by its self-contacts: a step after which self-collision leaves contacts
-//! passed through is taken again as two halves, each with its own detection and response,
-//! down to pieces of 2^−[`MOST_HALVINGS`] of the step.
+//! passed through, or whose response stretched a spring by more than [`MOST_STRAIN_ADDED`],
+//! is taken again as two halves, each with its own detection and response, down to pieces of
+//! 2^−[`MOST_HALVINGS`] of the step.
 //!
 //! Self-collision answers a step's motion with at most [`MOST_DETECTION_ROUNDS`] rounds of
 //! detection and response. The farther the layers move in one
@@ -26,6 +27,13 @@ use crate::state::State;
 
 /// Most times a step is halved for its self-contacts (pieces down to an eighth of it).
 pub const MOST_HALVINGS: usize = 3;
+
+/// A piece whose response stretched a structural spring by more than this (strain, beyond
+/// where the integrator left it) is taken again as two halves: the layers then meet less
+/// deep in each piece, and the springs carry part of the response's push between them. The
+/// heap at N = 80 under BDF2 peaked at 55 % stretch (N = 128: 91 %, or torn) from responses
+/// adding up to 25 points in one step; with this bound, 18 % (40 %).
+pub const MOST_STRAIN_ADDED: f32 = 0.1;
 
 /// XPBD's accuracy check, run on its step before self-collision.
 pub(crate) struct Check<'a> {
@@ -63,7 +71,9 @@ impl Stage<'_> {
         }
         let rounds = if self.check.is_some() { DETECTION_ROUNDS } else { MOST_DETECTION_ROUNDS };
         self.self_collision.resolve(self.model, &start.positions, &mut state.positions, &mut state.velocities, dt, rounds);
-        let halve = self.check.is_none() && !scratch.is_empty() && self.self_collision.passed_through() > 0 && self.sound(state);
+        let tangled = self.self_collision.passed_through() > 0;
+        let strained = self.self_collision.strain_added(self.model, &state.positions) > MOST_STRAIN_ADDED;
+        let halve = self.check.is_none() && !scratch.is_empty() && (tangled || strained) && self.sound(state);
         let Some((middle, deeper)) = scratch.split_first_mut().filter(|_| halve) else {
             return stats;
         };

@@ -307,6 +307,25 @@ impl SelfCollision {
         self.passed_through
     }
 
+    /// The most the last step's stage stretched any structural spring beyond where the
+    /// integrator left it, max (|x_a − x_b| − |x̃_a − x̃_b|) / L₀ over the structural springs
+    /// (x̃ the integrator's positions; 0 when the step made no contact). The response moves
+    /// particles by up to about h without a thought for the springs, which at a fine
+    /// resolution (h / L₀ = 0.5 at N = 128 with the default thickness) can stretch a spring
+    /// by half its length in one step.
+    pub fn strain_added(&self, model: &Model, x: &[Vec3]) -> f32 {
+        if self.last_contacts == 0 || self.before.len() != x.len() {
+            return 0.0;
+        }
+        let length = |p: &[Vec3], s: &crate::spring::Spring| p[s.a as usize].distance(p[s.b as usize]);
+        model
+            .springs
+            .iter()
+            .filter(|s| s.kind == crate::spring::SpringKind::Structural && s.rest > 0.0)
+            .map(|s| (length(x, s) - length(&self.before, s)) / s.rest)
+            .fold(0.0, f32::max)
+    }
+
     /// Whether `contact` is on the wrong side of its plane at `x`.
     fn still_through(&self, model: &Model, x: &[Vec3], contact: Contact) -> bool {
         stencil(model, &self.edge_list, x, contact).is_some_and(|s| s.normal.dot(s.blend(x)) < 0.0)
