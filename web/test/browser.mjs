@@ -64,6 +64,17 @@ function pixels(png, test) {
   return { count, meanX: count ? sumX / count : NaN, width: image.width };
 }
 
+/** How many pixels of row `y` of a PNG screenshot, from its left edge, pass `test` in a row. */
+function leadingRun(png, y, test) {
+  const image = PNG.sync.read(png);
+  let x = 0;
+  for (; x < image.width; x++) {
+    const i = 4 * (y * image.width + x);
+    if (!test(image.data[i], image.data[i + 1], image.data[i + 2])) break;
+  }
+  return x;
+}
+
 /** The cloth's red pixels (count and mean x). */
 const redPixels = (png) => pixels(png, clothRed);
 const countPixels = (png, test) => pixels(png, test).count;
@@ -217,6 +228,10 @@ try {
   const narrow = await page.screenshot();
   await writeFile(join(shots, "narrow.png"), narrow);
   check(redPixels(narrow).count > 100, "a narrow window still shows the cloth");
+  // ... and the panel keeps to its half: its rows, wider than that, scroll within it (they
+  // spilled out of it once, the viewport drawn over their start: its sky reached x = 333).
+  const sky = leadingRun(narrow, 20, (r, g, b) => Math.abs(r - 60) + Math.abs(g - 63) + Math.abs(b - 72) <= 12);
+  check(sky >= 100 && sky <= 480 / 2 + 4, `in a narrow window the viewport keeps to its half, beside the whole panel (sky to x = ${sky})`);
   // A PNG dropped on the page becomes the cloth's texture: a blue and white check in place of
   // the red gingham.
   const image = new PNG({ width: 64, height: 64 });

@@ -116,7 +116,10 @@ impl eframe::App for DrapeApp {
         let panel =
             egui::Panel::right("controls").resizable(true).default_size(350.0f32.min(0.45 * width)).max_size(0.5 * width.max(400.0));
         panel.show(ui, |ui| {
-            egui::ScrollArea::vertical().show(ui, |ui| control_panel(ui, &mut self.session, stats, &self.presets));
+            // Both ways: in a window too narrow for the panel's rows, they scroll sideways
+            // within the panel instead of spilling out of it, under the viewport and past
+            // the window's edge.
+            egui::ScrollArea::both().show(ui, |ui| control_panel(ui, &mut self.session, stats, &self.presets));
         });
         egui::CentralPanel::default().frame(egui::Frame::NONE).show(ui, |ui| {
             let Some(state) = frame.wgpu_render_state() else { return };
