@@ -62,8 +62,9 @@ pub(crate) struct Stage<'a> {
 
 impl Stage<'_> {
     /// Advances `state`, equal to `start`, by `dt`: the integrator's step, XPBD's check and
-    /// self-collision. Where that leaves contacts passed through and `scratch` holds a state for
-    /// one more halving, the state goes back to `start` and the piece is taken as two halves.
+    /// self-collision. Where that leaves contacts passed through, or its response stretched a
+    /// spring by more than [`MOST_STRAIN_ADDED`], and `scratch` holds a state for one more
+    /// halving, the state goes back to `start` and the piece is taken as two halves.
     pub fn advance(&mut self, state: &mut State, start: &State, dt: f32, scratch: &mut [State]) -> StepStats {
         let mut stats = self.integrator.step(self.model, state, self.control, self.params, dt);
         if let Some(check) = &mut self.check {
@@ -72,8 +73,8 @@ impl Stage<'_> {
         let rounds = if self.check.is_some() { DETECTION_ROUNDS } else { MOST_DETECTION_ROUNDS };
         self.self_collision.resolve(self.model, &start.positions, &mut state.positions, &mut state.velocities, dt, rounds);
         let tangled = self.self_collision.passed_through() > 0;
-        let strained = self.self_collision.strain_added(self.model, &state.positions) > MOST_STRAIN_ADDED;
-        let halve = self.check.is_none() && !scratch.is_empty() && (tangled || strained) && self.sound(state);
+        let strained = || self.self_collision.strain_added(self.model, &state.positions) > MOST_STRAIN_ADDED;
+        let halve = self.check.is_none() && !scratch.is_empty() && (tangled || strained()) && self.sound(state);
         let Some((middle, deeper)) = scratch.split_first_mut().filter(|_| halve) else {
             return stats;
         };
