@@ -102,6 +102,8 @@ pub struct Session {
     /// Simulated seconds per real second over the last frame (1 = real time).
     pub speed: f32,
     accumulator: f64,
+    /// Each pin's share of its move for each step of the frame (kept to avoid allocation).
+    pin_moves: Vec<Vec3>,
 }
 
 impl Session {
@@ -129,6 +131,7 @@ impl Session {
             physics_ms: 0.0,
             speed: 1.0,
             accumulator: 0.0,
+            pin_moves: Vec::new(),
         };
         session.set_texture(texture);
         Ok(session)
@@ -145,7 +148,12 @@ impl Session {
         self.accumulator = (self.accumulator + real_dt.min(0.1)).min(0.25);
         let started = Instant::now();
         let mut simulated = 0.0;
+        let steps = (self.accumulator / self.dt as f64).floor() as usize;
+        self.spread_pin_moves(steps);
+        let mut taken = 0;
         while self.accumulator >= self.dt as f64 {
+            self.advance_pins(1);
+            taken += 1;
             if !self.step_physics() {
                 break;
             }
@@ -156,9 +164,37 @@ impl Session {
                 break;
             }
         }
+        // Steps the frame did not take (out of time, or unstable) leave their moves to the next.
+        self.advance_pins(steps.saturating_sub(taken));
         self.physics_ms = started.elapsed().as_secs_f32() * 1000.0;
         if real_dt > 0.0 {
             self.speed = (simulated / real_dt.min(0.1)) as f32;
+        }
+    }
+
+    /// The pins' moves since the last frame (the keys move their targets by speed × frame
+    /// time), taken back and returned as each pin's share for each of the frame's `steps`
+    /// steps, so that the pins move at the keys' speed through the frame. (A target is
+    /// reached at the end of the next step: moved all at once, the pins jumped in the frame's
+    /// first step, at 60 fps a pulse of four times the speed every fourth step of 1/240 s,
+    /// and stood still in the others.) Without a step this frame, the moves wait for the next.
+    fn spread_pin_moves(&mut self, steps: usize) {
+        self.pin_moves.clear();
+        if steps == 0 {
+            return;
+        }
+        let positions = &self.sim.state.positions;
+        for pin in &mut self.sim.control.pins {
+            let at = positions.get(pin.particle as usize).copied().unwrap_or(pin.target);
+            self.pin_moves.push((pin.target - at) / steps as f32);
+            pin.target = at;
+        }
+    }
+
+    /// Moves each pin's target by `steps` of its shares ([`Self::spread_pin_moves`]).
+    fn advance_pins(&mut self, steps: usize) {
+        for (pin, share) in self.sim.control.pins.iter_mut().zip(&self.pin_moves) {
+            pin.target += *share * steps as f32;
         }
     }
 

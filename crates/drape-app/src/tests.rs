@@ -101,6 +101,25 @@ fn held_keys_move_the_control_target_and_space_pauses() {
     assert!(h.state().paused);
 }
 
+/// A move of the pins (held keys move their targets by speed × frame time) is spread over the
+/// frame's steps: after a frame of four steps the pins move at the move over the frame's time.
+/// (Moved all at once, the pins jumped in the frame's first step and stood still in the
+/// others, so their velocity after the frame was 0.)
+#[test]
+fn pins_moved_by_the_keys_move_through_the_frames_steps() {
+    let mut session = Session::new(SceneFile::built_in()).unwrap();
+    let dt = session.dt as f64;
+    session.advance(0.5 * dt); // no step: half a step left over
+    let delta = drape_sim::glam::Vec3::new(0.01, 0.0, 0.0);
+    session.move_target(delta, 0.0);
+    session.advance(4.0 * dt); // four steps
+    let pin = session.sim.control.pins[0];
+    let velocity = session.sim.state.velocities[pin.particle as usize];
+    let expected = delta / (4.0 * dt) as f32;
+    assert!((velocity - expected).length() <= 1e-3 * expected.length(), "pin velocity {velocity}, expected {expected}");
+    assert_eq!(session.sim.state.positions[pin.particle as usize], pin.target);
+}
+
 #[test]
 fn keys_do_nothing_while_a_text_field_has_focus() {
     let mut h = harness();
