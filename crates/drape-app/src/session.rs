@@ -172,9 +172,9 @@ impl Session {
         }
     }
 
-    /// The pins' moves since the last frame (the keys move their targets by speed × frame
-    /// time), taken back and returned as each pin's share for each of the frame's `steps`
-    /// steps, so that the pins move at the keys' speed through the frame. (A target is
+    /// Takes back the pins' moves since the last frame (the keys move their targets by speed ×
+    /// frame time) and keeps each pin's share for each of the frame's `steps` steps, so that
+    /// the pins move at the keys' speed through the frame. (A target is
     /// reached at the end of the next step: moved all at once, the pins jumped in the frame's
     /// first step, at 60 fps a pulse of four times the speed every fourth step of 1/240 s,
     /// and stood still in the others.) Without a step this frame, the moves wait for the next.
