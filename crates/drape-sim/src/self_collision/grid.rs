@@ -46,22 +46,12 @@ impl Grid {
 
     /// The boxes that overlap [lo, hi], sorted, each once (`seen`: the querying task's
     /// scratch), of those with an index above `after` only (`u32::MAX`: all; each pair of
-    /// edges is then looked at once). A bucket lists its boxes in index order, so
-    /// those up to `after` are skipped by a binary search; a box met again in another cell
-    /// of the query is skipped by its mark in `seen`.
+    /// edges is then looked at once; see [`Grid::visit`]).
     pub(super) fn query_after(&self, after: u32, lo: Vec3, hi: Vec3, found: &mut Vec<u32>, seen: &mut Seen) {
         found.clear();
-        seen.start(self.boxes.len());
-        let buckets = self.starts.len() - 1;
-        for_cells(lo, hi, self.cell, |key| {
-            let b = bucket(key, buckets);
-            let entries = &self.entries[self.starts[b] as usize..self.starts[b + 1] as usize];
-            let from = if after == u32::MAX { 0 } else { entries.partition_point(|&i| i <= after) };
-            for &i in &entries[from..] {
-                if seen.mark(i) && self.meets(i, lo, hi) {
-                    found.push(i);
-                }
-            }
+        self.visit(after, lo, hi, seen, |i| {
+            found.push(i);
+            false
         });
         found.sort_unstable();
     }
@@ -69,19 +59,28 @@ impl Grid {
     /// Whether any box that overlaps [lo, hi] is one `wanted` accepts: [`Grid::query_after`]'s
     /// boxes tested one by one as they are met, stopping at the first (nothing collected or
     /// sorted).
-    pub(super) fn any(&self, lo: Vec3, hi: Vec3, seen: &mut Seen, mut wanted: impl FnMut(u32) -> bool) -> bool {
+    pub(super) fn any(&self, lo: Vec3, hi: Vec3, seen: &mut Seen, wanted: impl FnMut(u32) -> bool) -> bool {
+        self.visit(u32::MAX, lo, hi, seen, wanted)
+    }
+
+    /// Calls `stop(i)` once for each box above `after` that overlaps [lo, hi], in the order
+    /// its cells are met, until it returns true; returns whether it did. A bucket lists its
+    /// boxes in index order, so those up to `after` are skipped by a binary search; a box met
+    /// again in another cell is skipped by its mark in `seen`.
+    fn visit(&self, after: u32, lo: Vec3, hi: Vec3, seen: &mut Seen, mut stop: impl FnMut(u32) -> bool) -> bool {
         seen.start(self.boxes.len());
         let buckets = self.starts.len() - 1;
-        let mut met = false;
+        let mut stopped = false;
         for_cells(lo, hi, self.cell, |key| {
-            if met {
+            if stopped {
                 return;
             }
             let b = bucket(key, buckets);
             let entries = &self.entries[self.starts[b] as usize..self.starts[b + 1] as usize];
-            met = entries.iter().any(|&i| seen.mark(i) && self.meets(i, lo, hi) && wanted(i));
+            let from = if after == u32::MAX { 0 } else { entries.partition_point(|&i| i <= after) };
+            stopped = entries[from..].iter().any(|&i| seen.mark(i) && self.meets(i, lo, hi) && stop(i));
         });
-        met
+        stopped
     }
 
     /// [`Grid::query_after`] for each of a group of boxes, `members` (each with its `after`):

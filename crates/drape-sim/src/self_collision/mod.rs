@@ -388,18 +388,7 @@ impl SelfCollision {
     /// member's box, for a fraction of the cells and buckets visited.
     fn detect_all(&mut self, model: &Model, start: &[Vec3], x: &[Vec3], h: f32) {
         let (triangles, edges, edge_list, patches) = (&self.triangles, &self.edges, &self.edge_list, &self.patches);
-        let vertex_face = in_groups_in_parallel(x.len(), |g, scratch, contacts| {
-            let unskipped = |p: usize| !patches.skips(&[p as u32]);
-            let (members, indices, len) = group_members(g, x.len(), unskipped, start, x, h, |p| [p as u32], |_| u32::MAX);
-            triangles.query_group(&members[..len], scratch, |k, candidates| {
-                let p = indices[k];
-                for &t in candidates {
-                    if let Some(side) = vertex_face(model, start, x, p, t as usize, h) {
-                        contacts.push(Contact::VertexFace { particle: p as u32, triangle: t, side });
-                    }
-                }
-            });
-        });
+        let vertex_face = particles_against_triangles(triangles, model, start, x, h, |p| !patches.skips(&[p as u32]));
         let edge_edge = in_groups_in_parallel(edge_list.len(), |g, scratch, contacts| {
             let unskipped = |e: usize| !patches.skips(&edge_list[e]);
             let (members, indices, len) = group_members(g, edge_list.len(), unskipped, start, x, h, |e| edge_list[e], |e| e as u32);
@@ -455,18 +444,8 @@ impl SelfCollision {
             .collect();
         let (triangles, particles, edges) = (&self.triangles, &self.particles, &self.edges);
         // Particles that moved, against every triangle.
-        let moved_particles = in_groups_in_parallel(x.len(), |g, scratch, out| {
-            let moved = |p: usize| !patches.skips(&[p as u32]) && changed(&[p as u32]);
-            let (members, indices, len) = group_members(g, x.len(), moved, start, x, h, |p| [p as u32], |_| u32::MAX);
-            triangles.query_group(&members[..len], scratch, |k, found| {
-                let p = indices[k];
-                for &t in found {
-                    if let Some(side) = vertex_face(model, start, x, p, t as usize, h) {
-                        out.push(Contact::VertexFace { particle: p as u32, triangle: t, side });
-                    }
-                }
-            });
-        });
+        let moved = |p: usize| !patches.skips(&[p as u32]) && changed(&[p as u32]);
+        let moved_particles = particles_against_triangles(triangles, model, start, x, h, moved);
         // Triangles that moved, against the particles that did not.
         let moved_triangles = in_groups_in_parallel(tris.len(), |g, scratch, out| {
             let moved = |t: usize| !patches.skips(&tris[t]) && changed(&tris[t]);
@@ -511,6 +490,29 @@ impl SelfCollision {
         contacts.sort_by_key(Contact::pair);
         self.contacts = contacts;
     }
+}
+
+/// The vertex–face contacts of the particles that `take_part`, each against the triangles of
+/// the grid `triangles` its swept box grown by h meets, in particle order (queried in groups).
+fn particles_against_triangles(
+    triangles: &Grid,
+    model: &Model,
+    start: &[Vec3],
+    x: &[Vec3],
+    h: f32,
+    take_part: impl Fn(usize) -> bool + Sync,
+) -> Vec<Contact> {
+    in_groups_in_parallel(x.len(), |g, scratch, contacts| {
+        let (members, indices, len) = group_members(g, x.len(), &take_part, start, x, h, |p| [p as u32], |_| u32::MAX);
+        triangles.query_group(&members[..len], scratch, |k, candidates| {
+            let p = indices[k];
+            for &t in candidates {
+                if let Some(side) = vertex_face(model, start, x, p, t as usize, h) {
+                    contacts.push(Contact::VertexFace { particle: p as u32, triangle: t, side });
+                }
+            }
+        });
+    })
 }
 
 /// The contacts `test(g, scratch, out)` pushes for each group `g` of [`QUERY_GROUP`]
