@@ -71,7 +71,7 @@ impl GridSpec {
             }
         }
         let springs = grid_springs(columns, rows, &positions);
-        let triangles = grid_triangles(columns, rows);
+        let triangles = triangles(columns, rows);
         let masses = super::lumping::by_quad_area(&positions, columns, rows, mass);
         let model = Model::new(masses, uv, springs, triangles, positions.clone(), Topology::Grid { columns, rows });
         Ok(Blueprint { model, positions })
@@ -104,7 +104,10 @@ fn grid_springs(columns: usize, rows: usize, positions: &[Vec3]) -> Vec<Spring> 
     springs
 }
 
-fn grid_triangles(columns: usize, rows: usize) -> Vec<[u32; 3]> {
+/// The grid's triangles: two per quad, row by row, with alternating diagonals — (p00, p10,
+/// p11), (p00, p11, p01) where row + column is even, (p00, p10, p01), (p01, p10, p11) where it
+/// is odd (p_rc the quad's corner at row offset r, column offset c).
+pub(crate) fn triangles(columns: usize, rows: usize) -> Vec<[u32; 3]> {
     let id = |r: usize, c: usize| (r * columns + c) as u32;
     let mut triangles = Vec::with_capacity(2 * (rows - 1) * (columns - 1));
     for r in 0..rows - 1 {

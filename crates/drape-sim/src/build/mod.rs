@@ -1,6 +1,6 @@
 //! Cloth set-up: grids, ropes and arbitrary triangle meshes, and the choice of fixed particles.
 
-mod grid;
+pub(crate) mod grid;
 pub mod lumping;
 mod mesh;
 mod pin;

@@ -26,12 +26,26 @@ pub fn triangle_drag_terms(x: [Vec3; 3], v: [Vec3; 3], wind: Vec3, air: Air) -> 
         return None;
     }
     let normal = cross / twice_area;
-    let u = (v[0] + v[1] + v[2]) / 3.0 - wind;
+    let u = relative_air(v, wind);
     Some(TriangleDrag {
-        force: -0.25 * air.density * air.drag * twice_area * u.length() * u.dot(normal) * normal,
+        force: drag_force(normal, twice_area, u, air),
         normal,
         damping: 0.5 * air.density * air.drag * twice_area * u.length(),
     })
+}
+
+/// The velocity of a triangle with corner velocities `v` relative to the air moving at
+/// `wind`: u = mean(v) − wind.
+#[inline(always)]
+pub fn relative_air(v: [Vec3; 3], wind: Vec3) -> Vec3 {
+    (v[0] + v[1] + v[2]) / 3.0 - wind
+}
+
+/// The drag of [`triangle_drag`] on a triangle of unit normal n and twice the area 2A moving
+/// at u relative to the air: f = −¼ rho c_d 2A |u| (u·n) n (zero for A = 0, n = 0).
+#[inline(always)]
+pub fn drag_force(normal: Vec3, twice_area: f32, u: Vec3, air: Air) -> Vec3 {
+    -0.25 * air.density * air.drag * twice_area * u.length() * u.dot(normal) * normal
 }
 
 /// Drag on one triangle with corners `x` moving with corner velocities `v` through air moving

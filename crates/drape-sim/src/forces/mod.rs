@@ -6,6 +6,7 @@
 
 pub mod drag;
 pub mod grid;
+pub(crate) mod grid_drag;
 pub mod spring;
 
 use glam::Vec3;

@@ -19,6 +19,8 @@ use super::xpbd_particles::{Acceleration, Finish, Particles, SharedParticles};
 use super::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
 use crate::colouring::Colouring;
 use crate::control::{Control, Grab};
+use crate::environment::Air;
+use crate::forces::grid_drag::GridDrag;
 use crate::forces::{self, ForceBuffers, ForceSet};
 use crate::model::{Layout, Model};
 use crate::parallel;
@@ -50,6 +52,8 @@ pub struct Xpbd {
     constraints: Vec<Constraint>,
     /// The vectorised sweep, when the model is a regular grid (see [`GridSweep`]).
     grid: Option<GridSweep>,
+    /// The grid's drag computed inside the substeps' phases, with the grid sweep.
+    grid_drag: Option<GridDrag>,
     /// The layout `grid` was detected for ([`Model::layout`]).
     layout: Option<Layout>,
     /// Never take the grid path (for comparing the two sweeps).
@@ -82,9 +86,10 @@ impl Integrator for Xpbd {
         self.prepare(model, h);
         let env = &model.environment;
         let drag = forces::drag_on(model);
-        let plan = Plan { iterations, tethers: params.tethers.then(|| model.tethers()), grab: control.grab, h };
+        let fused_drag = (drag && self.grid_drag.is_some()).then_some((control.wind_velocity, env.air));
+        let plan = Plan { iterations, tethers: params.tethers.then(|| model.tethers()), grab: control.grab, h, drag: fused_drag };
         self.particles.load(model, state);
-        if drag {
+        if drag && fused_drag.is_none() {
             // The external forces depend on the positions and velocities: the state is written
             // out and the forces computed from it before every substep.
             for _ in 0..substeps {
@@ -95,6 +100,7 @@ impl Integrator for Xpbd {
                 self.buffers.total = forces;
             }
         } else {
+            // Without drag, or with the grid's drag computed in the phases before each prediction.
             self.run(model, &plan, substeps, Acceleration::Gravity { g: env.gravity, damping: env.air.damping });
         }
         self.particles.store(state);
@@ -113,13 +119,19 @@ struct Plan<'a> {
     grab: Option<Grab>,
     /// Substep length, s.
     h: f32,
+    /// The wind and the air, when the grid's drag is computed before each prediction
+    /// ([`Phase::Drag`]).
+    drag: Option<(Vec3, Air)>,
 }
 
 /// One phase of a step ([`parallel::phases_chained`]); parts of a phase touch disjoint particles.
 #[derive(Clone, Copy, Debug)]
 enum Phase {
-    /// Start a substep (the first of a run of substeps; later ones start in `Finish`).
-    Predict,
+    /// The drag on the grid's quads at the positions and velocities a substep starts from.
+    Drag,
+    /// Start a substep (the first of a run of substeps, and every one after a `Drag`; the
+    /// others start in `Finish`), recording its tethers' anchors in `anchor_buffer`.
+    Predict { anchor_buffer: usize },
     /// One pass of a sweep; `first`: the substep's first sweep (multipliers start at zero);
     /// `last`: its last one (multipliers not needed afterwards).
     Sweep { pass: usize, first: bool, last: bool },
@@ -170,6 +182,7 @@ impl Xpbd {
         let layout = model.layout();
         if self.layout != Some(layout) {
             self.grid = if self.generic_only { None } else { GridSweep::detect(model) };
+            self.grid_drag = self.grid.as_ref().and_then(|_| GridDrag::detect(model));
             let structural = model.springs.iter().filter(|s| s.kind == SpringKind::Structural);
             self.shortest_spring = structural.map(|s| s.rest).fold(f32::INFINITY, f32::min);
             self.layout = Some(layout);
@@ -186,8 +199,9 @@ impl Xpbd {
     }
 
     /// The phases of `substeps` substeps (the first starts with `Predict`, later ones inside
-    /// the previous `Finish`): per substep `iterations` sweeps, each followed by the grab,
-    /// tethers between sweeps, then the end of the substep.
+    /// the previous `Finish`, or, with the grid's drag, each with `Drag` and `Predict`): per
+    /// substep `iterations` sweeps, each followed by the grab, tethers between sweeps, then the
+    /// end of the substep.
     fn plan(&mut self, model: &Model, plan: &Plan, substeps: u32) {
         let passes = match &self.grid {
             Some(grid) => grid.pass_count(),
@@ -195,9 +209,15 @@ impl Xpbd {
         };
         let phases = &mut self.phases;
         phases.clear();
-        phases.push(Phase::Predict);
+        let drag = plan.drag.is_some();
         for substep in 0..substeps {
             let anchor_buffer = substep as usize % 2; // substeps alternate between the two anchor buffers
+            if drag {
+                phases.push(Phase::Drag);
+            }
+            if drag || substep == 0 {
+                phases.push(Phase::Predict { anchor_buffer });
+            }
             for iteration in 0..plan.iterations {
                 let first = iteration == 0;
                 if plan.tethers.is_some() && !first {
@@ -213,7 +233,7 @@ impl Xpbd {
                 phases.push(Phase::Contacts);
             }
             // The tethers after the last sweep are projected in `Finish`.
-            phases.push(Phase::Finish { next: substep + 1 < substeps, anchor_buffer });
+            phases.push(Phase::Finish { next: !drag && substep + 1 < substeps, anchor_buffer });
         }
     }
 
@@ -225,9 +245,12 @@ impl Xpbd {
         let n = model.particle_count();
         let everything = 0..usize::MAX;
         match self.phases[phase] {
-            Phase::Predict => parallel::runs_span(n, part, parts),
+            Phase::Predict { .. } => parallel::runs_span(n, part, parts),
+            // The rows of particles its quads' corners lie in; the predictions after it read
+            // the quads around their particles, whose parts' rows meet theirs.
+            Phase::Drag => self.grid_drag.as_ref().map_or(everything.clone(), |drag| drag.footprint(part, parts)),
             Phase::Tethers { .. } | Phase::Finish { .. } => {
-                let after_anchors = phase > 0 && matches!(self.phases[phase - 1], Phase::Predict | Phase::Finish { .. });
+                let after_anchors = phase > 0 && matches!(self.phases[phase - 1], Phase::Predict { .. } | Phase::Finish { .. });
                 if after_anchors && plan.tethers.is_some() { everything } else { parallel::runs_span(n, part, parts) }
             }
             Phase::Sweep { pass, .. } => match &self.grid {
@@ -256,10 +279,16 @@ impl Xpbd {
         if let Some(grid) = &self.grid {
             chains.extend((0..grid.pass_count() * parts).map(|t| grid.pass_after(t / parts, t % parts, parts)));
         }
-        let Xpbd { particles, phases, lambda, constraints, grid, footprints: kept, chains: kept_chains, held, .. } = self;
+        let Xpbd { particles, phases, lambda, constraints, grid, grid_drag, footprints: kept, chains: kept_chains, held, .. } = self;
         let held = Mutex::new(held);
         lambda.resize(model.springs.len(), 0.0);
         let p = particles.shared(model);
+        // With the grid's drag, every prediction adds the drag its `Drag` phase computed.
+        let drag = plan.drag.zip(grid_drag.as_mut().map(GridDrag::shared));
+        let acceleration = match (drag, acceleration) {
+            (Some((_, drag)), Acceleration::Gravity { g, damping }) => Acceleration::Drag { g, damping, drag },
+            _ => acceleration,
+        };
         let sweep = match grid {
             Some(grid) => Sweep::Grid(grid.shared()),
             None => Sweep::Generic { constraints, lambda: SharedLambda(lambda.as_mut_ptr()) },
@@ -292,7 +321,11 @@ impl Xpbd {
             // that wrote them.
             unsafe {
                 match phases[phase] {
-                    Phase::Predict => p.predict(model, plan.tethers, acceleration, h, part, parts),
+                    Phase::Predict { anchor_buffer } => p.predict(model, plan.tethers, acceleration, h, anchor_buffer, part, parts),
+                    Phase::Drag => {
+                        let ((wind, air), drag) = drag.expect("a drag phase has the grid's drag");
+                        drag.quads(p.x, p.v, wind, air, part, parts);
+                    }
                     Phase::Sweep { pass, first, last } => sweep.project(model, pass, part, parts, SweepInputs { first, last, ..inputs }),
                     Phase::Grab { first } if part == 0 => {
                         let mut lambda = grab_lambda.lock().unwrap_or_else(|e| e.into_inner());

@@ -11,6 +11,7 @@
 use glam::Vec3;
 
 use crate::contact;
+use crate::forces::grid_drag::SharedGridDrag;
 use crate::model::Model;
 use crate::parallel;
 use crate::soa::{SharedSoa, Soa, select};
@@ -41,6 +42,9 @@ pub(super) enum Acceleration<'a> {
     Gravity { g: Vec3, damping: f32 },
     /// Total external forces, a = f / m.
     Forces(&'a [Vec3]),
+    /// Gravity, viscous air damping and the grid's drag f_d computed by the phase before:
+    /// a = g − damping v + f_d / m.
+    Drag { g: Vec3, damping: f32, drag: SharedGridDrag },
 }
 
 /// What ends a substep.
@@ -93,7 +97,7 @@ impl Particles {
 #[derive(Clone, Copy)]
 pub(super) struct SharedParticles<'a> {
     pub x: SharedSoa,
-    v: SharedSoa,
+    pub v: SharedSoa,
     pub previous: SharedSoa,
     predicted: SharedSoa,
     /// Inverse masses (zero for fixed particles), one per particle.
@@ -108,28 +112,32 @@ unsafe impl Send for SharedParticles<'_> {}
 unsafe impl Sync for SharedParticles<'_> {}
 
 impl SharedParticles<'_> {
-    /// Starts the first substep for this part's particles: v += h a (free particles);
-    /// x_prev = x; x += h v; x_pred = x; the anchors of `tethers` among them are recorded in
-    /// anchor buffer 0.
+    /// Starts a substep for this part's particles: v += h a (free particles); x_prev = x;
+    /// x += h v; x_pred = x; the anchors of `tethers` among them are recorded in anchor buffer
+    /// `anchor_buffer`.
     ///
     /// # Safety
-    /// Concurrent calls of any pass must be distinct parts of one phase.
+    /// Concurrent calls of any pass must be distinct parts of one phase; no one reads the
+    /// anchor buffer meanwhile; with [`Acceleration::Drag`], no one writes the quads around
+    /// this part's particles.
+    #[allow(clippy::too_many_arguments)]
     pub(super) unsafe fn predict(
         &self,
         model: &Model,
         tethers: Option<&Tethers>,
         acceleration: Acceleration,
         h: f32,
+        anchor_buffer: usize,
         part: usize,
         parts: usize,
     ) {
-        // SAFETY: the caller's contract; buffer 0 is read only from later phases on.
+        // SAFETY: the caller's contract.
         unsafe {
             self.runs(
                 part,
                 parts,
                 #[inline(always)]
-                |mut run| self.start_substep(&mut run, &model.fixed, tethers, acceleration, h, 0),
+                |mut run| self.start_substep(&mut run, &model.fixed, tethers, acceleration, h, anchor_buffer),
             )
         };
     }
@@ -269,6 +277,13 @@ impl Run<'_> {
     fn predict(&mut self, fixed: &[bool], acceleration: Acceleration, h: f32) {
         let (start, inv_mass) = (self.start, self.inv_mass);
         let fixed = &fixed[start..start + inv_mass.len()];
+        let mut drag_force = [[0.0f32; parallel::RUN]; 3];
+        if let Acceleration::Drag { drag, .. } = acceleration {
+            let [dx, dy, dz] = &mut drag_force;
+            let len = fixed.len();
+            // SAFETY: [`SharedParticles::predict`]'s contract: the quads are written.
+            unsafe { drag.gather(start, [&mut dx[..len], &mut dy[..len], &mut dz[..len]]) };
+        }
         for axis in 0..3 {
             let (x, v, previous, predicted) = self.axis(axis);
             match acceleration {
@@ -279,6 +294,10 @@ impl Run<'_> {
                 Acceleration::Forces(force) => {
                     let force = &force[start..start + fixed.len()];
                     advance([x, v, previous, predicted], fixed, h, |i, _| force[i][axis] * (inv_mass[i] * h));
+                }
+                Acceleration::Drag { g, damping, .. } => {
+                    let (g, drag) = (g[axis], &drag_force[axis][..fixed.len()]);
+                    advance([x, v, previous, predicted], fixed, h, |i, v| (g - damping * v + drag[i] * inv_mass[i]) * h);
                 }
             }
         }
