@@ -20,6 +20,7 @@ pub fn coplanar_times(start: [Vec3; 4], end: [Vec3; 4]) -> ([f32; 3], usize) {
         a1.cross(b1).dot(c1),
     ];
     let f = |t: f64| ((cubic[3] * t + cubic[2]) * t + cubic[1]) * t + cubic[0];
+    let df = |t: f64| (3.0 * cubic[3] * t + 2.0 * cubic[2]) * t + cubic[1];
     // Split [0, 1] where f' = 3 c₃ t² + 2 c₂ t + c₁ vanishes: f is monotonic in between.
     let mut cuts = [0.0, 1.0, 1.0, 1.0];
     let mut count = 1;
@@ -34,7 +35,7 @@ pub fn coplanar_times(start: [Vec3; 4], end: [Vec3; 4]) -> ([f32; 3], usize) {
     let mut times = [0.0f32; 3];
     let mut found = 0;
     for k in 0..count {
-        let (mut lo, mut hi) = (cuts[k], cuts[k + 1]);
+        let (lo, hi) = (cuts[k], cuts[k + 1]);
         let (flo, fhi) = (f(lo), f(hi));
         if found == 3 || flo * fhi > 0.0 || (flo == 0.0 && k > 0) {
             continue;
@@ -44,14 +45,44 @@ pub fn coplanar_times(start: [Vec3; 4], end: [Vec3; 4]) -> ([f32; 3], usize) {
             found += 1;
             continue;
         }
-        for _ in 0..40 {
-            let mid = 0.5 * (lo + hi);
-            if (f(mid) > 0.0) == (flo > 0.0) { lo = mid } else { hi = mid }
-        }
-        times[found] = (0.5 * (lo + hi)) as f32;
+        times[found] = monotonic_root(f, df, lo, hi, flo) as f32;
         found += 1;
     }
     (times, found)
+}
+
+/// Widest bracket [`monotonic_root`] leaves: below an f32 ulp of times near 1 (2⁻²⁴), which is
+/// all its callers keep of a time.
+const TIME_RESOLUTION: f64 = 1.0 / (1u64 << 26) as f64;
+
+/// The root of `f` in [lo, hi], where `f` is monotonic and changes sign (`flo` = f(lo) ≠ 0):
+/// Newton's method from the bracket's middle, kept inside the bracket that every evaluation
+/// narrows, falling back to bisection where a Newton step would leave it or gain too little
+/// (a safeguarded Newton, as `rtsafe` of Numerical Recipes §9.4); to [`TIME_RESOLUTION`].
+/// About four evaluations where bisection took forty.
+fn monotonic_root(f: impl Fn(f64) -> f64, df: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, flo: f64) -> f64 {
+    let mut t = 0.5 * (lo + hi);
+    for _ in 0..64 {
+        let ft = f(t);
+        if ft == 0.0 {
+            return t;
+        }
+        if (ft > 0.0) == (flo > 0.0) {
+            lo = t
+        } else {
+            hi = t
+        }
+        if hi - lo <= TIME_RESOLUTION {
+            break;
+        }
+        let newton = t - ft / df(t);
+        let step = (newton - t).abs();
+        t = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        if step <= 0.25 * TIME_RESOLUTION {
+            return t;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// Real roots of a t² + b t + c (none, one or two; any order).
@@ -90,6 +121,31 @@ mod tests {
         assert!((times[0] - 0.75).abs() < 1e-6, "{times:?}");
         let (_, none) = coplanar_times(start, [end[0], end[1], end[2], Vec3::new(0.2, 0.1, 0.2)]);
         assert_eq!(none, 0);
+    }
+
+    /// Cubics with chosen roots — simple, close together, triple, at the ends — give every
+    /// root in [0, 1] to within f32 rounding, and none other.
+    #[test]
+    fn monotonic_roots_are_found_to_f32_precision() {
+        let cases: &[&[f64]] =
+            &[&[0.3], &[0.1, 0.5, 0.9], &[0.25, 0.2500001, 0.7], &[0.4, 0.4, 0.4], &[0.999999, 2.0, -1.0], &[1e-7, 0.6, 3.0]];
+        for &roots in cases {
+            for scale in [1e-12, 1.0, 1e9] {
+                let f = |t: f64| scale * roots.iter().map(|r| t - r).product::<f64>();
+                let df = |t: f64| (f(t + 1e-9) - f(t - 1e-9)) / 2e-9;
+                for &root in roots.iter().filter(|r| (0.0..=1.0).contains(*r)) {
+                    // A bracket around this root alone, as the cuts at f' = 0 give.
+                    let others = roots.iter().filter(|r| (**r - root).abs() > 1e-12);
+                    let lo = others.clone().filter(|r| **r < root).fold(0.0f64, |a, r| a.max(0.5 * (r + root)));
+                    let hi = others.filter(|r| **r > root).fold(1.0f64, |a, r| a.min(0.5 * (r + root)));
+                    if f(lo) == 0.0 || f(lo) * f(hi) > 0.0 {
+                        continue;
+                    }
+                    let t = monotonic_root(f, df, lo, hi, f(lo));
+                    assert!((t - root).abs() < 1e-6, "roots {roots:?} × {scale}: {t} for {root}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -580,11 +580,13 @@ fn vertex_face(model: &Model, start: &[Vec3], x: &[Vec3], p: usize, t: usize, h:
     let points = |pos: &[Vec3]| [pos[tri[0] as usize], pos[tri[1] as usize], pos[tri[2] as usize], pos[p]];
     let (s, e) = (points(start), points(x));
     // Far from the triangle at the end of the step, the particle was never on it during the
-    // step: their distance changes by at most how far the particle and the farthest-moving
-    // corner moved (every point of the triangle is a fixed blend of its corners). So the
-    // continuous test is left out, with the same answer, where the distance is above both
-    // that motion and h (no pass, and not near).
-    let motion = s[3].distance(e[3]) + (0..3).map(|k| s[k].distance(e[k])).fold(0.0, f32::max);
+    // step: the offset from a point of the triangle (a fixed blend Σ w_k c_k of its corners)
+    // to the particle moves linearly, by Σ w_k (Δp − Δc_k), so their distance changes by at
+    // most the largest motion of the particle relative to a corner. So the continuous test is
+    // left out, with the same answer, where the distance is above both that motion and h (no
+    // pass, and not near) — for a piece of cloth falling or swinging as a whole, nearly every
+    // pair its swept boxes bring together.
+    let motion = (0..3).map(|k| (e[3] - s[3]).distance(e[k] - s[k])).fold(0.0, f32::max);
     if e[3].distance(closest_on_triangle(e[3], e[0], e[1], e[2]).0) > (motion + rounding_slack(&e)).max(h) {
         return None;
     }
@@ -622,9 +624,10 @@ fn edge_edge(model: &Model, start: &[Vec3], x: &[Vec3], e: [u32; 2], f: [u32; 2]
     let points = |pos: &[Vec3]| [e[0], e[1], f[0], f[1]].map(|i| pos[i as usize]);
     let (s0, s1) = (points(start), points(x));
     // As for a vertex and a face: the edges' distance changes over the step by at most the
-    // farthest-moving end of each; farther apart at the end than that plus h, they met at no
-    // time of the step and are not within h now.
-    let motion = s0[0].distance(s1[0]).max(s0[1].distance(s1[1])) + s0[2].distance(s1[2]).max(s0[3].distance(s1[3]));
+    // largest motion of an end of one relative to an end of the other; farther apart at the
+    // end than that plus h, they met at no time of the step and are not within h now.
+    let moved = |k: usize| s1[k] - s0[k];
+    let motion = [(0, 2), (0, 3), (1, 2), (1, 3)].map(|(i, j)| moved(i).distance(moved(j))).into_iter().fold(0.0, f32::max);
     let (u, w) = closest_on_segments(s1[0], s1[1], s1[2], s1[3]);
     if s1[0].lerp(s1[1], u).distance(s1[2].lerp(s1[3], w)) >= h + motion + rounding_slack(&s1) {
         return None;
