@@ -133,17 +133,6 @@ impl SharedSoa {
         unsafe { [self.x, self.y, self.z].map(|p| std::slice::from_raw_parts(p.add(start) as *const f32, len)) }
     }
 
-    /// Component `axis` (0, 1, 2: x, y, z) of `start..start + len`, to read.
-    ///
-    /// # Safety
-    /// As [`SharedSoa::read`].
-    #[inline(always)]
-    pub(crate) unsafe fn axis<'a>(self, axis: usize, start: usize, len: usize) -> &'a [f32] {
-        let p = [self.x, self.y, self.z][axis];
-        // SAFETY: the caller's contract.
-        unsafe { std::slice::from_raw_parts(p.add(start) as *const f32, len) }
-    }
-
     /// The three component slices of `start..start + len`.
     ///
     /// # Safety

@@ -27,11 +27,14 @@ pub fn triangle_drag_terms(x: [Vec3; 3], v: [Vec3; 3], wind: Vec3, air: Air) -> 
     }
     let normal = cross / twice_area;
     let u = relative_air(v, wind);
-    Some(TriangleDrag {
-        force: drag_force(normal, twice_area, u, air),
-        normal,
-        damping: 0.5 * air.density * air.drag * twice_area * u.length(),
-    })
+    Some(TriangleDrag { force: drag_force(normal, twice_area, u, air), normal, damping: drag_damping(twice_area, u, air) })
+}
+
+/// The damping coefficient of [`triangle_drag_damping`] for twice the area 2A and the
+/// relative velocity u: c = ½ rho c_d 2A |u|.
+#[inline(always)]
+pub fn drag_damping(twice_area: f32, u: Vec3, air: Air) -> f32 {
+    0.5 * air.density * air.drag * twice_area * u.length()
 }
 
 /// The velocity of a triangle with corner velocities `v` relative to the air moving at

@@ -53,6 +53,7 @@ use super::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
 use crate::contact;
 use crate::control::Control;
 use crate::forces;
+use crate::forces::grid_drag::{FORCE_AND_DAMPING, GridDrag};
 use crate::model::{Layout, Model};
 use crate::parallel;
 use crate::soa::Soa;
@@ -122,6 +123,9 @@ pub struct Implicit {
     dx: Soa,
     /// Each triangle's drag and its damping.
     drag: Vec<forces::drag::TriangleDrag>,
+    /// On grids, the drag's terms computed by rows of quads, and each particle's.
+    grid_drag: Option<GridDrag<FORCE_AND_DAMPING>>,
+    drag_terms: [Vec<f32>; FORCE_AND_DAMPING],
     /// Each structural spring's length at the last iterate.
     lengths: Vec<f32>,
     /// Each particle's drag (backward Euler: plus D v_n, its share of the drag's damping
@@ -272,6 +276,7 @@ impl Implicit {
             }
             self.previous = None;
             self.lengths.clear();
+            self.grid_drag = GridDrag::detect(model);
         }
     }
 
@@ -441,32 +446,67 @@ impl Implicit {
         if drag {
             // Drag is not in the forces of the operator: backward Euler's one iteration takes
             // it at v_n (an explicit force, as in Baraff & Witkin), BDF2 at each iterate.
-            let v = if self.scheme == Method::BackwardEuler { &self.v_hat } else { &self.v };
-            let (x, wind) = (&self.x, control.wind_velocity);
-            self.drag.resize(model.triangles.len(), Default::default());
-            parallel::for_each_mut(&mut self.drag, |t, d| {
-                *d = forces::drag_terms(model, t, wind, |i| x.get(i), |i| v.get(i)).unwrap_or_default()
-            });
             // A third of each triangle's force and of its damping in the normal direction to
             // each corner; the damping goes into the system, so that a light cloth in a strong
             // wind is as stable as the springs are (explicit drag needs h below
             // 2 m / (rho c_d A |u|)). Backward Euler also linearises the drag about v_n, where
             // it was evaluated: f(v_n) − D (v − v_n) at v = v(x_n) = 0 adds D v_n.
-            let diagonal = operator.diagonal_mut();
             self.drag_force.clear();
             self.drag_force.resize(model.particle_count(), Vec3::ZERO);
-            for (t, terms) in model.triangles.iter().zip(&self.drag) {
-                let (n, c) = (terms.normal, terms.damping / 3.0);
-                let block = [n.x * n.x, n.y * n.y, n.z * n.z, n.x * n.y, n.x * n.z, n.y * n.z].map(|e| he * c * e);
-                for i in t.map(|i| i as usize) {
-                    diagonal.accumulate(i, block);
-                    self.drag_force[i] += terms.force / 3.0;
-                    if self.scheme == Method::BackwardEuler {
-                        self.drag_force[i] += c * n.dot(self.v_hat.get(i)) * n;
-                    }
+            if self.grid_drag.is_some() {
+                self.quad_drag(model, control.wind_velocity, he);
+            } else {
+                self.triangle_drag(model, control.wind_velocity, he);
+            }
+        }
+        self.finish_assembly(model, control, scale, he, drag);
+    }
+
+    /// The drag's share of [`Self::assemble`] on a grid: each particle's terms summed by rows
+    /// of quads ([`GridDrag`]; the same terms as [`Self::triangle_drag`]'s, in another order).
+    fn quad_drag(&mut self, model: &Model, wind: Vec3, he: f32) {
+        let (Some(operator), Some(grid_drag)) = (self.operator.as_mut(), self.grid_drag.as_mut()) else { return };
+        let backward_euler = self.scheme == Method::BackwardEuler;
+        let v = if backward_euler { &mut self.v_hat } else { &mut self.v };
+        grid_drag.per_particle(&mut self.x, v, wind, model.environment.air, &mut self.drag_terms);
+        let (terms, diagonal) = (&self.drag_terms, operator.diagonal_mut());
+        for (i, force) in self.drag_force.iter_mut().enumerate() {
+            let [xx, yy, zz, xy, xz, yz] = std::array::from_fn(|k| terms[3 + k][i]);
+            diagonal.accumulate(i, [xx, yy, zz, xy, xz, yz].map(|e| he * e));
+            *force = Vec3::new(terms[0][i], terms[1][i], terms[2][i]);
+            if backward_euler {
+                let u = self.v_hat.get(i);
+                *force += Vec3::new(xx * u.x + xy * u.y + xz * u.z, xy * u.x + yy * u.y + yz * u.z, xz * u.x + yz * u.y + zz * u.z);
+            }
+        }
+    }
+
+    /// The drag's share of [`Self::assemble`] triangle by triangle (meshes).
+    fn triangle_drag(&mut self, model: &Model, wind: Vec3, he: f32) {
+        let operator = self.operator.as_mut().expect("refresh builds the operator");
+        let v = if self.scheme == Method::BackwardEuler { &self.v_hat } else { &self.v };
+        let x = &self.x;
+        self.drag.resize(model.triangles.len(), Default::default());
+        parallel::for_each_mut(&mut self.drag, |t, d| {
+            *d = forces::drag_terms(model, t, wind, |i| x.get(i), |i| v.get(i)).unwrap_or_default()
+        });
+        let diagonal = operator.diagonal_mut();
+        for (t, terms) in model.triangles.iter().zip(&self.drag) {
+            let (n, c) = (terms.normal, terms.damping / 3.0);
+            let block = [n.x * n.x, n.y * n.y, n.z * n.z, n.x * n.y, n.x * n.z, n.y * n.z].map(|e| he * c * e);
+            for i in t.map(|i| i as usize) {
+                diagonal.accumulate(i, block);
+                self.drag_force[i] += terms.force / 3.0;
+                if self.scheme == Method::BackwardEuler {
+                    self.drag_force[i] += c * n.dot(self.v_hat.get(i)) * n;
                 }
             }
         }
+    }
+
+    /// The rest of [`Self::assemble`]: the diagonal's inertia and grab, and the right-hand side.
+    fn finish_assembly(&mut self, model: &Model, control: &Control, scale: SystemScale, he: f32, drag: bool) {
+        let operator = self.operator.as_mut().expect("refresh builds the operator");
         operator.diagonal_mut().finish(|i| model.mass[i] * scale.inertia);
         let grab = control.grab.filter(|g| !model.fixed[g.particle as usize]);
         if let Some(grab) = grab {

@@ -20,7 +20,7 @@ use super::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
 use crate::colouring::Colouring;
 use crate::control::{Control, Grab};
 use crate::environment::Air;
-use crate::forces::grid_drag::GridDrag;
+use crate::forces::grid_drag::{FORCE, GridDrag};
 use crate::forces::{self, ForceBuffers, ForceSet};
 use crate::model::{Layout, Model};
 use crate::parallel;
@@ -53,7 +53,7 @@ pub struct Xpbd {
     /// The vectorised sweep, when the model is a regular grid (see [`GridSweep`]).
     grid: Option<GridSweep>,
     /// The grid's drag computed inside the substeps' phases, with the grid sweep.
-    grid_drag: Option<GridDrag>,
+    grid_drag: Option<GridDrag<FORCE>>,
     /// The layout `grid` was detected for ([`Model::layout`]).
     layout: Option<Layout>,
     /// Never take the grid path (for comparing the two sweeps).

@@ -11,7 +11,7 @@
 use glam::Vec3;
 
 use crate::contact;
-use crate::forces::grid_drag::SharedGridDrag;
+use crate::forces::grid_drag::{FORCE, SharedGridDrag};
 use crate::model::Model;
 use crate::parallel;
 use crate::soa::{SharedSoa, Soa, select};
@@ -44,7 +44,7 @@ pub(super) enum Acceleration<'a> {
     Forces(&'a [Vec3]),
     /// Gravity, viscous air damping and the grid's drag f_d computed by the phase before:
     /// a = g − damping v + f_d / m.
-    Drag { g: Vec3, damping: f32, drag: SharedGridDrag },
+    Drag { g: Vec3, damping: f32, drag: SharedGridDrag<FORCE> },
 }
 
 /// What ends a substep.
