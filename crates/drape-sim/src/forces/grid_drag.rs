@@ -285,8 +285,9 @@ mod tests {
 
     /// The gathered terms — the force and the damping block — equal the per-triangle pass's
     /// summed through the incidence lists, within the rounding of a sum of at most eight
-    /// shares (the shares themselves are the same bits), on grids of several shapes, gathered
-    /// in pieces that start and end inside rows.
+    /// shares (the shares themselves are the same bits), on grids of several shapes bent out
+    /// of their plane (on a flat one the block's off-diagonal terms are all zero, and a block
+    /// with two of them swapped passed), gathered in pieces that start and end inside rows.
     #[test]
     fn grid_drag_equals_the_per_triangle_drag() {
         // Under Miri (`scripts/unsafe-checks.sh`) the small grids only: the large one took a minute.
@@ -295,8 +296,9 @@ mod tests {
             let built = GridSpec { columns, rows, ..GridSpec::default() }.build().expect("grid");
             let model = built.model;
             let n = model.particle_count();
-            let x: Vec<Vec3> =
-                (0..n).map(|i| built.positions[i] + Vec3::new((i as f32 * 0.37).sin(), (i as f32 * 0.11).cos(), 0.3) * 0.01).collect();
+            let x: Vec<Vec3> = (0..n)
+                .map(|i| built.positions[i] + Vec3::new((i as f32 * 0.37).sin(), (i as f32 * 0.11).cos(), (i as f32 * 0.53).sin()) * 0.01)
+                .collect();
             let v: Vec<Vec3> = (0..n).map(|i| Vec3::new((i as f32).sin(), -2.0 + (i as f32 * 0.7).cos(), (i as f32 * 1.3).sin())).collect();
             let (wind, air) = (Vec3::new(1.0, 0.0, 3.0), Air { density: 1.2, drag: 1.1, damping: 0.0 });
             // Each triangle's share of its terms, by the per-triangle pass.
