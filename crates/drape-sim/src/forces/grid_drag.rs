@@ -104,6 +104,7 @@ impl<const K: usize> GridDrag<K> {
         }
         let shared = self.shared();
         let parallel = n >= PARALLEL_PARTICLES;
+        // In parallel, the parts of any parallel pass (four per thread).
         let parts = if parallel { parallel::parts_for(parallel::PARALLEL_MIN_ITEMS) } else { 1 };
         let (xs, vs) = (SharedSoa::new(x), SharedSoa::new(v));
         // SAFETY: x and v are only read; the parts write disjoint rows of quads.

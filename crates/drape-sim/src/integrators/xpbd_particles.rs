@@ -277,13 +277,19 @@ impl Run<'_> {
     fn predict(&mut self, fixed: &[bool], acceleration: Acceleration, h: f32) {
         let (start, inv_mass) = (self.start, self.inv_mass);
         let fixed = &fixed[start..start + inv_mass.len()];
-        let mut drag_force = [[0.0f32; parallel::RUN]; 3];
-        if let Acceleration::Drag { drag, .. } = acceleration {
-            let [dx, dy, dz] = &mut drag_force;
-            let len = fixed.len();
-            // SAFETY: [`SharedParticles::predict`]'s contract: the quads are written.
-            unsafe { drag.gather(start, [&mut dx[..len], &mut dy[..len], &mut dz[..len]]) };
-        }
+        // The run's drag, gathered once for the three axes (only with the grid's drag: the
+        // other predictions, every substep of a cloth in still air, zero no buffer).
+        let drag_force = match acceleration {
+            Acceleration::Drag { drag, .. } => {
+                let mut force = [[0.0f32; parallel::RUN]; 3];
+                let [dx, dy, dz] = &mut force;
+                let len = fixed.len();
+                // SAFETY: [`SharedParticles::predict`]'s contract: the quads are written.
+                unsafe { drag.gather(start, [&mut dx[..len], &mut dy[..len], &mut dz[..len]]) };
+                Some(force)
+            }
+            _ => None,
+        };
         for axis in 0..3 {
             let (x, v, previous, predicted) = self.axis(axis);
             match acceleration {
@@ -296,7 +302,8 @@ impl Run<'_> {
                     advance([x, v, previous, predicted], fixed, h, |i, _| force[i][axis] * (inv_mass[i] * h));
                 }
                 Acceleration::Drag { g, damping, .. } => {
-                    let (g, drag) = (g[axis], &drag_force[axis][..fixed.len()]);
+                    let drag = drag_force.as_ref().expect("gathered above");
+                    let (g, drag) = (g[axis], &drag[axis][..fixed.len()]);
                     advance([x, v, previous, predicted], fixed, h, |i, v| (g - damping * v + drag[i] * inv_mass[i]) * h);
                 }
             }
