@@ -772,6 +772,28 @@ mod tests {
         sim
     }
 
+    /// A particle that passes right through a still triangle within one step, ending farther
+    /// from it than h, is caught by the continuous test (which a bound on how much their
+    /// distance can change below their relative motion would skip), and a particle falling with
+    /// the triangle in front of it makes no contact, however far both moved.
+    #[test]
+    fn a_particle_through_a_triangle_in_one_step_is_caught_and_one_moving_with_it_is_not() {
+        let blueprint = GridSpec { size: Vec2::ONE, columns: 3, rows: 3, mass: 0.2, center: Vec3::ZERO, plane: Plane::Xy }.build().unwrap();
+        let model = blueprint.model;
+        let h = 0.004;
+        let (p, t) = (8, 0);
+        let corners = model.triangles[t].map(|i| blueprint.positions[i as usize]);
+        let normal = (corners[1] - corners[0]).cross(corners[2] - corners[0]).normalize();
+        let centre = (corners[0] + corners[1] + corners[2]) / 3.0;
+        let (mut start, mut end) = (blueprint.positions.clone(), blueprint.positions.clone());
+        start[p] = centre + 0.05 * normal;
+        end[p] = centre - 0.03 * normal;
+        assert_eq!(vertex_face(&model, &start, &end, p, t, h), Some(1.0), "a particle through the triangle");
+        // Everything falls 8 cm together; the particle stays 5 cm in front of the triangle.
+        let fallen: Vec<Vec3> = start.iter().map(|q| *q - Vec3::new(0.0, 0.08, 0.0)).collect();
+        assert_eq!(vertex_face(&model, &start, &fallen, p, t, h), None, "a particle falling with the triangle");
+    }
+
     /// Leaving the flat regions out of the broad phase changes no contact: a cloth dropped in
     /// a heap, every step's detection on the integrator's step with the patches and without
     /// them (every primitive in the broad phase) finds the same contacts, in the same order.
