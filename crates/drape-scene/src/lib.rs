@@ -158,7 +158,7 @@ impl Scene {
         let locator = Locator::new("");
         let fail = |key: &str, message: String| SceneErrors(vec![at_key(origin, &locator, key, message)]);
         let c = &self.cloth;
-        let blueprint = match c.shape {
+        let mut blueprint = match c.shape {
             Shape::Grid => GridSpec {
                 size: c.size,
                 columns: c.resolution[0] as usize,
@@ -180,6 +180,9 @@ impl Scene {
                 mesh.build().map_err(|e| fail("cloth.path", e.to_string()))?
             }
         };
+        if c.fold_on_ground {
+            fold_on_ground(&mut blueprint.positions, self.ground.height + self.collision.thickness);
+        }
         let pins = self.pin_spec();
         let mut sim =
             Simulation::new(blueprint, &pins, c.velocity, self.solver.integrator).map_err(|e| fail("cloth.pin", e.to_string()))?;
@@ -306,6 +309,15 @@ fn mesh_area(positions: &[glam::Vec3], triangles: &[[u32; 3]]) -> f32 {
             0.5 * (b - a).cross(c - a).length()
         })
         .sum()
+}
+
+/// Folds the part of a vertical cloth below height `level` onto the plane y = `level`,
+/// towards +z: a point `d` below the line goes `d` along +z from it, so distances along a column
+/// on either side of the line are kept (a spring crossing it cuts the corner).
+fn fold_on_ground(positions: &mut [glam::Vec3], level: f32) {
+    for p in positions.iter_mut().filter(|p| p.y < level) {
+        (p.z, p.y) = (p.z + (level - p.y), level);
+    }
 }
 
 /// Scales positions and moves their bounding-box centre to `center`.

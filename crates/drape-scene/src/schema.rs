@@ -184,6 +184,13 @@ pub struct Cloth {
     /// Rate the pins turn at about the vertical through their centre, degrees per second
     /// (counter-clockwise seen from above; what holding Z does, hands-free).
     pub pin_turn_rate: f32,
+    /// Grid in the "xy" plane: the part of it below the ground's surface (its height plus the
+    /// thickness) starts lying on it, folded towards +z along that line, each particle as far
+    /// from the line as it was below it — a curtain longer than its drop with its hem on the
+    /// floor — instead of being squeezed onto the ground by the first contact, rows on rows
+    /// with their springs pressed to nothing. Only the springs crossing the line are shortened,
+    /// by the corner they cut.
+    pub fold_on_ground: bool,
     /// Rope: first end, m.
     pub start: Vec3,
     /// Rope: last end, m.
@@ -211,6 +218,7 @@ impl Default for Cloth {
             pin: Pin::Named("upper-edge".into()),
             velocity: Vec3::ZERO,
             pin_turn_rate: 0.0,
+            fold_on_ground: false,
             start: Vec3::new(-0.5, 1.5, 0.0),
             end: Vec3::new(0.5, 1.5, 0.0),
             segments: 32,

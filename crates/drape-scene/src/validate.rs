@@ -99,11 +99,12 @@ pub mod limits {
 }
 
 /// `[cloth]` keys that apply to some shapes only; the others apply to all.
-const SHAPE_KEYS: [(&str, &[Shape]); 11] = [
+const SHAPE_KEYS: [(&str, &[Shape]); 12] = [
     ("fabric", &[Shape::Grid, Shape::Mesh]),
     ("size", &[Shape::Grid]),
     ("resolution", &[Shape::Grid]),
     ("plane", &[Shape::Grid]),
+    ("fold_on_ground", &[Shape::Grid]),
     ("center", &[Shape::Grid, Shape::Mesh]),
     ("start", &[Shape::Rope]),
     ("end", &[Shape::Rope]),
@@ -144,6 +145,11 @@ pub(crate) fn validate(scene: &Scene, checker: &mut Checker) {
                 checker.count("cloth.resolution", rows, 2, limits::GRID_SIDE);
             }
             checker.point("cloth.center", c.center, limits::LENGTH);
+            if c.fold_on_ground && c.plane != drape_sim::Plane::Xy {
+                checker.fail("cloth.fold_on_ground", "applies only to a vertical grid (cloth.plane = \"xy\")");
+            } else if c.fold_on_ground && !scene.ground.enabled {
+                checker.fail("cloth.fold_on_ground", "needs the ground ([ground] enabled = true)");
+            }
         }
         Shape::Rope => {
             checker.point("cloth.start", c.start, limits::LENGTH);

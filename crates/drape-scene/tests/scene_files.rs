@@ -283,3 +283,37 @@ fn colliders_and_collision_keys_survive_a_round_trip_and_a_capture() {
     let rebuilt = Scene::parse(&table.scene.to_toml(), "t").unwrap();
     assert_eq!(rebuilt.colliders, table.scene.colliders);
 }
+
+/// `cloth.fold_on_ground`: the part of a vertical grid below the ground's surface (its height
+/// plus the thickness) starts lying on it, folded towards +z, with every structural spring at
+/// its rest length but the row crossing the fold, shortened by the corner it cuts (at most to
+/// 1/√2 of it; squeezed onto the ground instead, rows fell on rows and their springs to
+/// nothing); the key is refused on a flat grid, a rope, or with no ground.
+#[test]
+fn a_curtain_folded_onto_the_ground_keeps_its_lengths() {
+    let source = "[cloth]\nsize = [0.5, 1.0]\nresolution = [6, 21]\ncenter = [0.0, 0.3, 0.0]\nfold_on_ground = true\n\
+                  [ground]\nheight = 0.1\n[collision]\nthickness = 0.004\n[sphere]\nenabled = false\n";
+    let sim = Scene::parse(source, "fold.toml").unwrap().simulation(Path::new("."), "fold.toml").unwrap();
+    let (level, x) = (0.104, &sim.state.positions);
+    let lying = x.iter().filter(|p| p.y == level).count();
+    assert_eq!(lying, 7 * 6, "rows 14..=20, at 0.1 m down to −0.2 m, lie on the surface at 0.104 m");
+    assert!(x.iter().all(|p| p.y >= level), "nothing starts below the surface");
+    assert!(x.iter().filter(|p| p.y == level).all(|p| p.z > 0.0 && p.z < 0.305), "folded towards +z, by the depth it had");
+    for s in sim.model.springs.iter().filter(|s| s.kind == drape_sim::SpringKind::Structural) {
+        let (a, b) = (x[s.a as usize], x[s.b as usize]);
+        let strain = a.distance(b) / s.rest - 1.0;
+        if (a.y == level) == (b.y == level) {
+            assert!(strain.abs() < 1e-5, "a structural spring starts at strain {strain}");
+        } else {
+            assert!((std::f32::consts::FRAC_1_SQRT_2 - 1.0..=1e-5).contains(&strain), "across the fold: strain {strain}");
+        }
+    }
+    for (extra, expected) in [("plane = \"xz\"\n", "\"xy\""), ("shape = \"rope\"\n", "grid")] {
+        let (e, text) = errors(&format!("[cloth]\nfold_on_ground = true\n{extra}"));
+        assert_eq!(e.0[0].key.as_deref(), Some("cloth.fold_on_ground"), "{text}");
+        assert!(text.contains(expected) && text.contains(":2:"), "{text}");
+    }
+    let (e, text) = errors("[cloth]\nfold_on_ground = true\n[ground]\nenabled = false\n");
+    assert_eq!(e.0[0].key.as_deref(), Some("cloth.fold_on_ground"), "{text}");
+    assert!(text.contains("ground"), "{text}");
+}

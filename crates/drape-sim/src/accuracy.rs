@@ -13,10 +13,15 @@
 //! BDF2 Newton iteration.
 //!
 //! With its substeps left to it (`solver.substeps = "auto"`), XPBD meets the tolerance by
-//! itself: a check above it multiplies the substeps by the power of two that the measured
-//! convergence asks for (its error falls as substeps^−[`ORDER`]), up to [`MOST_FACTOR`]
-//! times, and checks again [`RECHECK`] later; a check below a quarter of it halves them again
-//! (one halving raises the error about 3×, so it stays under the tolerance). Between checks,
+//! itself. It starts at the most substeps, [`MOST_FACTOR`] times the least: the first check
+//! measures a cloth that has hardly moved, which says nothing of the fall or swing to come,
+//! and a cloth started at few substeps overshot by several times the material's stretch in
+//! the tenth of a second before a check caught it. So the first check may only raise; a later
+//! check below a quarter of the tolerance halves the substeps and checks again [`RECHECK`]
+//! later (one halving raises the error about 3×, so it stays under the tolerance); a check
+//! above it multiplies them by the power of two that the measured convergence asks for (its
+//! error falls as substeps^−[`ORDER`]), up to [`MOST_FACTOR`] times, and checks again
+//! [`RECHECK`] later. Between checks,
 //! a cloth whose largest structural stretch moves by more than [`STRETCH_TRIGGER`] tolerances
 //! from the last check's is checked one span later (not at the most substeps, where a check
 //! could change nothing): a cloth let fall from flat or hit by a gust goes wrong within a
@@ -45,8 +50,8 @@ pub const ORDER: f32 = 1.6;
 /// Most times the scene's substeps adaptive XPBD takes (BDF2's own limit).
 pub const MOST_FACTOR: u32 = 64;
 
-/// Simulated time from a check that raised the substeps to the next, s: a few times the span,
-/// so that the cloth has moved to what the new substeps make of it.
+/// Simulated time from a check that changed the substeps to the next, s: a few times the
+/// span, so that the cloth has moved to what the new substeps make of it.
 pub const RECHECK: f64 = 0.1;
 
 /// How many tolerances the largest structural stretch may move from the last check's before
@@ -65,7 +70,7 @@ pub struct AccuracyCheck {
     last: Option<f32>,
     /// The time of the next check (0: the first step).
     next: f64,
-    /// How many times its least substeps XPBD takes, a power of two (1 when not adapting).
+    /// How many times its least substeps XPBD takes when adapting, a power of two.
     factor: u32,
     /// The largest structural stretch at the last check and after the last step.
     stretch_checked: f32,
@@ -75,7 +80,15 @@ pub struct AccuracyCheck {
 impl Default for AccuracyCheck {
     fn default() -> Self {
         // BDF2's system: drag and wind at the iterate, as the material feels them.
-        AccuracyCheck { equations: Implicit::bdf2(), start: None, last: None, next: 0.0, factor: 1, stretch_checked: 0.0, stretch_now: 0.0 }
+        AccuracyCheck {
+            equations: Implicit::bdf2(),
+            start: None,
+            last: None,
+            next: 0.0,
+            factor: MOST_FACTOR,
+            stretch_checked: 0.0,
+            stretch_now: 0.0,
+        }
     }
 }
 
@@ -102,6 +115,7 @@ impl AccuracyCheck {
     #[allow(clippy::too_many_arguments)]
     pub fn apply(&mut self, time: f64, dt: f32, model: &Model, control: &Control, end: &State, stats: &mut StepStats, adapt: Option<f32>) {
         if self.last.is_none() || self.due(time, dt) {
+            let first = self.last.is_none();
             let (started, start) = self.start.take().unwrap_or_else(|| (time, end.clone()));
             let span = ((time + dt as f64 - started) as f32).max(dt);
             let measured = self.equations.strain_error(model, control, &start, &end.positions, span);
@@ -111,11 +125,11 @@ impl AccuracyCheck {
             let now = time + dt as f64;
             self.next = (now.div_euclid(CHECK_PERIOD) + 1.0) * CHECK_PERIOD;
             if let Some(tolerance) = adapt {
-                let factor = adapted(self.factor, measured, tolerance);
-                if factor > self.factor {
+                let factor = adapted(self.factor, measured, tolerance).max(if first { self.factor } else { 1 });
+                if factor != self.factor {
                     self.next = self.next.min(now + RECHECK);
-                    stats.raised = true;
                 }
+                stats.raised = factor > self.factor;
                 self.factor = factor;
             }
         }
@@ -137,13 +151,13 @@ impl AccuracyCheck {
         time + dt as f64 >= self.next - 1e-9
     }
 
-    /// Forgets the last measurement, the span begun and the factor (after a reset or a change
-    /// of method).
+    /// Forgets the last measurement and the span begun, and starts the factor again at the
+    /// most (after a reset or a change of method).
     pub fn forget(&mut self) {
         self.last = None;
         self.start = None;
         self.next = 0.0;
-        self.factor = 1;
+        self.factor = MOST_FACTOR;
         (self.stretch_checked, self.stretch_now) = (0.0, 0.0);
     }
 }

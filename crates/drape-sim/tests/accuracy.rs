@@ -169,3 +169,31 @@ fn xpbd_left_to_its_substeps_meets_the_tolerance_by_itself() {
     (fixed.params.auto_substeps, fixed.params.substeps) = (true, 4);
     assert!((0..300).all(|_| fixed.step(DT).unwrap().substeps == 4), "a given count is kept");
 }
+
+/// Left to its substeps, XPBD gives the material's fall from the first step: it starts at the
+/// most substeps (the first check measures a cloth that has not moved yet, which says nothing
+/// of the fall to come) and takes fewer only once a check says it may. Started at the fewest,
+/// the default scene overshot to 3.7 % stretch, eleven times the material's peak, in the
+/// tenth of a second before a check caught it. The stiff cloth, let fall from flat: the
+/// largest structural stretch over its first second within 1.5× of the material's peak (BDF2
+/// converged to 10⁻⁵) plus 0.2 points, the bound for an equilibrium.
+#[test]
+fn xpbd_left_to_its_substeps_falls_with_the_material_from_the_first_step() {
+    let peak = |sim: &mut Simulation| {
+        (0..60)
+            .map(|_| {
+                sim.step(DT).unwrap();
+                strains(sim).into_iter().fold(0.0, f32::max)
+            })
+            .fold(0.0, f32::max)
+    };
+    let mut truth = hung(12, IntegratorKind::Bdf2);
+    (truth.params.tolerance, truth.params.max_iterations) = (1e-5, 60);
+    let material = peak(&mut truth);
+    let mut sim = hung(12, IntegratorKind::Xpbd);
+    sim.params.auto_substeps = true;
+    assert_eq!(sim.step(DT).unwrap().substeps, drape_sim::accuracy::MOST_FACTOR, "the first step takes the most substeps");
+    let xpbd = peak(&mut sim);
+    eprintln!("peak stretch over 1 s: material {:.3} %, XPBD left to its substeps {:.3} %", material * 100.0, xpbd * 100.0);
+    assert!(xpbd <= 1.5 * material + 0.002, "XPBD peaks at {:.3} % against the material's {:.3} %", xpbd * 100.0, material * 100.0);
+}

@@ -438,18 +438,24 @@ fn an_xpbd_run_reports_how_far_its_cloth_is_from_the_materials() {
         let json: serde_json::Value = serde_json::from_str(&text(&result.stdout)).unwrap();
         let accuracy = json["accuracy"].clone();
         let (tolerance, worst) = (accuracy["tolerance"].as_f64().unwrap(), accuracy["worst_residual"].as_f64().unwrap());
-        (tolerance, worst, accuracy["unconverged_steps"].as_u64().unwrap(), text(&result.stderr))
+        let peak = json["peak_stretch"].as_f64().unwrap();
+        (tolerance, worst, accuracy["unconverged_steps"].as_u64().unwrap(), text(&result.stderr), peak)
     };
     // With 2 substeps given, the default scene's XPBD cloth is stretched tens of times the
     // material's (the README's table): reported, with a warning.
-    let (tolerance, worst, above, stderr) = run(&["--substeps", "2"]);
+    let (tolerance, worst, above, stderr, _) = run(&["--substeps", "2"]);
     assert!(worst > 10.0 * tolerance && above >= 1, "worst {worst}, {above} checks above");
     assert!(stderr.contains("warning: XPBD's cloth was measured up to") && stderr.contains("bdf2 meets the tolerance"), "{stderr}");
-    // Left to choose its substeps, it raised them at each check above the tolerance: no
-    // warning, and the closing line says so.
-    let (tolerance, worst, above, stderr) = run(&[]);
-    assert!(worst > tolerance && above == 0, "worst {worst}, {above} checks above without a raise");
-    assert!(!stderr.contains("warning") && stderr.contains("each check above it raised the substeps"), "{stderr}");
+    // Left to choose its substeps, it starts at the most and meets the tolerance at every
+    // check: no warning, and the closing line gives the error against the tolerance. Its peak
+    // stretch within 1.5× the material's (0.132 %, BDF2 at a tolerance of 10⁻⁵) plus 0.2
+    // points: 0.32 %, where starting at the fewest substeps overshot to 3.7 % and letting the
+    // first check (of a cloth that has not moved yet) lower them to 0.63 %.
+    let (tolerance, worst, above, stderr, peak) = run(&[]);
+    assert!(peak <= 1.5 * 0.00132 + 0.002, "peak stretch {:.3} %", peak * 100.0);
+    assert!(worst <= tolerance && above == 0, "worst {worst}, {above} checks above");
+    assert!(!stderr.contains("warning") && stderr.contains("estimated error at most"), "{stderr}");
+    assert!(stderr.contains("most 64"), "{stderr}");
 }
 
 #[test]
