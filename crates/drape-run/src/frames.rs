@@ -164,7 +164,7 @@ fn warn_of_inaccuracy(sim: &Simulation, outcome: &Outcome, steps: u64, verbosity
     }
     if sim.integrator() == drape_sim::IntegratorKind::Xpbd && outcome.unconverged_steps > 0 {
         let left = if sim.params.xpbd_adapts() {
-            format!("at its most substeps ({}x the least)", drape_sim::accuracy::MOST_FACTOR)
+            format!("at its most substeps ({} a step, the shortest it takes)", sim.most_substep_factor())
         } else {
             format!("at the {} substeps given (solver.substeps = \"auto\" lets it meet the tolerance)", sim.params.substeps)
         };

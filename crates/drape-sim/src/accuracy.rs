@@ -13,14 +13,14 @@
 //! BDF2 Newton iteration.
 //!
 //! With its substeps left to it (`solver.substeps = "auto"`), XPBD meets the tolerance by
-//! itself. It starts at the most substeps, [`MOST_FACTOR`] times the least: the first check
+//! itself. It starts at the most substeps, a substep of [`SHORTEST_SUBSTEP`]: the first check
 //! measures a cloth that has hardly moved, which says nothing of the fall or swing to come,
 //! and a cloth started at few substeps overshot by several times the material's stretch in
 //! the tenth of a second before a check caught it. So the first check may only raise; a later
 //! check below a quarter of the tolerance halves the substeps and checks again [`RECHECK`]
 //! later (one halving raises the error about 3×, so it stays under the tolerance); a check
 //! above it multiplies them by the power of two that the measured convergence asks for (its
-//! error falls as substeps^−[`ORDER`]), up to [`MOST_FACTOR`] times, and checks again
+//! error falls as substeps^−[`ORDER`]), up to the most, and checks again
 //! [`RECHECK`] later. Between checks,
 //! a cloth whose largest structural stretch moves by more than [`STRETCH_TRIGGER`] tolerances
 //! from the last check's is checked one span later (not at the most substeps, where a check
@@ -47,8 +47,24 @@ pub const CHECK_SPAN: f64 = 1.0 / 60.0;
 /// substeps; the lower bound taken, so a raise is never too small).
 pub const ORDER: f32 = 1.6;
 
-/// Most times the scene's substeps adaptive XPBD takes (BDF2's own limit).
+/// Most times the scene's substeps adaptive XPBD takes at a step of 1/240 s (BDF2's own
+/// limit at any step).
 pub const MOST_FACTOR: u32 = 64;
+
+/// The shortest substep adaptive XPBD takes, s: [`MOST_FACTOR`] substeps of 1/240 s, at any
+/// step. A limit on the substeps' count alone made the accuracy XPBD can reach depend on the
+/// scene's step: at 1/60 s, 64 substeps left the `tablecloth` preset at 3.7 % stretch, 7×
+/// above the tolerance, where substeps of this length give it 2.4 % (the converged
+/// reference: 1.7 %).
+pub const SHORTEST_SUBSTEP: f64 = 1.0 / (240.0 * MOST_FACTOR as f64);
+
+/// The most substeps adaptive XPBD takes in a step of `dt`: the power of two that makes them
+/// at least [`SHORTEST_SUBSTEP`] long, at least 1 — within 0.1 %, so that a step written as
+/// 0.0041667 s (1/240 s to five figures, 8 × 10⁻⁶ long) takes 64, not 128.
+pub fn most_factor(dt: f32) -> u32 {
+    let substeps = (dt as f64 / SHORTEST_SUBSTEP * (1.0 - 1e-3)).ceil();
+    if substeps.is_finite() && substeps >= 1.0 { (substeps.min(f64::from(1u32 << 20)) as u32).next_power_of_two() } else { 1 }
+}
 
 /// Simulated time from a check that changed the substeps to the next, s: a few times the
 /// span, so that the cloth has moved to what the new substeps make of it.
@@ -70,8 +86,11 @@ pub struct AccuracyCheck {
     last: Option<f32>,
     /// The time of the next check (0: the first step).
     next: f64,
-    /// How many times its least substeps XPBD takes when adapting, a power of two.
+    /// How many times its least substeps XPBD takes when adapting, a power of two (0 before
+    /// its first step: it starts at the most).
     factor: u32,
+    /// The most it may take at the step last begun ([`most_factor`]).
+    most: u32,
     /// The largest structural stretch at the last check and after the last step.
     stretch_checked: f32,
     stretch_now: f32,
@@ -85,7 +104,8 @@ impl Default for AccuracyCheck {
             start: None,
             last: None,
             next: 0.0,
-            factor: MOST_FACTOR,
+            factor: 0,
+            most: MOST_FACTOR,
             stretch_checked: 0.0,
             stretch_now: 0.0,
         }
@@ -96,8 +116,12 @@ impl AccuracyCheck {
     /// Before a step from `time` to `time + dt` from `state`: keeps the state when the span
     /// of the next check starts here.
     pub fn before_step(&mut self, time: f64, dt: f32, state: &State, adapt: Option<f32>) {
+        if adapt.is_some() {
+            self.most = most_factor(dt);
+            self.factor = if self.factor == 0 { self.most } else { self.factor.min(self.most) };
+        }
         if let Some(tolerance) = adapt
-            && self.factor < MOST_FACTOR
+            && self.factor < self.most
             && (self.stretch_now - self.stretch_checked).abs() > STRETCH_TRIGGER * tolerance
         {
             self.next = self.next.min(time + CHECK_SPAN);
@@ -125,7 +149,7 @@ impl AccuracyCheck {
             let now = time + dt as f64;
             self.next = (now.div_euclid(CHECK_PERIOD) + 1.0) * CHECK_PERIOD;
             if let Some(tolerance) = adapt {
-                let factor = adapted(self.factor, measured, tolerance).max(if first { self.factor } else { 1 });
+                let factor = adapted(self.factor, measured, tolerance, self.most).max(if first { self.factor } else { 1 });
                 if factor != self.factor {
                     self.next = self.next.min(now + RECHECK);
                 }
@@ -143,7 +167,12 @@ impl AccuracyCheck {
 
     /// How many times its least substeps XPBD takes now.
     pub fn factor(&self) -> u32 {
-        self.factor
+        self.factor.max(1)
+    }
+
+    /// The most times its least substeps XPBD may take at the step last begun.
+    pub fn most(&self) -> u32 {
+        self.most
     }
 
     /// Whether the step from `time` reaches the next check.
@@ -157,20 +186,20 @@ impl AccuracyCheck {
         self.last = None;
         self.start = None;
         self.next = 0.0;
-        self.factor = MOST_FACTOR;
+        self.factor = 0;
         (self.stretch_checked, self.stretch_now) = (0.0, 0.0);
     }
 }
 
-/// The factor of the substeps after a check measured `measured` at `factor` (see the
-/// module documentation).
-fn adapted(factor: u32, measured: f32, tolerance: f32) -> u32 {
+/// The factor of the substeps after a check measured `measured` at `factor`, at most `most`
+/// (see the module documentation).
+fn adapted(factor: u32, measured: f32, tolerance: f32, most: u32) -> u32 {
     if !(measured.is_finite() && tolerance > 0.0) {
         return factor;
     }
     if measured > tolerance {
-        let wanted = (factor as f32 * (measured / tolerance).powf(1.0 / ORDER)).min(MOST_FACTOR as f32);
-        (wanted.ceil() as u32).next_power_of_two().clamp(factor, MOST_FACTOR)
+        let wanted = (factor as f32 * (measured / tolerance).powf(1.0 / ORDER)).min(most as f32);
+        (wanted.ceil() as u32).next_power_of_two().clamp(factor.min(most), most)
     } else if measured < 0.25 * tolerance {
         (factor / 2).max(1)
     } else {

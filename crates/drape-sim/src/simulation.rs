@@ -198,9 +198,16 @@ impl Simulation {
     }
 
     /// How many times its least substeps XPBD takes while it chooses its own
-    /// ([`crate::accuracy`]): a power of two up to [`crate::accuracy::MOST_FACTOR`], 1 otherwise.
+    /// ([`crate::accuracy`]): a power of two up to [`Self::most_substep_factor`], 1 otherwise.
     pub fn substep_factor(&self) -> u32 {
         if self.xpbd_adapts() { self.accuracy.factor() } else { 1 }
+    }
+
+    /// The most times its least substeps XPBD choosing its own may take at the present step
+    /// ([`crate::accuracy::most_factor`]: substeps no shorter than
+    /// [`crate::accuracy::SHORTEST_SUBSTEP`]).
+    pub fn most_substep_factor(&self) -> u32 {
+        self.accuracy.most()
     }
 
     /// Whether the method is XPBD choosing its own substeps.

@@ -161,7 +161,7 @@ fn xpbd_left_to_its_substeps_meets_the_tolerance_by_itself() {
     eprintln!("auto: strain {actual:.5} from the material's, measured {:.5}, {} substeps (most {most})", stats.residual, stats.substeps);
     assert!(stats.residual <= tolerance, "measured {} above the tolerance {tolerance}", stats.residual);
     assert!(actual <= 2.0 * tolerance, "{actual} from the material's strains");
-    assert!((2..=drape_sim::accuracy::MOST_FACTOR).contains(&most), "most substeps {most}");
+    assert!((2..=drape_sim::accuracy::most_factor(DT)).contains(&most), "most substeps {most}");
     sim.translate_pins(Vec3::new(0.0, 0.05, 0.0));
     let checked = (1..=10).find(|_| sim.step(DT).unwrap().measured);
     assert!(checked.is_some_and(|k| k >= 2), "the first check after the pins were lifted: step {checked:?} of 10");
@@ -192,8 +192,20 @@ fn xpbd_left_to_its_substeps_falls_with_the_material_from_the_first_step() {
     let material = peak(&mut truth);
     let mut sim = hung(12, IntegratorKind::Xpbd);
     sim.params.auto_substeps = true;
-    assert_eq!(sim.step(DT).unwrap().substeps, drape_sim::accuracy::MOST_FACTOR, "the first step takes the most substeps");
+    assert_eq!(sim.step(DT).unwrap().substeps, drape_sim::accuracy::most_factor(DT), "the first step takes the most substeps");
     let xpbd = peak(&mut sim);
     eprintln!("peak stretch over 1 s: material {:.3} %, XPBD left to its substeps {:.3} %", material * 100.0, xpbd * 100.0);
     assert!(xpbd <= 1.5 * material + 0.002, "XPBD peaks at {:.3} % against the material's {:.3} %", xpbd * 100.0, material * 100.0);
+}
+
+/// The most substeps adaptive XPBD takes make substeps no shorter than 1/15 360 s whatever the
+/// scene's step (64 at 1/240 s, 256 at 1/60 s), a power of two, at least one.
+#[test]
+fn the_most_substeps_are_set_by_their_length_not_the_step() {
+    use drape_sim::accuracy::most_factor;
+    let steps = [(1.0 / 240.0, 64), (0.0041667, 64), (1.0 / 60.0, 256), (0.0166667, 256), (1.0 / 120.0, 128), (0.001, 16), (0.0042, 128)];
+    for (dt, most) in steps.into_iter().chain([(1.0 / 15_360.0, 1), (1e-6, 1), (0.0, 1)]) {
+        assert_eq!(most_factor(dt), most, "dt = {dt}");
+    }
+    assert_eq!(most_factor(f32::NAN), 1);
 }

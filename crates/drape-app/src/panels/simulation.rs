@@ -100,7 +100,7 @@ pub fn ui(ui: &mut Ui, session: &mut Session, stats: FrameStats) {
         }
         IntegratorKind::Xpbd => {
             let params = &session.sim.params;
-            let at_most = session.sim.substep_factor() >= drape_sim::accuracy::MOST_FACTOR;
+            let at_most = session.sim.substep_factor() >= session.sim.most_substep_factor();
             let verdict = match () {
                 _ if last.residual <= params.tolerance => "",
                 _ if !params.xpbd_adapts() => " (above tolerance: substeps \"auto\" or bdf2 meet it)",
