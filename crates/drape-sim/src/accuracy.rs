@@ -134,7 +134,7 @@ impl AccuracyCheck {
 
     /// After the step from `time`: measures the span up to `end` when a check is due — the
     /// first step, the first to reach each multiple of [`CHECK_PERIOD`], and [`RECHECK`] after a
-    /// raise — puts the last measurement into `stats` and, when `adapt`, sets the factor of
+    /// change of the substeps — puts the last measurement into `stats` and, when `adapt`, sets the factor of
     /// the substeps from it against `tolerance`.
     #[allow(clippy::too_many_arguments)]
     pub fn apply(&mut self, time: f64, dt: f32, model: &Model, control: &Control, end: &State, stats: &mut StepStats, adapt: Option<f32>) {
@@ -149,7 +149,9 @@ impl AccuracyCheck {
             let now = time + dt as f64;
             self.next = (now.div_euclid(CHECK_PERIOD) + 1.0) * CHECK_PERIOD;
             if let Some(tolerance) = adapt {
-                let factor = adapted(self.factor, measured, tolerance, self.most).max(if first { self.factor } else { 1 });
+                let factor = adapted(self.factor, measured, tolerance, self.most);
+                // The first check, of a cloth that has hardly moved, may only raise them.
+                let factor = if first { factor.max(self.factor) } else { factor };
                 if factor != self.factor {
                     self.next = self.next.min(now + RECHECK);
                 }
