@@ -21,11 +21,25 @@ fn stiff() -> Materials {
     Materials { structural: m, shear: m, bending: Material { stiffness: 500.0, damping: 0.02 } }
 }
 
+/// The `corners` preset's material: softer than the benchmark's, with more damping.
+fn damped() -> Materials {
+    Materials {
+        structural: Material { stiffness: 1000.0, damping: 2.0 },
+        shear: Material { stiffness: 500.0, damping: 1.0 },
+        bending: Material { stiffness: 40.0, damping: 0.2 },
+    }
+}
+
 /// An N × N stiff cloth hung from its upper corners, air damping 3 /s (5 s leave e⁻¹⁵ of the
 /// motion), no drag.
 fn hung(n: usize, kind: IntegratorKind) -> Simulation {
+    hung_in(n, kind, stiff())
+}
+
+/// [`hung`] in `materials`.
+fn hung_in(n: usize, kind: IntegratorKind, materials: Materials) -> Simulation {
     let mut sim = sim_of(grid(n, Plane::Xy, Vec3::new(0.0, 1.5, 0.0)), PinSpec::UpperCorners, kind);
-    sim.model.materials = stiff();
+    sim.model.materials = materials;
     no_air_no_colliders(&mut sim);
     sim.model.environment.air.damping = 3.0;
     sim
@@ -40,7 +54,12 @@ fn strains(sim: &Simulation) -> Vec<f32> {
 
 /// The material's equilibrium: BDF2 converged to 10⁻⁵, 5 s.
 fn material(n: usize) -> Simulation {
-    let mut sim = hung(n, IntegratorKind::Bdf2);
+    material_of(hung(n, IntegratorKind::Bdf2))
+}
+
+/// `sim`'s equilibrium: BDF2 converged to 10⁻⁵, 5 s.
+fn material_of(mut sim: Simulation) -> Simulation {
+    sim.set_integrator(IntegratorKind::Bdf2);
     sim.params.tolerance = 1e-5;
     sim.params.max_iterations = 60;
     run(&mut sim, DT, 300);
@@ -93,6 +112,35 @@ fn xpbd_reports_how_far_its_cloth_hangs_from_the_materials() {
         eprintln!("{setting}: strain {actual:.5} from the material's, reported {reported:.5}");
         assert!((0.5 * actual..=1.25 * actual).contains(&reported), "{setting}: {actual} from the material, reported {reported}");
     }
+}
+
+/// XPBD's damping does not soften the springs that hold a cloth up. One sweep per substep
+/// answers a spring's stretch with a fraction 1 / D of the correction; the paper's common
+/// denominator D = (ks h² + kd h) w + 1 counts the damping in it, and at the `corners`
+/// material's 12 × 12, 80 substeps of 1/60 s (h = 208 µs), kd h w ≈ 0.6 on an interior spring
+/// (w = 2 / m) against ks h² w ≈ 0.06: it hung at 1.47× the material's largest strain. With
+/// the stiffness term over its own ks h² w + 1 (a lone spring's implicit Euler step, exact at
+/// rest) it hangs within 1 + max ks h² w of it: the allowance is that share of the stiffness
+/// term's own denominator, which a sweep in Gauss–Seidel order leaves where neighbouring
+/// springs undo part of each other's corrections (measured: 6 % at a largest share of 0.16).
+#[test]
+fn xpbd_damping_does_not_soften_the_springs_that_hold_a_cloth() {
+    let n = 12;
+    let material = material_of(hung_in(n, IntegratorKind::Bdf2, damped()));
+    let truth = strains(&material).into_iter().fold(0.0, f32::max);
+    let substeps = 80;
+    let mut sim = hung_in(n, IntegratorKind::Xpbd, damped());
+    sim.params.substeps = substeps;
+    run(&mut sim, DT, 300);
+    let xpbd = strains(&sim).into_iter().fold(0.0, f32::max);
+    let h = DT / substeps as f32;
+    let model = &sim.model;
+    let ks = model.materials.structural.stiffness;
+    let structural = model.springs.iter().filter(|s| s.kind == SpringKind::Structural);
+    let softening = structural.map(|s| ks * h * h * (model.inv_mass[s.a as usize] + model.inv_mass[s.b as usize])).fold(0.0, f32::max);
+    eprintln!("largest strain: material {truth:.5}, XPBD {xpbd:.5} (ks h² w at most {softening:.3})");
+    assert!(xpbd <= truth * (1.0 + softening) + 1e-4, "XPBD {xpbd} against the material's {truth}, ks h² w ≤ {softening}");
+    assert!(xpbd >= truth * (1.0 - 0.01), "XPBD {xpbd} stiffer than the material's {truth}");
 }
 
 /// The first step and then one step every half second measure; the steps between repeat the

@@ -32,7 +32,8 @@ use crate::tethers::Tethers;
 
 /// XPBD with `substeps` substeps per step and `iterations` coloured Gauss-Seidel sweeps per
 /// substep (Macklin, Müller & Chentanez 2016, "XPBD: position-based simulation of compliant
-/// constrained dynamics", eq. 18 and 26 with damping γ = α β / h, α = 1/ks, β = kd).
+/// constrained dynamics", eq. 18 and 26 with damping γ = α β / h, α = 1/ks, β = kd; the
+/// stiffness term with its own denominator, [`constraint_delta`]).
 #[derive(Debug, Default)]
 pub struct Xpbd {
     buffers: ForceBuffers,
@@ -402,11 +403,26 @@ unsafe impl Sync for SharedLambda {}
 /// (Macklin et al. 2016, eq. 18 and 26), multiplied through by ks h² so that ks = 0 is well
 /// defined: for d = x_b − x_a, the motion m = (x_b − x_b,prev) − (x_a − x_a,prev) and
 /// w = w_a + w_b,
-/// Δλ = −(ks h² C + λ + kd h (d/l)·m) / ((ks h² + kd h) w + 1), Δx_a = −w_a (d/l) Δλ,
-/// Δx_b = +w_b (d/l) Δλ. Returns (Δλ, Δλ / l); `k` = ks h², `c` = kd h.
+/// Δλ = −(ks h² C + λ) / (ks h² w + 1) − kd h (d/l)·m / ((ks h² + kd h) w + 1),
+/// Δx_a = −w_a (d/l) Δλ, Δx_b = +w_b (d/l) Δλ. Returns (Δλ, Δλ / l); `k` = ks h², `c` = kd h.
 ///
-/// Δλ / l is computed with one division, numerator and denominator multiplied by l:
-/// Δλ / l = −((k C + λ) l + c d·m) / (((k + c) w + 1) l²) — the division is what bounds the
+/// The paper divides both terms by ((ks h² + kd h) w + 1). With one sweep per substep (the
+/// multipliers start at zero every substep) a spring's correction then answers its stretch
+/// only by that fraction, and kd h w is not small at the substeps XPBD takes — 0.7 on the
+/// `corners` preset's corner springs at 64 substeps of 1/240 s, 30 times its ks h² w — so the
+/// damping cut the corrections that hold the cloth's weight, and its springs had to stretch
+/// further to give them: that preset hung at twice its material's stretch (measured), and
+/// more substeps closed the gap only slowly. Over its own denominator ks h² w + 1 the
+/// stiffness term is the implicit Euler step of a lone spring, exact at rest; the damping
+/// term keeps the whole denominator, so it removes a fraction
+/// kd h w / ((ks h² + kd h) w + 1) < 1 of the relative motion along the spring and never
+/// reverses it (stable at any h, as the paper's). With several sweeps per substep the
+/// multipliers converge to ks C + λ/h² + kd (d/l)·m/h · (ks h² w + 1)/((ks h² + kd h) w + 1) = 0:
+/// the damping weakened by that ratio where kd h w is large.
+///
+/// Δλ / l is computed with one division, numerator and denominator multiplied by l and by
+/// both denominators, s = ks h² w + 1 and q = (ks h² + kd h) w + 1:
+/// Δλ / l = −((k C + λ) l q + c d·m s) / (s q l²) — the division is what bounds the
 /// throughput of a vectorised sweep. Plain scalar code (no branches) so that loops over it
 /// vectorise; a zero-length spring has no direction and is left as it is.
 #[inline(always)]
@@ -414,9 +430,10 @@ pub(crate) fn constraint_delta(d: [f32; 3], motion: [f32; 3], rest: f32, k: f32,
     let length_squared = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
     // The square root and the reciprocal depend only on l², so they run side by side.
     let length = length_squared.sqrt();
-    let reciprocal = 1.0 / (((k + c) * w + 1.0) * length_squared);
+    let (stiff, damped) = (k * w + 1.0, (k + c) * w + 1.0);
+    let reciprocal = 1.0 / (stiff * damped * length_squared);
     let along_motion = d[0] * motion[0] + d[1] * motion[1] + d[2] * motion[2];
-    let numerator = (k * (length - rest) + lambda) * length + c * along_motion;
+    let numerator = (k * (length - rest) + lambda) * length * damped + c * along_motion * stiff;
     let scale = -numerator * reciprocal;
     let scale = if length_squared > 0.0 { scale } else { 0.0 };
     (scale * length, scale)
@@ -472,12 +489,14 @@ impl Constraint {
 /// The change of the grab's multiplier for one projection of the grabbed particle at `x`
 /// (at `previous` when the substep began, inverse mass `w`, multiplier so far `lambda`): a
 /// zero-length spring of stiffness k and damping c as the vector XPBD constraint
-/// C = x − target, Δλ = −(k h² C + λ + c h (x − x_prev)) / ((k h² + c h) w + 1); the particle
-/// moves by w Δλ.
+/// C = x − target, Δλ = −(k h² C + λ) / (k h² w + 1) − c h (x − x_prev) / ((k h² + c h) w + 1),
+/// the damping term over its own denominator as a spring's ([`constraint_delta`]: the hand
+/// holds the cloth at the grab's stiffness, not softened by its damping); the particle moves by
+/// w Δλ.
 #[inline]
 pub(crate) fn grab_delta(grab: &Grab, x: Vec3, previous: Vec3, lambda: Vec3, w: f32, h: f32) -> Vec3 {
     let (k, c) = (grab.stiffness * h * h, grab.damping * h);
-    -(k * (x - grab.target) + lambda + c * (x - previous)) / ((k + c) * w + 1.0)
+    -(k * (x - grab.target) + lambda) / (k * w + 1.0) - c * (x - previous) / ((k + c) * w + 1.0)
 }
 
 /// Pulls the grabbed particle towards its target ([`grab_delta`]).
