@@ -118,14 +118,14 @@ fn contact_presets_never_cross_themselves_nor_enter_a_collider() {
 /// frame of 2 s, and not held stretched by its contacts. Resolved only after XPBD's substeps,
 /// the contacts of a dense heap crossed in up to 96 triangle pairs and held it 54 % stretched
 /// at the end (73 % at the worst); held inside the substeps (`HeldContacts`) it ends near the
-/// stretch XPBD leaves a hanging cloth at its most substeps (4 %; BDF2 gives the material's
-/// 1.9 %), so the bound is twice that.
+/// material's stretch (2.5 %, since the damping no longer softens XPBD's springs — 4.3 %
+/// before; BDF2 gives the material's 1.9 %), so the bound is twice that.
 #[test]
 fn the_heap_under_xpbd_never_crosses_itself_nor_stays_stretched() {
     let (worst, stretch) = run_at("heap.toml", 2.0, Some(drape_sim::IntegratorKind::Xpbd), None, None);
     assert_eq!(worst.crossings, 0, "triangle pairs crossing");
     assert!(worst.depth <= 0.001, "{} mm inside a collider", worst.depth * 1000.0);
-    assert!(stretch <= 0.08, "the heap ends {:.1} % stretched", stretch * 100.0);
+    assert!(stretch <= 0.05, "the heap ends {:.1} % stretched", stretch * 100.0);
 }
 
 /// The heap at 64 × 64 under its own BDF2 and under backward Euler, through the first fold

@@ -15,6 +15,8 @@
 
 use glam::Vec3;
 
+use crate::colliders::Collider;
+use crate::contact_planes::ContactPlanes;
 use crate::environment::{ContactMaterial, Environment};
 use crate::parallel;
 
@@ -60,12 +62,34 @@ pub fn resolve(env: &Environment, fixed: &[bool], x: &mut [Vec3], v: &mut [Vec3]
 /// nothing).
 #[inline(always)]
 pub fn may_touch(env: &Environment, x: Vec3) -> bool {
+    may_touch_with(env, x, Solids::All)
+}
+
+/// [`may_touch`] with the colliders `solids` says to look at.
+#[inline(always)]
+fn may_touch_with(env: &Environment, x: Vec3, solids: Solids) -> bool {
     let (sphere, thickness) = (&env.sphere, env.collision.thickness);
     let near_sphere = || {
         let reach = (sphere.radius + thickness) * (1.0 + 1e-5);
         (x - sphere.center).length_squared() <= reach * reach
     };
-    x.y <= env.ground_level() || (sphere.enabled && near_sphere()) || env.colliders.iter().any(|c| c.may_reach(x, thickness))
+    let near_colliders = || match solids {
+        Solids::All => env.colliders.iter().any(|c| c.may_reach(x, thickness)),
+        Solids::Plane { .. } => true,
+        Solids::Clear => false,
+    };
+    x.y <= env.ground_level() || (sphere.enabled && near_sphere()) || near_colliders()
+}
+
+/// Which of the colliders ([`Environment::colliders`]) a contact response looks at.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Solids<'a> {
+    /// Every collider, each asked for its surface.
+    All,
+    /// None: the particle is known to be clear of them all ([`ContactPlanes`]).
+    Clear,
+    /// One collider's surface as the plane through `point` with outward unit `normal`.
+    Plane { collider: &'a Collider, point: Vec3, normal: Vec3 },
 }
 
 /// Whether a particle at `x` touches a collider or the ground: within `margin` of where
@@ -82,6 +106,20 @@ pub fn touching(env: &Environment, x: Vec3, margin: f32) -> bool {
 /// length): only particles that may touch a collider are looked at.
 #[inline(always)]
 pub fn resolve_run(env: &Environment, fixed: &[bool], x: [&mut [f32]; 3], v: [&mut [f32]; 3], impacts: Impacts) {
+    resolve_run_with(env, fixed, x, v, impacts, None);
+}
+
+/// [`resolve_run`] for the run of particles from `start`, meeting the colliders through this
+/// step's `planes` where given ([`ContactPlanes`]).
+#[inline(always)]
+pub(crate) fn resolve_run_with(
+    env: &Environment,
+    fixed: &[bool],
+    x: [&mut [f32]; 3],
+    v: [&mut [f32]; 3],
+    impacts: Impacts,
+    planes: Option<(&ContactPlanes, usize)>,
+) {
     let solids = env.has_solids();
     if !env.ground.enabled && !solids {
         return;
@@ -93,11 +131,13 @@ pub fn resolve_run(env: &Environment, fixed: &[bool], x: [&mut [f32]; 3], v: [&m
         return;
     }
     for i in 0..fixed.len() {
-        if fixed[i] || !may_touch(env, Vec3::new(xs[i], ys[i], zs[i])) {
+        let at = Vec3::new(xs[i], ys[i], zs[i]);
+        let solids = planes.map_or(Solids::All, |(planes, start)| planes.solids(env, start + i, at));
+        if fixed[i] || !may_touch_with(env, at, solids) {
             continue;
         }
-        let (mut x, mut v) = (Vec3::new(xs[i], ys[i], zs[i]), Vec3::new(vx[i], vy[i], vz[i]));
-        resolve_particle(env, &mut x, &mut v, impacts);
+        let (mut x, mut v) = (at, Vec3::new(vx[i], vy[i], vz[i]));
+        resolve_particle_with(env, &mut x, &mut v, impacts, 1.0, solids);
         (xs[i], ys[i], zs[i], vx[i], vy[i], vz[i]) = (x.x, x.y, x.z, v.x, v.y, v.z);
     }
 }
@@ -116,6 +156,12 @@ pub fn resolve_particle(env: &Environment, x: &mut Vec3, v: &mut Vec3, impacts: 
 /// gathered over h_e, so the friction it allows over h is μ v_n h / h_e (scale h / h_e).
 #[inline]
 pub fn resolve_particle_scaled(env: &Environment, x: &mut Vec3, v: &mut Vec3, impacts: Impacts, friction_scale: f32) {
+    resolve_particle_with(env, x, v, impacts, friction_scale, Solids::All);
+}
+
+/// [`resolve_particle_scaled`] against the colliders `solids` says.
+#[inline]
+fn resolve_particle_with(env: &Environment, x: &mut Vec3, v: &mut Vec3, impacts: Impacts, friction_scale: f32, solids: Solids) {
     let sphere = &env.sphere;
     let thickness = env.collision.thickness;
     // Where solids overlap (or meet the ground), pushing out of one may push into another:
@@ -135,14 +181,24 @@ pub fn resolve_particle_scaled(env: &Environment, x: &mut Vec3, v: &mut Vec3, im
                 pushed = true;
             }
         }
-        for collider in &env.colliders {
-            if let Some(surface) = collider.surface(*x, thickness)
-                && surface.distance < thickness
-            {
-                let depth = thickness - surface.distance;
-                respond(x, v, surface.normal, depth, collider.velocity, scaled(collider.contact, friction_scale), impacts);
-                pushed = true;
+        // Within the thickness of a collider's surface at `distance` along `normal`: pushed out.
+        let meet = |x: &mut Vec3, v: &mut Vec3, collider: &Collider, distance: f32, normal: Vec3| {
+            let within = distance < thickness;
+            if within {
+                respond(x, v, normal, thickness - distance, collider.velocity, scaled(collider.contact, friction_scale), impacts);
             }
+            within
+        };
+        match solids {
+            Solids::All => {
+                for collider in &env.colliders {
+                    if let Some(surface) = collider.surface(*x, thickness) {
+                        pushed |= meet(x, v, collider, surface.distance, surface.normal);
+                    }
+                }
+            }
+            Solids::Plane { collider, point, normal } => pushed |= meet(x, v, collider, normal.dot(*x - point), normal),
+            Solids::Clear => {}
         }
         let level = env.ground_level();
         if x.y < level {

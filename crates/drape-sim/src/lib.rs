@@ -37,6 +37,7 @@ pub mod ccd;
 pub mod colliders;
 pub mod colouring;
 pub mod contact;
+mod contact_planes;
 pub mod contact_step;
 pub mod control;
 pub mod diagnostics;

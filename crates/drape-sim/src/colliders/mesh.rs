@@ -258,7 +258,7 @@ fn bounds_of(points: &[Vec3]) -> (Vec3, Vec3) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// The unit cube [0, 1]³, wound outwards (or inwards when `inward`).

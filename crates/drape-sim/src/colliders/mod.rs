@@ -7,7 +7,7 @@
 //! §6; Müller et al. 2007, §3.5). A collider may move: [`Collider::velocity`] is the velocity
 //! of its surface, which friction and restitution act relative to.
 
-mod mesh;
+pub(crate) mod mesh;
 mod shapes;
 
 use glam::Vec3;

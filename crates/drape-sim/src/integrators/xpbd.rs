@@ -18,6 +18,7 @@ use super::xpbd_grid::{GridSweep, SharedGrid, SweepInputs};
 use super::xpbd_particles::{Acceleration, Finish, Particles, SharedParticles};
 use super::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
 use crate::colouring::Colouring;
+use crate::contact_planes::ContactPlanes;
 use crate::control::{Control, Grab};
 use crate::environment::Air;
 use crate::forces::grid_drag::{FORCE, GridDrag};
@@ -63,6 +64,8 @@ pub struct Xpbd {
     shortest_spring: f32,
     /// The last step's self-contacts, projected after every substep's sweeps.
     held: HeldContacts,
+    /// What each particle may meet of the colliders during the step.
+    planes: ContactPlanes,
 }
 
 /// Largest motion of a particle per substep, as a fraction of the shortest spring: measured
@@ -86,9 +89,26 @@ impl Integrator for Xpbd {
         let h = dt / substeps as f32;
         self.prepare(model, h);
         let env = &model.environment;
+        // Held outside `self` while the plan refers to them.
+        let mut planes = std::mem::take(&mut self.planes);
+        let colliders = !env.colliders.is_empty();
+        if colliders {
+            // How far a particle may move in the step: twice the fastest one's speed over it,
+            // plus gravity's fall, and at least the thickness.
+            let reach = (2.0 * fastest_speed(model, state) * dt + env.gravity.length() * dt * dt).max(env.collision.thickness);
+            planes.refresh(env, &model.fixed, &state.positions, reach);
+        }
+        let planes_ref = colliders.then_some(&planes);
         let drag = forces::drag_on(model);
         let fused_drag = (drag && self.grid_drag.is_some()).then_some((control.wind_velocity, env.air));
-        let plan = Plan { iterations, tethers: params.tethers.then(|| model.tethers()), grab: control.grab, h, drag: fused_drag };
+        let plan = Plan {
+            iterations,
+            tethers: params.tethers.then(|| model.tethers()),
+            grab: control.grab,
+            h,
+            drag: fused_drag,
+            planes: planes_ref,
+        };
         self.particles.load(model, state);
         if drag && fused_drag.is_none() {
             // The external forces depend on the positions and velocities: the state is written
@@ -105,6 +125,7 @@ impl Integrator for Xpbd {
             self.run(model, &plan, substeps, Acceleration::Gravity { g: env.gravity, damping: env.air.damping });
         }
         self.particles.store(state);
+        self.planes = planes;
         StepStats { substeps, iterations: substeps * iterations, ..StepStats::default() }
     }
 
@@ -123,6 +144,8 @@ struct Plan<'a> {
     /// The wind and the air, when the grid's drag is computed before each prediction
     /// ([`Phase::Drag`]).
     drag: Option<(Vec3, Air)>,
+    /// How the particles meet the colliders, when there are any.
+    planes: Option<&'a ContactPlanes>,
 }
 
 /// One phase of a step ([`parallel::phases_chained`]); parts of a phase touch disjoint particles.
@@ -164,16 +187,7 @@ impl Xpbd {
     /// as one spring per sweep, so a fast particle — the tip of a swinging cloth cracks like
     /// a whip — must not outrun its springs within one substep (a CFL condition).
     fn speed_substeps(&self, model: &Model, state: &State, dt: f32) -> u32 {
-        let shortest = self.shortest_spring;
-        let fastest = state
-            .velocities
-            .iter()
-            .zip(&model.fixed)
-            .filter(|(_, fixed)| !**fixed)
-            .map(|(v, _)| v.length_squared())
-            .fold(0.0f32, f32::max)
-            .sqrt();
-        let needed = fastest * dt / (CFL * shortest);
+        let needed = fastest_speed(model, state) * dt / (CFL * self.shortest_spring);
         if needed.is_finite() { needed.ceil().min(u32::MAX as f32) as u32 } else { 1 }
     }
 
@@ -339,7 +353,8 @@ impl Xpbd {
                         p.project_tethers(plan.tethers.expect("tethers are on"), anchor_buffer, part, parts)
                     }
                     Phase::Finish { next, anchor_buffer } => {
-                        p.finish(model, Finish { tethers: plan.tethers, h, next: next.then_some(gravity), anchor_buffer }, part, parts);
+                        let finish = Finish { tethers: plan.tethers, h, next: next.then_some(gravity), anchor_buffer, planes: plan.planes };
+                        p.finish(model, finish, part, parts);
                     }
                     Phase::Contacts if part == 0 => {
                         let mut held = held.lock().unwrap_or_else(|e| e.into_inner());
@@ -353,6 +368,12 @@ impl Xpbd {
         *kept = footprints;
         *kept_chains = chains;
     }
+}
+
+/// The speed of the fastest free particle, m/s.
+fn fastest_speed(model: &Model, state: &State) -> f32 {
+    let free = state.velocities.iter().zip(&model.fixed).filter(|(_, fixed)| !**fixed);
+    free.map(|(v, _)| v.length_squared()).fold(0.0f32, f32::max).sqrt()
 }
 
 /// The sweep of a step: the grid's vectorised passes or the generic coloured one.

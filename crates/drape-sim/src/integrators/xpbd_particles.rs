@@ -11,6 +11,7 @@
 use glam::Vec3;
 
 use crate::contact;
+use crate::contact_planes::ContactPlanes;
 use crate::forces::grid_drag::{FORCE, SharedGridDrag};
 use crate::model::Model;
 use crate::parallel;
@@ -58,6 +59,8 @@ pub(super) struct Finish<'a> {
     pub next: Option<Acceleration<'a>>,
     /// Which anchor buffer this substep's tethers read (the next prediction writes the other).
     pub anchor_buffer: usize,
+    /// How the particles meet the colliders this step, when there are any.
+    pub planes: Option<&'a ContactPlanes>,
 }
 
 impl Particles {
@@ -224,7 +227,7 @@ impl SharedParticles<'_> {
                         tethers.project_run([xs, ys, zs], run.start, anchors);
                     }
                     run.update_velocity(&model.fixed, finish.h);
-                    run.collide(model, impacts);
+                    run.collide(model, impacts, finish.planes);
                     if let Some(acceleration) = finish.next {
                         self.start_substep(&mut run, &model.fixed, finish.tethers, acceleration, finish.h, 1 - finish.anchor_buffer);
                     }
@@ -322,12 +325,14 @@ impl Run<'_> {
         }
     }
 
-    /// Contacts of the free particles with the ground and the sphere ([`contact`]).
+    /// Contacts of the free particles with the ground, the sphere and the colliders
+    /// ([`contact`]), these through this step's `planes` where given.
     #[inline(always)]
-    fn collide(&mut self, model: &Model, impacts: contact::Impacts) {
+    fn collide(&mut self, model: &Model, impacts: contact::Impacts, planes: Option<&ContactPlanes>) {
         let fixed = &model.fixed[self.start..self.start + self.inv_mass.len()];
         let ([xs, ys, zs], [vx, vy, vz]) = (&mut self.x, &mut self.v);
-        contact::resolve_run(&model.environment, fixed, [xs, ys, zs], [vx, vy, vz], impacts);
+        let planes = planes.map(|planes| (planes, self.start));
+        contact::resolve_run_with(&model.environment, fixed, [xs, ys, zs], [vx, vy, vz], impacts, planes);
     }
 
     /// One component of x, v, x_prev and x_pred.
