@@ -16,7 +16,7 @@
 use glam::Vec3;
 
 use crate::colliders::Collider;
-use crate::contact_planes::ContactPlanes;
+use crate::contact_planes::{ContactPlanes, MAX_NEAR};
 use crate::environment::{ContactMaterial, Environment};
 use crate::parallel;
 
@@ -75,10 +75,17 @@ fn may_touch_with(env: &Environment, x: Vec3, solids: Solids) -> bool {
     };
     let near_colliders = || match solids {
         Solids::All => env.colliders.iter().any(|c| c.may_reach(x, thickness)),
+        Solids::Near(mask) => near(env, mask).any(|c| c.may_reach(x, thickness)),
         Solids::Plane { .. } => true,
         Solids::Clear => false,
     };
     x.y <= env.ground_level() || (sphere.enabled && near_sphere()) || near_colliders()
+}
+
+/// The colliders among the first [`MAX_NEAR`] whose bits are set in `mask` (collider k: bit k).
+#[inline]
+fn near(env: &Environment, mask: u64) -> impl Iterator<Item = &Collider> {
+    env.colliders.iter().take(MAX_NEAR).enumerate().filter(move |(k, _)| mask >> k & 1 == 1).map(|(_, c)| c)
 }
 
 /// Which of the colliders ([`Environment::colliders`]) a contact response looks at.
@@ -86,6 +93,9 @@ fn may_touch_with(env: &Environment, x: Vec3, solids: Solids) -> bool {
 pub(crate) enum Solids<'a> {
     /// Every collider, each asked for its surface.
     All,
+    /// The colliders whose bits are set (collider k: bit k), each asked; the others are
+    /// known to be out of reach ([`ContactPlanes`]).
+    Near(u64),
     /// None: the particle is known to be clear of them all ([`ContactPlanes`]).
     Clear,
     /// One collider's surface as the plane through `point` with outward unit `normal`.
@@ -190,8 +200,9 @@ fn resolve_particle_with(env: &Environment, x: &mut Vec3, v: &mut Vec3, impacts:
             within
         };
         match solids {
-            Solids::All => {
-                for collider in &env.colliders {
+            Solids::All | Solids::Near(_) => {
+                let mask = if let Solids::Near(mask) = solids { mask } else { u64::MAX };
+                for collider in near(env, mask).chain(env.colliders.iter().skip(MAX_NEAR)) {
                     if let Some(surface) = collider.surface(*x, thickness) {
                         pushed |= meet(x, v, collider, surface.distance, surface.normal);
                     }

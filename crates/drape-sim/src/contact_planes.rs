@@ -16,10 +16,12 @@
 //!   plane there, which keeps a particle outside a convex edge (the solid lies behind it)
 //!   and may hold it up to its motion along the edge beyond it;
 //! - anything else (a capsule, a box or a ball, whose own queries are cheap and exact, or
-//!   several colliders at once): **every collider asked** in every substep, as without planes.
+//!   several colliders at once): the colliders within it (**near**) asked in every substep,
+//!   as without planes — the others cannot touch it, as for a clear particle.
 //!
 //! A particle that moves farther than `reach` from its start during the step (a whip) is
-//! asked of every collider from then on.
+//! asked of every collider from then on, and so is every particle of a scene with more than
+//! [`MAX_NEAR`] colliders near one.
 
 use glam::Vec3;
 
@@ -46,9 +48,18 @@ struct Entry {
 #[derive(Clone, Copy, Debug)]
 enum Kind {
     Clear,
-    Plane { collider: u32, point: Vec3, normal: Vec3 },
+    Plane {
+        collider: u32,
+        point: Vec3,
+        normal: Vec3,
+    },
+    /// The colliders whose bits are set (collider k: bit k).
+    Near(u64),
     All,
 }
+
+/// Colliders a particle's entry can name as near: the bits of a `u64`.
+pub(crate) const MAX_NEAR: usize = 64;
 
 impl ContactPlanes {
     /// Looks at the colliders from every particle's start `x` for a step in which a particle
@@ -76,6 +87,7 @@ impl ContactPlanes {
                 Some(collider) => Solids::Plane { collider, point, normal },
                 None => Solids::All,
             },
+            Kind::Near(mask) => Solids::Near(mask),
             Kind::All => Solids::All,
         }
     }
@@ -89,7 +101,14 @@ fn kind_at(env: &Environment, x: Vec3, band: f32) -> Kind {
         (Some((k, collider, surface)), None) if matches!(collider.shape, ColliderShape::Mesh(_)) => {
             Kind::Plane { collider: k as u32, point: x - surface.normal * surface.distance, normal: surface.normal }
         }
-        _ => Kind::All,
+        (Some(first), second) => {
+            let mask = [Some(first), second]
+                .into_iter()
+                .flatten()
+                .chain(near)
+                .try_fold(0u64, |mask, (k, ..)| (k < MAX_NEAR).then(|| mask | 1 << k));
+            mask.map_or(Kind::All, Kind::Near)
+        }
     }
 }
 
@@ -125,13 +144,16 @@ mod tests {
         (0..n).map(|i| [xs[0][i], xs[1][i], xs[2][i], vs[0][i], vs[1][i], vs[2][i]].map(f32::to_bits)).collect()
     }
 
-    /// From starts on a lattice through and around the cube, points up to the reach away in
-    /// eight directions: wherever a start is clear of the cube, each such point is left
-    /// exactly (bit for bit) as asking the mesh leaves it; points farther than the reach ask
-    /// the mesh again. Some starts are clear, some meet the cube through a plane.
+    /// From starts on a lattice through and around the cube and a capsule beside it, points up
+    /// to the reach away in eight directions: wherever a start is clear of both, or near the
+    /// capsule (alone or with the cube), each such point is left exactly (bit for bit) as
+    /// asking every collider leaves it; points farther than the reach ask them all again. Some
+    /// starts are clear, some meet the cube through a plane, some are near the capsule.
     #[test]
     fn a_particle_clear_of_the_colliders_meets_nothing_within_its_reach() {
-        let env = cube_world();
+        let mut env = cube_world();
+        let capsule = ColliderShape::Capsule { start: Vec3::new(1.2, 0.2, 0.5), end: Vec3::new(1.2, 0.8, 0.5), radius: 0.1 };
+        env.colliders.push(Collider::new(capsule, ContactMaterial { friction: 0.2, restitution: 0.5 }));
         let reach = 0.05;
         // Spaced 7 cm from −0.31: some starts lie 1–5 cm off a face, within the reach plus the
         // thickness, where a point moved by the reach may touch.
@@ -139,7 +161,7 @@ mod tests {
             (0..24usize.pow(3)).map(|k| Vec3::new((k % 24) as f32, ((k / 24) % 24) as f32, (k / 576) as f32) * 0.07 - 0.31).collect();
         let mut planes = ContactPlanes::default();
         planes.refresh(&env, &vec![false; starts.len()], &starts, reach);
-        let (mut clear, mut plane) = (0, 0);
+        let (mut clear, mut plane, mut near) = (0, 0, 0);
         for octant in 0..8 {
             let sign = |bit: usize| if octant >> bit & 1 == 1 { 1.0 } else { -1.0 };
             let away = Vec3::new(sign(0), sign(1), sign(2)).normalize() * reach * 0.999;
@@ -152,13 +174,18 @@ mod tests {
                         clear += 1;
                         assert_eq!(with[i], without[i], "start {}, at {x}", starts[i]);
                     }
+                    Solids::Near(mask) => {
+                        near += 1;
+                        assert!(mask & 2 != 0, "near the capsule: {mask:b}");
+                        assert_eq!(with[i], without[i], "start {}, at {x}", starts[i]);
+                    }
                     Solids::Plane { .. } => plane += 1,
                     Solids::All => {}
                 }
                 assert!(matches!(planes.solids(&env, i, starts[i] + away * 1.01 / 0.999), Solids::All), "beyond the reach");
             }
         }
-        assert!(clear > 1000 && plane > 1000, "{clear} clear, {plane} through a plane");
+        assert!(clear > 1000 && plane > 1000 && near > 100, "{clear} clear, {plane} through a plane, {near} near the capsule");
     }
 
     /// Over a face the plane is the face: particles that started 2 mm above the cube's top,
