@@ -181,7 +181,7 @@ impl Scene {
             }
         };
         if c.fold_on_ground {
-            fold_on_ground(&mut blueprint.positions, self.ground.height + self.collision.thickness);
+            fold_on_ground(&mut blueprint.positions, drape_sim::Ground::level(self.ground.height, self.collision.thickness));
         }
         let pins = self.pin_spec();
         let mut sim =

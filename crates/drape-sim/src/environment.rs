@@ -44,7 +44,15 @@ impl Environment {
     /// Height below which a particle touches the ground (its height plus the thickness);
     /// −∞ without a ground.
     pub fn ground_level(&self) -> f32 {
-        if self.ground.enabled { self.ground.height + self.collision.thickness } else { f32::NEG_INFINITY }
+        if self.ground.enabled { Ground::level(self.ground.height, self.collision.thickness) } else { f32::NEG_INFINITY }
+    }
+}
+
+impl Ground {
+    /// Height below which a particle of a cloth of `thickness` touches a ground at `height`:
+    /// the contacts keep it there.
+    pub fn level(height: f32, thickness: f32) -> f32 {
+        height + thickness
     }
 }
 
