@@ -50,6 +50,27 @@ fn every_preset_steps_under_the_explicit_methods() {
     }
 }
 
+/// XPBD given a single substep a step (fast, and stretchy) keeps the default scene whole
+/// through its fall onto the sphere: its damping term over its own denominator, left free,
+/// over-corrected springs that stretch fast at such long substeps — 96 % stretch at the worst
+/// here, and a tear at 1.06 s in `drape run --substeps 1`; bounded by the spring's full
+/// projection it peaks at 19 % (the paper's form, before the damping had its own
+/// denominator: 42 %). The bound is half the tear limit.
+#[test]
+fn xpbd_at_one_substep_keeps_the_default_scene_whole() {
+    let mut file = SceneFile::load(&scenes_dir().join("default.toml")).unwrap();
+    file.scene.solver.integrator = IntegratorKind::Xpbd;
+    file.scene.solver.substeps = drape_scene::Substeps::Count(1);
+    let mut sim = file.simulation().unwrap();
+    let dt = file.scene.solver.dt;
+    let mut peak = 0.0f32;
+    for step in 0..(2.0 / dt).round() as usize {
+        sim.step(dt).unwrap_or_else(|e| panic!("step {step}: {e}"));
+        peak = peak.max(sim.diagnostics().max_stretch);
+    }
+    assert!(peak < 0.5, "peak stretch {:.1} %", peak * 100.0);
+}
+
 #[test]
 fn built_in_scene_has_the_documented_defaults() {
     // The file states the mass and springs a scene that leaves them out gets.

@@ -441,9 +441,9 @@ fn an_xpbd_run_reports_how_far_its_cloth_is_from_the_materials() {
         let peak = json["peak_stretch"].as_f64().unwrap();
         (tolerance, worst, accuracy["unconverged_steps"].as_u64().unwrap(), text(&result.stderr), peak)
     };
-    // With 2 substeps given, the default scene's XPBD cloth is stretched tens of times the
-    // material's (the README's table): reported, with a warning.
-    let (tolerance, worst, above, stderr, _) = run(&["--substeps", "2"]);
+    // With 1 substep given, the default scene's XPBD cloth is stretched tens of times the
+    // material's (19 % at the worst against 0.13 %): reported, with a warning.
+    let (tolerance, worst, above, stderr, _) = run(&["--substeps", "1"]);
     assert!(worst > 10.0 * tolerance && above >= 1, "worst {worst}, {above} checks above");
     assert!(stderr.contains("warning: XPBD's cloth was measured up to") && stderr.contains("bdf2 meets the tolerance"), "{stderr}");
     // Left to choose its substeps, it starts at the most and meets the tolerance at every
