@@ -74,18 +74,20 @@ fn may_touch_with(env: &Environment, x: Vec3, solids: Solids) -> bool {
         (x - sphere.center).length_squared() <= reach * reach
     };
     let near_colliders = || match solids {
-        Solids::All => env.colliders.iter().any(|c| c.may_reach(x, thickness)),
-        Solids::Near(mask) => near(env, mask).any(|c| c.may_reach(x, thickness)),
+        Solids::All => asked(env, None).any(|c| c.may_reach(x, thickness)),
+        Solids::Near(mask) => asked(env, Some(mask)).any(|c| c.may_reach(x, thickness)),
         Solids::Plane { .. } => true,
         Solids::Clear => false,
     };
     x.y <= env.ground_level() || (sphere.enabled && near_sphere()) || near_colliders()
 }
 
-/// The colliders among the first [`MAX_NEAR`] whose bits are set in `mask` (collider k: bit k).
+/// The colliders to ask, in order: all of them, or those among the first [`MAX_NEAR`] whose
+/// bits are set in `mask` (collider k: bit k).
 #[inline]
-fn near(env: &Environment, mask: u64) -> impl Iterator<Item = &Collider> {
-    env.colliders.iter().take(MAX_NEAR).enumerate().filter(move |(k, _)| mask >> k & 1 == 1).map(|(_, c)| c)
+fn asked(env: &Environment, mask: Option<u64>) -> impl Iterator<Item = &Collider> {
+    let wanted = move |k: usize| mask.is_none_or(|mask| k < MAX_NEAR && mask >> k & 1 == 1);
+    env.colliders.iter().enumerate().filter(move |(k, _)| wanted(*k)).map(|(_, c)| c)
 }
 
 /// Which of the colliders ([`Environment::colliders`]) a contact response looks at.
@@ -201,8 +203,8 @@ fn resolve_particle_with(env: &Environment, x: &mut Vec3, v: &mut Vec3, impacts:
         };
         match solids {
             Solids::All | Solids::Near(_) => {
-                let mask = if let Solids::Near(mask) = solids { mask } else { u64::MAX };
-                for collider in near(env, mask).chain(env.colliders.iter().skip(MAX_NEAR)) {
+                let mask = if let Solids::Near(mask) = solids { Some(mask) } else { None };
+                for collider in asked(env, mask) {
                     if let Some(surface) = collider.surface(*x, thickness) {
                         pushed |= meet(x, v, collider, surface.distance, surface.normal);
                     }

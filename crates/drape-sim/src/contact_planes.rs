@@ -102,11 +102,8 @@ fn kind_at(env: &Environment, x: Vec3, band: f32) -> Kind {
             Kind::Plane { collider: k as u32, point: x - surface.normal * surface.distance, normal: surface.normal }
         }
         (Some(first), second) => {
-            let mask = [Some(first), second]
-                .into_iter()
-                .flatten()
-                .chain(near)
-                .try_fold(0u64, |mask, (k, ..)| (k < MAX_NEAR).then(|| mask | 1 << k));
+            let mut every = std::iter::once(first).chain(second).chain(near);
+            let mask = every.try_fold(0u64, |mask, (k, ..)| (k < MAX_NEAR).then(|| mask | 1 << k));
             mask.map_or(Kind::All, Kind::Near)
         }
     }

@@ -84,7 +84,8 @@ impl Integrator for Xpbd {
         // keep each one from reversing the flow through it (h ≤ 1 / drag rate).
         let drag_rate = forces::drag_rate(model, &state.positions, &state.velocities, control.wind_velocity, &mut self.drag_damping);
         let drag_substeps = (dt * drag_rate).ceil().min(u32::MAX as f32) as u32;
-        let substeps = params.substeps.max(1).max(self.speed_substeps(model, state, dt)).max(drag_substeps).min(params.max_substeps.max(1));
+        let fastest = fastest_speed(model, state);
+        let substeps = params.substeps.max(1).max(self.speed_substeps(fastest, dt)).max(drag_substeps).min(params.max_substeps.max(1));
         let iterations = params.iterations.max(1);
         let h = dt / substeps as f32;
         self.prepare(model, h);
@@ -95,7 +96,7 @@ impl Integrator for Xpbd {
         if colliders {
             // How far a particle may move in the step: twice the fastest one's speed over it,
             // plus gravity's fall, and at least the thickness.
-            let reach = (2.0 * fastest_speed(model, state) * dt + env.gravity.length() * dt * dt).max(env.collision.thickness);
+            let reach = (2.0 * fastest * dt + env.gravity.length() * dt * dt).max(env.collision.thickness);
             planes.refresh(env, &model.fixed, &state.positions, reach);
         }
         let planes_ref = colliders.then_some(&planes);
@@ -185,9 +186,10 @@ impl Xpbd {
     /// Substeps that keep every free particle moving less than [`CFL`] of the shortest
     /// spring's rest length per substep: Gauss-Seidel sweeps repair a stretch only as fast
     /// as one spring per sweep, so a fast particle — the tip of a swinging cloth cracks like
-    /// a whip — must not outrun its springs within one substep (a CFL condition).
-    fn speed_substeps(&self, model: &Model, state: &State, dt: f32) -> u32 {
-        let needed = fastest_speed(model, state) * dt / (CFL * self.shortest_spring);
+    /// a whip — must not outrun its springs within one substep (a CFL condition). `fastest` is
+    /// the fastest free particle's speed ([`fastest_speed`]).
+    fn speed_substeps(&self, fastest: f32, dt: f32) -> u32 {
+        let needed = fastest * dt / (CFL * self.shortest_spring);
         if needed.is_finite() { needed.ceil().min(u32::MAX as f32) as u32 } else { 1 }
     }
 
