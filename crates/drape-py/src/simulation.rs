@@ -356,6 +356,7 @@ impl PySimulation {
         out.set_item("min_height", d.min_height)?;
         out.set_item("momentum", d.momentum.to_array())?;
         out.set_item("self_contacts", self.sim.self_contacts())?;
+        out.set_item("sharp_contacts", self.sim.sharp_contacts())?;
         Ok(out)
     }
 

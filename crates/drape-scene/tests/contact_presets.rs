@@ -22,6 +22,9 @@ struct Worst {
     resting_speed: f32,
     /// The largest structural stretch of any frame.
     stretch: f32,
+    /// (Collider edge, cloth triangle) pairs where an edge of a mesh collider's triangles
+    /// passes through the cloth: the collider showing through it.
+    pierced: usize,
 }
 
 /// Runs `name` for `seconds` at 60 frames per second, at its own settings.
@@ -53,7 +56,8 @@ fn run_at(
     }
     let dt = file.scene.solver.dt;
     let steps_per_frame = ((1.0 / 60.0) / dt).round().max(1.0) as usize;
-    let mut worst = Worst { crossings: 0, depth: 0.0, resting_speed: 0.0, stretch: 0.0 };
+    let mut worst = Worst { crossings: 0, depth: 0.0, resting_speed: 0.0, stretch: 0.0, pierced: 0 };
+    let segments = collider_segments(&sim);
     let frames = (seconds * 60.0) as usize;
     let level = sim.model.environment.ground_level();
     let on_ground = |y: f32| y <= level + 1e-5;
@@ -66,6 +70,7 @@ fn run_at(
         assert!(crossings == 0 || frame > 0, "{name}: crossings at the start");
         worst.crossings = worst.crossings.max(crossings);
         worst.depth = worst.depth.max(penetration(&sim));
+        worst.pierced = worst.pierced.max(crossings::segments_through(&sim.state.positions, &sim.model.triangles, &segments));
         worst.stretch = worst.stretch.max(sim.diagnostics().max_stretch);
         if frame + 30 >= frames {
             for (i, x) in sim.state.positions.iter().enumerate() {
@@ -76,6 +81,16 @@ fn run_at(
         }
     }
     (worst, sim.diagnostics().max_stretch)
+}
+
+/// The edges of the mesh colliders' triangles (each triangle's three; the colliders do not
+/// move in these presets).
+fn collider_segments(sim: &Simulation) -> Vec<[drape_sim::glam::Vec3; 2]> {
+    let meshes = sim.model.environment.colliders.iter().filter_map(|c| match &c.shape {
+        drape_sim::ColliderShape::Mesh(mesh) => Some(mesh),
+        _ => None,
+    });
+    meshes.flat_map(|mesh| mesh.triangles().flat_map(|[a, b, c]| [[a, b], [b, c], [c, a]])).collect()
 }
 
 /// The deepest any particle is inside any collider (the ground, the sphere, the list), m.
@@ -99,7 +114,9 @@ fn penetration(sim: &Simulation) -> f32 {
 }
 
 /// The heap, twist and table presets at their own settings: no crossing triangle pairs in any
-/// frame of their first 2 s, no particle deeper than 1 mm in a collider, and the particles
+/// frame of their first 2 s, no particle deeper than 1 mm in a collider, no edge of the table
+/// passing through the cloth (its rim showed through the cloth's chords along its whole
+/// length, and its corners poked through, before the sharp edges' contacts), and the particles
 /// lying on the ground still: pressed onto it by the layers above, they must not bounce off
 /// it at the ground's restitution (0.2) times the speed they are pressed at, every step (the
 /// heap's settled layers did, at up to 0.07 m/s with BDF2 and 0.4 with backward Euler; the
@@ -110,6 +127,7 @@ fn contact_presets_never_cross_themselves_nor_enter_a_collider() {
         let worst = run(name, 2.0);
         assert_eq!(worst.crossings, 0, "{name}: triangle pairs crossing");
         assert!(worst.depth <= 0.001, "{name}: {} mm inside a collider", worst.depth * 1000.0);
+        assert_eq!(worst.pierced, 0, "{name}: a collider's edges pass through the cloth");
         assert!(worst.resting_speed <= 0.02, "{name}: a particle lying on the ground moves at {} m/s", worst.resting_speed);
     }
 }

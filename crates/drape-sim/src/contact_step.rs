@@ -23,6 +23,7 @@ use crate::integrators::{IntegrationParameters, Integrator, StepStats};
 use crate::model::Model;
 use crate::safety::{self, SafetyLimits};
 use crate::self_collision::{DETECTION_ROUNDS, MOST_DETECTION_ROUNDS, SelfCollision};
+use crate::sharp_contact::SharpContacts;
 use crate::state::State;
 
 /// Most times a step is halved for its self-contacts (pieces down to an eighth of it).
@@ -48,6 +49,8 @@ pub(crate) struct Check<'a> {
 pub(crate) struct Stage<'a> {
     pub integrator: &'a mut dyn Integrator,
     pub self_collision: &'a mut SelfCollision,
+    /// The colliders' sharp edges against the cloth's.
+    pub sharp: &'a mut SharpContacts,
     pub model: &'a Model,
     pub control: &'a Control,
     pub params: &'a IntegrationParameters,
@@ -72,6 +75,7 @@ impl Stage<'_> {
         }
         let rounds = if self.check.is_some() { DETECTION_ROUNDS } else { MOST_DETECTION_ROUNDS };
         self.self_collision.resolve(self.model, &start.positions, &mut state.positions, &mut state.velocities, dt, rounds);
+        self.sharp.resolve(self.model, &mut state.positions, &mut state.velocities, dt);
         let tangled = self.self_collision.passed_through() > 0;
         let strained = || self.self_collision.strain_added(self.model, &state.positions) > MOST_STRAIN_ADDED;
         let halve = self.check.is_none() && !scratch.is_empty() && (tangled || strained()) && self.sound(state);

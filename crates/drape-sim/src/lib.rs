@@ -55,6 +55,7 @@ pub mod pick;
 pub mod reference;
 pub mod safety;
 pub mod self_collision;
+pub mod sharp_contact;
 pub mod simd;
 pub mod simulation;
 pub mod soa;

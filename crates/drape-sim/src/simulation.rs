@@ -15,6 +15,7 @@ use crate::parallel;
 use crate::pick::{self, Pick, Ray};
 use crate::safety::{self, SafetyLimits};
 use crate::self_collision::SelfCollision;
+use crate::sharp_contact::SharpContacts;
 use crate::state::State;
 
 /// Stiffness and damping of the mouse grab spring.
@@ -68,6 +69,8 @@ pub struct Simulation {
     /// Scratch space of the normals' update: each triangle's cross product.
     faces: Vec<Vec3>,
     self_collision: SelfCollision,
+    /// The colliders' sharp edges kept out of the cloth.
+    sharp_contacts: SharpContacts,
     /// XPBD's accuracy check ([`crate::accuracy`]).
     accuracy: AccuracyCheck,
     /// Collider moves waiting for the next step ([`Simulation::move_collider`]).
@@ -108,6 +111,7 @@ impl Simulation {
             last_stats: StepStats::default(),
             faces,
             self_collision: SelfCollision::default(),
+            sharp_contacts: SharpContacts::default(),
             accuracy: AccuracyCheck::default(),
             collider_moves: Vec::new(),
             halves: (0..MOST_HALVINGS).map(|_| State::new(Vec::new(), Vec3::ZERO)).collect(),
@@ -146,6 +150,7 @@ impl Simulation {
         let params = &IntegrationParameters { substeps: self.params.substeps.max(1) * self.substep_factor(), ..self.params };
         let (integrator, model, state, control) = (&mut self.integrator, &self.model, &mut self.state, &self.control);
         let (limits, faces, start, self_collision) = (&self.limits, &mut self.faces, &self.backup, &mut self.self_collision);
+        let sharp = &mut self.sharp_contacts;
         let (accuracy, time, halves) = (&mut self.accuracy, self.time, &mut self.halves);
         // The integrator's step and self-collision (in halves where contacts stay passed
         // through), the pins, the check and the normals: inside the thread pool (one
@@ -154,9 +159,11 @@ impl Simulation {
         let mut step = || {
             if let Some(held) = integrator.held_contacts() {
                 self_collision.hold(model, &state.positions, held);
+                sharp.hold(model, &state.positions, held);
             }
             let check = xpbd.then_some(Check { accuracy, time, adapt });
-            let mut stage = Stage { integrator: integrator.as_mut(), self_collision, model, control, params, check, limits, retaken: 0 };
+            let mut stage =
+                Stage { integrator: integrator.as_mut(), self_collision, sharp, model, control, params, check, limits, retaken: 0 };
             let mut stats = stage.advance(state, start, dt, halves);
             stats.retaken = stage.retaken;
             for pin in &control.pins {
@@ -252,6 +259,12 @@ impl Simulation {
         self.self_collision.last_contacts
     }
 
+    /// Contacts of the colliders' sharp edges and corners with the cloth the last step
+    /// resolved ([`crate::sharp_contact`]).
+    pub fn sharp_contacts(&self) -> usize {
+        self.sharp_contacts.last_contacts()
+    }
+
     /// What the last successful step did.
     pub fn last_stats(&self) -> StepStats {
         self.last_stats
@@ -280,6 +293,7 @@ impl Simulation {
         self.last_stats = StepStats::default();
         self.accuracy.forget();
         self.self_collision.forget();
+        self.sharp_contacts.forget();
     }
 
     /// Changes which particles are fixed; newly fixed particles stay where they are now.

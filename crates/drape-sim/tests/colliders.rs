@@ -6,7 +6,7 @@ mod common;
 
 use common::*;
 use drape_sim::glam::Vec3;
-use drape_sim::{Collider, ColliderShape, ContactMaterial, Environment, IntegratorKind, MeshCollider, PinSpec, RopeSpec};
+use drape_sim::{Collider, ColliderShape, ContactMaterial, Environment, IntegratorKind, MeshCollider, PinSpec, RopeSpec, Simulation};
 
 /// A closed unit-size box mesh (the cube [−½, ½]³ scaled by `size`, centred at `centre`).
 fn cube_mesh(centre: Vec3, size: Vec3) -> MeshCollider {
@@ -148,5 +148,68 @@ fn a_ray_meets_each_shape_at_its_surface() {
         assert_eq!(collider.ray_hit(ray(beside, -Vec3::Y), 100.0), None, "{name}: a ray beside it");
         assert_eq!(collider.ray_hit(ray(above, Vec3::Y), 100.0), None, "{name}: a ray away from it");
         assert!(lo.y < hi.y);
+    }
+}
+
+/// The twelve edges of a box given as in [`ColliderShape::Box`], from its corners (those that
+/// differ along one axis joined).
+fn box_segments(center: Vec3, half: Vec3, rotation: f32) -> Vec<[Vec3; 2]> {
+    let (s, c) = rotation.sin_cos();
+    let corner = |k: usize| {
+        let sign = |bit: usize| if (k >> bit) & 1 == 1 { 1.0 } else { -1.0 };
+        let local = Vec3::new(sign(0) * half.x, sign(1) * half.y, sign(2) * half.z);
+        center + Vec3::new(c * local.x + s * local.z, local.y, -s * local.x + c * local.z)
+    };
+    let mut segments = Vec::new();
+    for k in 0..8 {
+        for bit in 0..3 {
+            if (k >> bit) & 1 == 0 {
+                segments.push([corner(k), corner(k | 1 << bit)]);
+            }
+        }
+    }
+    segments
+}
+
+/// A sheet dropped flat over a box (and over the same box as a mesh) drapes over its edges
+/// and corners without any of them showing through: no edge of the box passes through a
+/// triangle of the cloth in any frame of its last half second, with XPBD, BDF2 and backward
+/// Euler. Particle contacts alone keep the particles h off the box while the triangles between
+/// them cut its corners — a grid 4.3 cm apart over a right angle leaves the chord about
+/// 4.3 / (2√2) − 0.4 = 1.1 cm inside: without the sharp features' contacts, dozens of pairs
+/// each frame.
+#[test]
+fn a_sheet_draped_over_a_box_hides_its_edges_and_corners() {
+    let (center, half, rotation) = (Vec3::new(0.05, 0.2, 0.0), Vec3::new(0.2, 0.2, 0.15), 0.3);
+    let segments = box_segments(center, half, rotation);
+    let (s, c) = rotation.sin_cos();
+    let turned = |v: Vec3| Vec3::new(c * v.x + s * v.z, v.y, -s * v.x + c * v.z);
+    let mesh = {
+        let corners: Vec<Vec3> = (0..8)
+            .map(|k| {
+                let sign = |bit: usize| if (k >> bit) & 1 == 1 { 1.0 } else { -1.0 };
+                center + turned(Vec3::new(sign(0) * half.x, sign(1) * half.y, sign(2) * half.z))
+            })
+            .collect();
+        let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+        MeshCollider::new(corners, quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect()).unwrap()
+    };
+    let shapes = [("box", ColliderShape::Box { center, half_extents: half, rotation }), ("mesh", ColliderShape::Mesh(mesh))];
+    for (name, shape) in shapes {
+        for kind in [IntegratorKind::Xpbd, IntegratorKind::Bdf2, IntegratorKind::BackwardEuler] {
+            let mut sim =
+                Simulation::new(grid(24, drape_sim::Plane::Xz, Vec3::new(0.0, 0.45, 0.0)), &PinSpec::None, Vec3::ZERO, kind).unwrap();
+            only(shape.clone(), ContactMaterial { friction: 0.5, restitution: 0.0 })(&mut sim.model.environment);
+            let mut worst = 0;
+            for frame in 0..60 {
+                run(&mut sim, 1.0 / 240.0, 4);
+                if frame >= 30 {
+                    worst = worst.max(common::crossings::segments_through(&sim.state.positions, &sim.model.triangles, &segments));
+                }
+            }
+            assert_eq!(worst, 0, "{name}, {kind}: the box's edges pass through the cloth");
+            let lowest = sim.state.positions.iter().map(|x| x.y).fold(f32::MAX, f32::min);
+            assert!(lowest < 0.2, "{name}, {kind}: the cloth drapes over the box (lowest point {lowest})");
+        }
     }
 }

@@ -15,6 +15,7 @@ use parry3d::query::PointQueryWithLocation;
 use parry3d::shape::{TriMesh, TriMeshFlags, TrianglePointLocation};
 
 use super::Surface;
+use super::sharp::{SharpCorner, SharpEdge, SharpFeatures};
 
 /// Most triangles in one collider mesh.
 pub const MAX_TRIANGLES: usize = 2_000_000;
@@ -33,6 +34,8 @@ pub struct MeshCollider {
     open: bool,
     /// Open meshes: the solid side is in front of the pseudo-normals instead of behind.
     flipped: bool,
+    /// The sharp convex edges, solid behind the faces as wound and (open meshes) in front.
+    edges: Arc<[SharpFeatures; 2]>,
 }
 
 impl std::fmt::Debug for MeshCollider {
@@ -127,7 +130,10 @@ impl MeshCollider {
         let points = vertices.iter().map(|v| Vector::new(v.x, v.y, v.z)).collect();
         let flags = TriMeshFlags::ORIENTED | TriMeshFlags::MERGE_DUPLICATE_VERTICES | TriMeshFlags::DELETE_DEGENERATE_TRIANGLES;
         let mesh = TriMesh::with_flags(points, triangles, flags).map_err(|e| MeshError::Geometry(e.to_string()))?;
-        Ok(MeshCollider { mesh: Arc::new(mesh), offset: Vec3::ZERO, origin: 0.5 * (lo + hi), placed_at: Vec3::ZERO, open, flipped: false })
+        let merged: Vec<Vec3> = mesh.vertices().iter().map(|v| Vec3::new(v.x, v.y, v.z)).collect();
+        let sides = [false, true].map(|flipped| SharpFeatures::of(&merged, if open || !flipped { mesh.indices() } else { &[] }, flipped));
+        let (origin, placed_at, edges) = (0.5 * (lo + hi), Vec3::ZERO, Arc::new(sides));
+        Ok(MeshCollider { mesh: Arc::new(mesh), offset: Vec3::ZERO, origin, placed_at, open, flipped: false, edges })
     }
 
     /// Records where the scene placed the file's origin (see [`MeshCollider::placement`]).
@@ -221,6 +227,31 @@ impl MeshCollider {
                 Vec3::new(v.x, v.y, v.z) + self.offset
             })
         })
+    }
+
+    /// The sharp convex edges ([`super::edges`]) whose bounding boxes meet the box
+    /// `lo`..`hi` (world), appended to `found` in a fixed order.
+    pub fn sharp_edges_near(&self, lo: Vec3, hi: Vec3, found: &mut Vec<SharpEdge>) {
+        let start = found.len();
+        self.edges[usize::from(self.flipped)].edges_near(lo - self.offset, hi - self.offset, found);
+        for edge in &mut found[start..] {
+            *edge = edge.translated(self.offset);
+        }
+    }
+
+    /// Whether the mesh has sharp edges (as the solid side is now).
+    pub fn has_sharp_features(&self) -> bool {
+        !self.edges[usize::from(self.flipped)].is_empty()
+    }
+
+    /// The sharp corners within the box `lo`..`hi` (world), appended to `found` in a fixed
+    /// order.
+    pub fn sharp_corners_near(&self, lo: Vec3, hi: Vec3, found: &mut Vec<SharpCorner>) {
+        let start = found.len();
+        self.edges[usize::from(self.flipped)].corners_near(lo - self.offset, hi - self.offset, found);
+        for corner in &mut found[start..] {
+            *corner = corner.translated(self.offset);
+        }
     }
 
     /// Number of triangles (after degenerate ones were dropped).

@@ -9,6 +9,7 @@
 
 pub(crate) mod mesh;
 mod shapes;
+pub mod sharp;
 
 use glam::Vec3;
 
@@ -112,6 +113,42 @@ impl Collider {
                 (*center - reach, *center + reach)
             }
             ColliderShape::Mesh(mesh) => mesh.bounds(),
+        }
+    }
+
+    /// Whether it has sharp edges or corners ([`sharp`]): a box, a mesh with any.
+    pub fn has_sharp_features(&self) -> bool {
+        match &self.shape {
+            ColliderShape::Sphere { .. } | ColliderShape::Capsule { .. } => false,
+            ColliderShape::Box { .. } => true,
+            ColliderShape::Mesh(mesh) => mesh.has_sharp_features(),
+        }
+    }
+
+    /// The sharp convex edges ([`sharp`]) whose bounding boxes meet the box `lo`..`hi`,
+    /// appended to `found` in a fixed order: a box's twelve, a mesh's between faces turning
+    /// by more than [`sharp::SHARP_TURN`]; a ball or a capsule has none.
+    pub fn sharp_edges_near(&self, lo: Vec3, hi: Vec3, found: &mut Vec<sharp::SharpEdge>) {
+        match &self.shape {
+            ColliderShape::Sphere { .. } | ColliderShape::Capsule { .. } => {}
+            ColliderShape::Box { center, half_extents, rotation } => {
+                let meets = |e: &sharp::SharpEdge| !(e.a.max(e.b).cmplt(lo).any() || e.a.min(e.b).cmpgt(hi).any());
+                found.extend(sharp::box_edges(*center, *half_extents, *rotation).into_iter().filter(meets));
+            }
+            ColliderShape::Mesh(mesh) => mesh.sharp_edges_near(lo, hi, found),
+        }
+    }
+
+    /// The sharp convex corners ([`sharp`]) within the box `lo`..`hi`, appended to `found`
+    /// in a fixed order: a box's eight, a mesh's where three or more sharp edges meet.
+    pub fn sharp_corners_near(&self, lo: Vec3, hi: Vec3, found: &mut Vec<sharp::SharpCorner>) {
+        match &self.shape {
+            ColliderShape::Sphere { .. } | ColliderShape::Capsule { .. } => {}
+            ColliderShape::Box { center, half_extents, rotation } => {
+                let inside = |c: &sharp::SharpCorner| !(c.point.cmplt(lo).any() || c.point.cmpgt(hi).any());
+                found.extend(sharp::box_corners(*center, *half_extents, *rotation).into_iter().filter(inside));
+            }
+            ColliderShape::Mesh(mesh) => mesh.sharp_corners_near(lo, hi, found),
         }
     }
 

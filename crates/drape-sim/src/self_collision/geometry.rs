@@ -5,7 +5,7 @@ use glam::Vec3;
 
 /// Parameters (u, w) of the closest points p + u (q − p) and r + w (s − r) of two segments
 /// (Ericson, "Real-Time Collision Detection", §5.1.9).
-pub(super) fn closest_on_segments(p: Vec3, q: Vec3, r: Vec3, s: Vec3) -> (f32, f32) {
+pub(crate) fn closest_on_segments(p: Vec3, q: Vec3, r: Vec3, s: Vec3) -> (f32, f32) {
     let (d1, d2, between) = (q - p, s - r, p - r);
     let (a, e, f) = (d1.dot(d1), d2.dot(d2), d2.dot(between));
     if a <= 1e-20 && e <= 1e-20 {

@@ -22,8 +22,8 @@ struct Held {
     weights: [f32; 4],
     shares: [f32; 4],
     normal: Vec3,
-    /// The least gap n · Σ w x kept: the thickness, or the gap at the start of the step
-    /// where that was smaller (below).
+    /// The least n · Σ w x kept: the thickness, or the gap at the start of the step where
+    /// that was smaller (below), plus n · p for a contact with a collider's point p.
     least: f32,
 }
 
@@ -59,12 +59,19 @@ impl HeldContacts {
     /// particle off at 15 m/s (the `twist` preset tore). The stage's response after the
     /// step restores the thickness, as it does for every contact.
     pub(super) fn push(&mut self, particles: [usize; 4], weights: [f32; 4], normal: Vec3, gap: f32, inv_mass: &[f32]) {
+        self.push_against(particles, weights, normal, Vec3::ZERO, gap, inv_mass);
+    }
+
+    /// Holds a contact of the cloth's point Σ w_k x_k with a collider's fixed `point`: the
+    /// constraint n · (Σ w_k x_k − p) ≥ the thickness, or `gap` where that is smaller, as
+    /// [`Self::push`] holds the cloth's own contacts.
+    pub(crate) fn push_against(&mut self, particles: [usize; 4], weights: [f32; 4], normal: Vec3, point: Vec3, gap: f32, inv_mass: &[f32]) {
         let denominator: f32 = (0..4).map(|k| weights[k] * weights[k] * inv_mass[particles[k]]).sum();
         if denominator <= 0.0 || !denominator.is_finite() {
             return;
         }
         let shares = std::array::from_fn(|k| weights[k] * inv_mass[particles[k]] / denominator);
-        let least = gap.min(self.thickness);
+        let least = gap.min(self.thickness) + normal.dot(point);
         self.list.push(Held { particles: particles.map(|i| i as u32), weights, shares, normal, least });
     }
 

@@ -47,8 +47,9 @@ mod grid;
 mod held;
 mod patches;
 
+pub(crate) use geometry::closest_on_segments;
 pub use geometry::closest_on_triangle;
-use geometry::{OVERLAP, closest_on_segments, plane_weights};
+use geometry::{OVERLAP, plane_weights};
 use grid::{Grid, swept_box};
 pub use held::HeldContacts;
 use patches::Patches;
@@ -726,7 +727,7 @@ fn stop(model: &Model, v: &mut [Vec3], stencil: &Stencil, mu: f32) {
 }
 
 /// Each edge of the triangles once, in order of first appearance.
-fn edges_of(triangles: &[[u32; 3]]) -> Vec<[u32; 2]> {
+pub(crate) fn edges_of(triangles: &[[u32; 3]]) -> Vec<[u32; 2]> {
     let mut seen = std::collections::HashSet::with_capacity(triangles.len() * 3 / 2);
     let mut edges = Vec::with_capacity(triangles.len() * 3 / 2);
     for t in triangles {

@@ -34,6 +34,24 @@ pub fn crossing_pairs(positions: &[Vec3], triangles: &[[u32; 3]]) -> usize {
     count
 }
 
+/// Number of (segment, triangle) pairs where one of `segments` — a collider's edges — passes
+/// through a triangle of the cloth: where a collider's edge shows through the cloth, it leaves
+/// the cloth's surface through one triangle and goes back under through another.
+pub fn segments_through(positions: &[Vec3], triangles: &[[u32; 3]], segments: &[[Vec3; 2]]) -> usize {
+    let mut count = 0;
+    for t in triangles {
+        let corners = t.map(|i| positions[i as usize]);
+        let (lo, hi) = (corners[0].min(corners[1]).min(corners[2]), corners[0].max(corners[1]).max(corners[2]));
+        for &[p, q] in segments {
+            let meets = p.min(q).cmple(hi).all() && lo.cmple(p.max(q)).all();
+            if meets && segment_hits_triangle(p, q, &corners) {
+                count += 1;
+            }
+        }
+    }
+    count
+}
+
 /// Whether an edge of `a` passes through the interior of `b`.
 fn edges_cross(a: &[Vec3; 3], b: &[Vec3; 3]) -> bool {
     (0..3).any(|k| segment_hits_triangle(a[k], a[(k + 1) % 3], b))

@@ -1,0 +1,367 @@
+//! A collider's sharp convex features: edges where its surface turns between two faces (a
+//! table's rim, a box's edges) and corners where three or more such edges meet.
+//!
+//! Particle contacts keep every particle a thickness h off the surface, but a cloth triangle
+//! spanning a sharp edge is a chord across it: with particles s apart draped over a right
+//! angle, the chord passes about s / (2√2) − h inside the corner (8 mm for the `table`
+//! preset's 3.3 cm grid and h = 4 mm), and the edge shows through the cloth. The edges found
+//! here are kept out of the cloth's own edges, and the corners out of its triangles, by
+//! [`crate::sharp_contact`] — the edge–edge and vertex–face contact pairs of Bridson, Fedkiw &
+//! Anderson (2002) with the collider as one side.
+
+use glam::Vec3;
+use parry3d::bounding_volume::Aabb;
+use parry3d::math::Vector;
+use parry3d::partitioning::{Bvh, BvhBuildStrategy};
+
+/// Faces meeting at a turn of more than this (radians between their normals) make a sharp
+/// edge: a chord of a grid spacing s across a turn θ at a thickness h clears it when
+/// s sin(θ/2) / 2 ≲ h; at 20° that is s ≲ 11 h (4.6 cm at the default 4 mm), finer than the
+/// presets' grids, so smaller turns (a tessellated curved surface) are left to the particles.
+pub const SHARP_TURN: f32 = 20.0 * std::f32::consts::PI / 180.0;
+
+/// A convex edge between two faces, with the faces' outward normals.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SharpEdge {
+    /// One end.
+    pub a: Vec3,
+    /// The other end.
+    pub b: Vec3,
+    /// The outward unit normals of the two faces.
+    pub normals: [Vec3; 2],
+}
+
+impl SharpEdge {
+    /// The edge moved by `delta`.
+    pub fn translated(self, delta: Vec3) -> Self {
+        SharpEdge { a: self.a + delta, b: self.b + delta, ..self }
+    }
+
+    /// Where a point at offset `u` from its closest point on the edge (a point between the
+    /// ends) is: its signed distance from the edge and the direction that distance is
+    /// measured along — outside, in the wedge of directions nearest the edge itself, |u| along
+    /// u; inside the solid (behind both faces), −|u| along −u: the way out through the edge
+    /// (a solid's wedge is convex, so the ray from inside through the edge leaves it there),
+    /// which for a cloth edge cutting the corner is also the shortest way to carry it over.
+    /// `None` elsewhere (over a face: the particles' contacts answer there).
+    pub fn separation(&self, u: Vec3) -> Option<(f32, Vec3)> {
+        let [n1, n2] = self.normals;
+        if u.dot(n1) < 0.0 && u.dot(n2) < 0.0 {
+            return Some(radial(-u, n1 + n2).map_distance(|d| -d));
+        }
+        // The directions into each face from the edge, perpendicular to it.
+        let along = (self.b - self.a).normalize_or_zero();
+        let into = |n: Vec3, other: Vec3| {
+            let e = along.cross(n);
+            if e.dot(other) > 0.0 { -e } else { e }
+        };
+        if u.dot(into(n1, n2)) > 0.0 || u.dot(into(n2, n1)) > 0.0 {
+            return None;
+        }
+        Some(radial(u, n1 + n2))
+    }
+}
+
+/// |w| and the direction of `w` (of `fallback` where w is too short to have one).
+fn radial(w: Vec3, fallback: Vec3) -> (f32, Vec3) {
+    let length = w.length();
+    (length, if length > 1e-9 { w / length } else { fallback.normalize_or_zero() })
+}
+
+/// A distance and a direction, with the distance changed.
+trait MapDistance {
+    fn map_distance(self, f: impl Fn(f32) -> f32) -> Self;
+}
+
+impl MapDistance for (f32, Vec3) {
+    fn map_distance(self, f: impl Fn(f32) -> f32) -> Self {
+        (f(self.0), self.1)
+    }
+}
+
+/// Most faces and edges a corner keeps (a vertex where more sharp edges meet keeps these).
+const MOST_AT_CORNER: usize = 6;
+
+/// A convex corner where three or more sharp edges meet.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SharpCorner {
+    /// Where it is.
+    pub point: Vec3,
+    /// The outward unit normals of its faces (the first `faces`).
+    normals: [Vec3; MOST_AT_CORNER],
+    faces: u8,
+    /// The unit directions of its edges, away from it (the first `edge_count`).
+    edges: [Vec3; MOST_AT_CORNER],
+    edge_count: u8,
+}
+
+impl SharpCorner {
+    /// The corner moved by `delta`.
+    pub fn translated(self, delta: Vec3) -> Self {
+        SharpCorner { point: self.point + delta, ..self }
+    }
+
+    /// Where a point at offset `u` from the corner is, as [`SharpEdge::separation`]:
+    /// outside, in the cone of directions nearest the corner itself (no edge leads towards
+    /// it), |u| along u; inside the solid (behind every face), −|u| along −u, the way out
+    /// through the corner (for a triangle the corner pierces, its own normal). `None`
+    /// elsewhere (an edge or a face is nearer: their contacts answer there).
+    pub fn separation(&self, u: Vec3) -> Option<(f32, Vec3)> {
+        let normals = &self.normals[..self.faces as usize];
+        let mean: Vec3 = normals.iter().copied().sum();
+        if normals.iter().all(|n| u.dot(*n) < 0.0) {
+            return Some(radial(-u, mean).map_distance(|d| -d));
+        }
+        if self.edges[..self.edge_count as usize].iter().any(|e| u.dot(*e) > 0.0) {
+            return None;
+        }
+        Some(radial(u, mean))
+    }
+
+    /// A corner at `point` with the faces' outward `normals` and the edges' directions away
+    /// from it (each list cut to its first [`MOST_AT_CORNER`]).
+    fn new(point: Vec3, normals: &[Vec3], edges: &[Vec3]) -> Self {
+        let mut corner =
+            SharpCorner { point, normals: [Vec3::ZERO; MOST_AT_CORNER], faces: 0, edges: [Vec3::ZERO; MOST_AT_CORNER], edge_count: 0 };
+        for (slot, n) in corner.normals.iter_mut().zip(normals) {
+            *slot = *n;
+            corner.faces += 1;
+        }
+        for (slot, e) in corner.edges.iter_mut().zip(edges) {
+            *slot = *e;
+            corner.edge_count += 1;
+        }
+        corner
+    }
+
+    /// The corners where three or more of `edges` meet (ends equal to the bit).
+    fn of(edges: &[SharpEdge]) -> Vec<SharpCorner> {
+        let mut at: std::collections::BTreeMap<[u32; 3], Vec<(Vec3, [Vec3; 2])>> = std::collections::BTreeMap::new();
+        for e in edges {
+            at.entry(e.a.to_array().map(f32::to_bits)).or_default().push((e.b - e.a, e.normals));
+            at.entry(e.b.to_array().map(f32::to_bits)).or_default().push((e.a - e.b, e.normals));
+        }
+        at.into_iter()
+            .filter(|(_, meeting)| meeting.len() >= 3)
+            .map(|(key, meeting)| {
+                let mut normals: Vec<Vec3> = Vec::new();
+                for n in meeting.iter().flat_map(|(_, n)| *n) {
+                    if !normals.iter().any(|m| m.dot(n) > 0.9999) {
+                        normals.push(n);
+                    }
+                }
+                let edges: Vec<Vec3> = meeting.iter().map(|(along, _)| along.normalize_or_zero()).collect();
+                SharpCorner::new(Vec3::from_array(key.map(f32::from_bits)), &normals, &edges)
+            })
+            .collect()
+    }
+}
+
+/// A mesh's sharp edges and corners, in the mesh's own coordinates, each with a
+/// bounding-volume hierarchy (`parry3d`'s) for the queries of [`SharpFeatures::edges_near`] and
+/// [`SharpFeatures::corners_near`].
+#[derive(Clone)]
+pub struct SharpFeatures {
+    edges: Vec<SharpEdge>,
+    bvh: Bvh,
+    corners: Vec<SharpCorner>,
+    corner_bvh: Bvh,
+}
+
+fn aabb(lo: Vec3, hi: Vec3) -> Aabb {
+    Aabb::new(Vector::new(lo.x, lo.y, lo.z), Vector::new(hi.x, hi.y, hi.z))
+}
+
+impl SharpFeatures {
+    /// The convex edges of `triangles` (wound outwards, indices into `vertices`, duplicate
+    /// vertices merged) whose faces turn by more than [`SHARP_TURN`]; with `flipped`, as if
+    /// every face were wound the other way (an open mesh solid on its other side).
+    pub fn of(vertices: &[Vec3], triangles: &[[u32; 3]], flipped: bool) -> Self {
+        let edges = sharp_edges(vertices, triangles, flipped);
+        let corners = SharpCorner::of(&edges);
+        let boxes: Vec<Aabb> = edges.iter().map(|e| aabb(e.a.min(e.b), e.a.max(e.b))).collect();
+        let points: Vec<Aabb> = corners.iter().map(|c| aabb(c.point, c.point)).collect();
+        let build = |leaves: &[Aabb]| Bvh::from_leaves(BvhBuildStrategy::default(), leaves);
+        SharpFeatures { bvh: build(&boxes), edges, corner_bvh: build(&points), corners }
+    }
+
+    /// The corners within the box `lo`..`hi` (mesh coordinates), in a fixed order.
+    pub fn corners_near(&self, lo: Vec3, hi: Vec3, found: &mut Vec<SharpCorner>) {
+        if self.corners.is_empty() {
+            return;
+        }
+        let start = found.len();
+        found.extend(self.corner_bvh.intersect_aabb(&aabb(lo, hi)).map(|i| self.corners[i as usize]));
+        found[start..].sort_by(|p, q| p.point.to_array().partial_cmp(&q.point.to_array()).unwrap_or(std::cmp::Ordering::Equal));
+    }
+
+    /// Number of sharp edges.
+    pub fn len(&self) -> usize {
+        self.edges.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.edges.is_empty()
+    }
+
+    /// The edges whose bounding boxes meet the box `lo`..`hi` (mesh coordinates), in a fixed
+    /// order.
+    pub fn edges_near(&self, lo: Vec3, hi: Vec3, found: &mut Vec<SharpEdge>) {
+        if self.edges.is_empty() {
+            return;
+        }
+        let start = found.len();
+        found.extend(self.bvh.intersect_aabb(&aabb(lo, hi)).map(|i| self.edges[i as usize]));
+        // The hierarchy's order depends on how it was built; the response's order must not.
+        found[start..].sort_by(|p, q| p.a.to_array().partial_cmp(&q.a.to_array()).unwrap_or(std::cmp::Ordering::Equal));
+    }
+}
+
+/// The convex edges whose faces turn by more than [`SHARP_TURN`].
+fn sharp_edges(vertices: &[Vec3], triangles: &[[u32; 3]], flipped: bool) -> Vec<SharpEdge> {
+    let sign = if flipped { -1.0 } else { 1.0 };
+    let normal = |t: &[u32; 3]| {
+        let [a, b, c] = t.map(|i| vertices[i as usize]);
+        sign * (b - a).cross(c - a).normalize_or_zero()
+    };
+    let mut first: std::collections::HashMap<(u32, u32), usize> = std::collections::HashMap::with_capacity(triangles.len() * 3 / 2);
+    let mut edges = Vec::new();
+    let cos_sharp = SHARP_TURN.cos();
+    for (f, tri) in triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (i, j) = (tri[k], tri[(k + 1) % 3]);
+            let key = (i.min(j), i.max(j));
+            let Some(other) = first.insert(key, f) else { continue };
+            let (n1, n2) = (normal(&triangles[other]), normal(tri));
+            if n1 == Vec3::ZERO || n2 == Vec3::ZERO || n1.dot(n2) > cos_sharp {
+                continue;
+            }
+            // Convex: the second face's far corner lies behind the first face.
+            let far = tri.iter().copied().find(|&p| p != i && p != j).map(|p| vertices[p as usize]);
+            let (a, b) = (vertices[i as usize], vertices[j as usize]);
+            if far.is_some_and(|c| n1.dot(c - a) < 0.0) {
+                edges.push(SharpEdge { a, b, normals: [n1, n2] });
+            }
+        }
+    }
+    edges
+}
+
+/// The twelve edges of a box centred at `center` with half sizes `half`, turned by
+/// `rotation` (radians) about +y.
+pub fn box_edges(center: Vec3, half: Vec3, rotation: f32) -> [SharpEdge; 12] {
+    let (s, c) = rotation.sin_cos();
+    let axes = [Vec3::new(c, 0.0, -s), Vec3::Y, Vec3::new(s, 0.0, c)];
+    let corner = |signs: [f32; 3]| center + axes[0] * (signs[0] * half.x) + axes[1] * (signs[1] * half.y) + axes[2] * (signs[2] * half.z);
+    let mut edges = [SharpEdge { a: Vec3::ZERO, b: Vec3::ZERO, normals: [Vec3::ZERO; 2] }; 12];
+    let mut k = 0;
+    for along in 0..3 {
+        let (p, q) = ((along + 1) % 3, (along + 2) % 3);
+        for (sp, sq) in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)] {
+            let mut lo = [0.0; 3];
+            lo[along] = -1.0;
+            lo[p] = sp;
+            lo[q] = sq;
+            let mut hi = lo;
+            hi[along] = 1.0;
+            edges[k] = SharpEdge { a: corner(lo), b: corner(hi), normals: [axes[p] * sp, axes[q] * sq] };
+            k += 1;
+        }
+    }
+    edges
+}
+
+/// The eight corners of the box of [`box_edges`].
+pub fn box_corners(center: Vec3, half: Vec3, rotation: f32) -> [SharpCorner; 8] {
+    let (s, c) = rotation.sin_cos();
+    let axes = [Vec3::new(c, 0.0, -s), Vec3::Y, Vec3::new(s, 0.0, c)];
+    std::array::from_fn(|k| {
+        let signs = [0, 1, 2].map(|a| if (k >> a) & 1 == 1 { 1.0 } else { -1.0 });
+        let normals: [Vec3; 3] = std::array::from_fn(|a| axes[a] * signs[a]);
+        let point = center + normals[0] * half.x + normals[1] * half.y + normals[2] * half.z;
+        SharpCorner::new(point, &normals, &normals.map(|n| -n))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rim() -> SharpEdge {
+        // The edge along z of a solid below y = 0 and behind x = 0.
+        SharpEdge { a: Vec3::new(0.0, 0.0, -1.0), b: Vec3::new(0.0, 0.0, 1.0), normals: [Vec3::Y, Vec3::X] }
+    }
+
+    #[test]
+    fn a_point_off_the_rim_or_inside_it_is_measured_from_it() {
+        let edge = rim();
+        let (d, n) = edge.separation(Vec3::new(0.003, 0.004, 0.0)).unwrap();
+        assert!((d - 0.005).abs() < 1e-7 && (n - Vec3::new(0.6, 0.8, 0.0)).length() < 1e-6, "{d} {n}");
+        let (d, n) = edge.separation(Vec3::new(-0.003, -0.004, 0.0)).unwrap();
+        assert!((d + 0.005).abs() < 1e-7 && (n - Vec3::new(0.6, 0.8, 0.0)).length() < 1e-6, "inside: out through the edge {d} {n}");
+        assert_eq!(edge.separation(Vec3::new(-0.01, 0.002, 0.0)), None, "over the top face");
+        assert_eq!(edge.separation(Vec3::new(0.002, -0.01, 0.0)), None, "beside the side face");
+    }
+
+    #[test]
+    fn a_cube_has_twelve_sharp_edges_and_a_flat_diagonal_is_not_one() {
+        let v: Vec<Vec3> = (0..8).map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32)).collect();
+        let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+        let t: Vec<[u32; 3]> = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+        let edges = SharpFeatures::of(&v, &t, false);
+        assert_eq!(edges.len(), 12);
+        for e in &edges.edges {
+            assert_eq!((e.b - e.a).length(), 1.0, "an edge of the cube, not a diagonal: {e:?}");
+            let middle = 0.5 * (e.a + e.b);
+            let outward = (middle - Vec3::splat(0.5)).normalize();
+            assert!(e.normals.iter().all(|n| n.dot(outward) > 0.7), "outward normals: {e:?}");
+        }
+        // Wound the other way round (solid outside), no edge is convex.
+        assert_eq!(SharpFeatures::of(&v, &t, true).len(), 0);
+        let mut found = Vec::new();
+        edges.edges_near(Vec3::new(0.4, 0.9, 0.9), Vec3::new(0.6, 1.1, 1.1), &mut found);
+        assert_eq!(found.len(), 1, "the edge through (0.5, 1, 1): {found:?}");
+        assert_eq!(edges.corners.len(), 8);
+        let mut corners = Vec::new();
+        edges.corners_near(Vec3::splat(0.9), Vec3::splat(1.1), &mut corners);
+        assert_eq!(corners.len(), 1);
+        let corner = corners[0];
+        assert_eq!((corner.point, corner.faces, corner.edge_count), (Vec3::ONE, 3, 3));
+        let (d, n) = corner.separation(Vec3::splat(0.002)).unwrap();
+        assert!((d - 0.002 * 3f32.sqrt()).abs() < 1e-7 && (n - Vec3::ONE.normalize()).length() < 1e-6, "off the corner: {d} {n}");
+        let (d, n) = corner.separation(Vec3::new(-0.002, -0.003, -0.006)).unwrap();
+        assert!(
+            (d + 0.007).abs() < 1e-7 && (n - Vec3::new(2.0, 3.0, 6.0) / 7.0).length() < 1e-6,
+            "inside, out through the corner: {d} {n}"
+        );
+        assert_eq!(corner.separation(Vec3::new(0.002, 0.002, -0.01)), None, "beside an edge");
+    }
+
+    #[test]
+    fn a_box_edges_are_its_corners_joined_along_each_axis() {
+        let edges = box_edges(Vec3::new(1.0, 2.0, 3.0), Vec3::new(0.5, 0.25, 0.1), 0.3);
+        let mut from_edges = SharpCorner::of(&edges);
+        let mut corners = box_corners(Vec3::new(1.0, 2.0, 3.0), Vec3::new(0.5, 0.25, 0.1), 0.3).to_vec();
+        let far = Vec3::new(0.01, 0.02, 0.03);
+        for list in [&mut from_edges, &mut corners] {
+            list.sort_by(|p, q| p.point.to_array().partial_cmp(&q.point.to_array()).unwrap());
+        }
+        assert_eq!(from_edges.len(), 8);
+        for (p, q) in from_edges.iter().zip(&corners) {
+            assert!((p.point - q.point).length() < 1e-6, "{p:?} {q:?}");
+            for u in [far, -far, Vec3::new(0.003, -0.002, 0.001)] {
+                assert_eq!(p.separation(u).map(|s| s.0), q.separation(u).map(|s| s.0), "{u}");
+            }
+        }
+        for e in &edges {
+            let [n1, n2] = e.normals;
+            assert!(n1.dot(n2).abs() < 1e-6 && (n1.length() - 1.0).abs() < 1e-6);
+            let along = e.b - e.a;
+            assert!(along.dot(n1).abs() < 1e-6 && along.dot(n2).abs() < 1e-6, "{e:?}");
+            // Both faces' planes pass through the edge, with the box's centre behind them.
+            let centre = Vec3::new(1.0, 2.0, 3.0);
+            assert!(e.normals.iter().all(|n| n.dot(centre - e.a) < 0.0), "{e:?}");
+        }
+    }
+}
