@@ -137,12 +137,23 @@ impl AccuracyCheck {
     /// change of the substeps — puts the last measurement into `stats` and, when `adapt`, sets the factor of
     /// the substeps from it against `tolerance`.
     #[allow(clippy::too_many_arguments)]
-    pub fn apply(&mut self, time: f64, dt: f32, model: &Model, control: &Control, end: &State, stats: &mut StepStats, adapt: Option<f32>) {
+    #[allow(clippy::too_many_arguments)]
+    pub fn apply(
+        &mut self,
+        time: f64,
+        dt: f32,
+        model: &Model,
+        control: &Control,
+        end: &State,
+        stats: &mut StepStats,
+        adapt: Option<f32>,
+        also_held: &[u32],
+    ) {
         if self.last.is_none() || self.due(time, dt) {
             let first = self.last.is_none();
             let (started, start) = self.start.take().unwrap_or_else(|| (time, end.clone()));
             let span = ((time + dt as f64 - started) as f32).max(dt);
-            let measured = self.equations.strain_error(model, control, &start, &end.positions, span);
+            let measured = self.equations.strain_error(model, control, &start, &end.positions, span, also_held);
             self.last = Some(measured);
             self.stretch_checked = self.stretch_now;
             stats.measured = true;

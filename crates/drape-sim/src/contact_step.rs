@@ -71,7 +71,10 @@ impl Stage<'_> {
     pub fn advance(&mut self, state: &mut State, start: &State, dt: f32, scratch: &mut [State]) -> StepStats {
         let mut stats = self.integrator.step(self.model, state, self.control, self.params, dt);
         if let Some(check) = &mut self.check {
-            check.accuracy.apply(check.time, dt, self.model, self.control, state, &mut stats, check.adapt);
+            // The particles the last step's sharp-edge contacts hold in this step's substeps
+            // are held in the check's equations too, as those touching a collider are.
+            let held = self.sharp.particles();
+            check.accuracy.apply(check.time, dt, self.model, self.control, state, &mut stats, check.adapt, held);
         }
         let rounds = if self.check.is_some() { DETECTION_ROUNDS } else { MOST_DETECTION_ROUNDS };
         self.self_collision.resolve(self.model, &start.positions, &mut state.positions, &mut state.velocities, dt, rounds);

@@ -64,7 +64,7 @@ pub struct SharpContacts {
     /// The collider corners near one cloth triangle (scratch).
     corners: Vec<SharpCorner>,
     contacts: Vec<Contact>,
-    /// The particles of the step's contacts, each once (scratch).
+    /// The particles of the step's contacts, each once, in order.
     moved: Vec<u32>,
 }
 
@@ -77,6 +77,12 @@ impl SharpContacts {
     /// Forgets the last step's contacts (the cloth was reset or rebuilt).
     pub fn forget(&mut self) {
         self.contacts.clear();
+        self.moved.clear();
+    }
+
+    /// The particles of the last step's contacts, each once, in order.
+    pub fn particles(&self) -> &[u32] {
+        &self.moved
     }
 
     /// Carries the last step's contacts into XPBD's next step (`held`, already started by
@@ -104,6 +110,7 @@ impl SharpContacts {
     /// `dt`: positions `x`, velocities `v`.
     pub fn resolve(&mut self, model: &Model, x: &mut [Vec3], v: &mut [Vec3], dt: f32) {
         self.contacts.clear();
+        self.moved.clear();
         let env = &model.environment;
         let h = env.collision.thickness;
         if env.colliders.is_empty() || model.triangles.is_empty() || h.is_nan() || h <= 0.0 || dt.is_nan() || dt <= 0.0 {
@@ -133,7 +140,6 @@ impl SharpContacts {
     /// off an edge may have been pushed into another solid (the ground, a ball beside a box).
     fn answer_the_solids(&mut self, model: &Model, x: &mut [Vec3], v: &mut [Vec3], dt: f32) {
         let env = &model.environment;
-        self.moved.clear();
         self.moved.extend(self.contacts.iter().flat_map(|c| c.particles));
         self.moved.sort_unstable();
         self.moved.dedup();

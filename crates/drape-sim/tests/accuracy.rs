@@ -71,7 +71,7 @@ fn checked_at_rest(sim: &Simulation) -> f32 {
     let mut stats = StepStats::default();
     let mut check = AccuracyCheck::default();
     check.before_step(0.0, DT, &sim.state, None);
-    check.apply(0.0, DT, &sim.model, &sim.control, &sim.state, &mut stats, None);
+    check.apply(0.0, DT, &sim.model, &sim.control, &sim.state, &mut stats, None, &[]);
     assert!(stats.measured);
     stats.residual
 }

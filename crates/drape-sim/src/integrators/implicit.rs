@@ -227,9 +227,11 @@ impl Implicit {
     /// rest that is the strain still between it and the material's equilibrium; in motion it
     /// also counts what separates the other method's time discretisation from backward Euler's
     /// at `dt` (chiefly backward Euler's damping of fast stretch waves). Particles touching a
-    /// collider are taken as held there (the contact's force is not in the equations), fixed
-    /// ones where `end` has them; what f32 positions cannot resolve is left out, as in BDF2.
-    pub fn strain_error(&mut self, model: &Model, control: &Control, start: &State, end: &[Vec3], dt: f32) -> f32 {
+    /// collider are taken as held there (the contact's force is not in the equations), and so
+    /// are the particles `also_held` (held by contacts of another kind: a collider's sharp
+    /// edges), fixed ones where `end` has them; what f32 positions cannot resolve is left
+    /// out, as in BDF2.
+    pub fn strain_error(&mut self, model: &Model, control: &Control, start: &State, end: &[Vec3], dt: f32, also_held: &[u32]) -> f32 {
         self.rebuild(model);
         let n = model.particle_count();
         for v in [&mut self.v_hat, &mut self.offset, &mut self.x, &mut self.v, &mut self.dx] {
@@ -253,6 +255,9 @@ impl Implicit {
         self.held.clear();
         if env.ground.enabled || env.has_solids() {
             self.held.extend(end.iter().take(n).map(|&e| contact::touching(env, e, margin)));
+            for &i in also_held.iter().filter(|&&i| (i as usize) < n) {
+                self.held[i as usize] = true;
+            }
         }
         self.solve(model, FORCING, 0.0, LINEAR_ITERATIONS);
         self.held.clear();
