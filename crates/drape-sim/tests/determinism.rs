@@ -78,3 +78,22 @@ fn a_grid_gives_bit_identical_results_for_any_thread_count() {
 fn a_mesh_gives_bit_identical_results_for_any_thread_count() {
     assert_bit_identical(mesh_cloth, "mesh");
 }
+
+/// A SIDE × SIDE sheet lying 5 mm over a turned box, so that its edges and corners meet the
+/// cloth's within the first steps (the sharp features' contacts, `sharp_contact`).
+fn cloth_on_a_box(kind: IntegratorKind) -> Simulation {
+    let mut sim = sim_of(grid(SIDE, Plane::Xz, Vec3::new(0.0, 0.505, 0.0)), PinSpec::None, kind);
+    let env = &mut sim.model.environment;
+    (env.ground.enabled, env.sphere.enabled) = (false, false);
+    let shape = drape_sim::ColliderShape::Box { center: Vec3::new(0.0, 0.25, 0.0), half_extents: Vec3::new(0.3, 0.25, 0.2), rotation: 0.4 };
+    env.colliders = vec![drape_sim::Collider::new(shape, drape_sim::ContactMaterial { friction: 0.5, restitution: 0.0 })];
+    sim
+}
+
+#[test]
+fn a_cloth_on_a_box_gives_bit_identical_results_for_any_thread_count() {
+    let mut sim = cloth_on_a_box(IntegratorKind::Bdf2);
+    let contacts: usize = (0..STEPS).map(|_| sim.step(DT).map(|_| sim.sharp_contacts()).unwrap()).sum();
+    assert!(contacts > 0, "the box's edges met the cloth");
+    assert_bit_identical(cloth_on_a_box, "cloth on a box");
+}
