@@ -338,6 +338,27 @@ mod tests {
         assert_eq!(corner.separation(Vec3::new(0.002, 0.002, -0.01)), None, "beside an edge");
     }
 
+    /// An open roof of two slopes meeting at a ridge along z, wound with its normals up: solid
+    /// below, the ridge is a convex edge; solid above (flipped), it is a valley, not sharp.
+    #[test]
+    fn an_open_roof_has_its_ridge_sharp_on_the_solid_side_only() {
+        let v = vec![
+            Vec3::new(-1.0, 0.0, -1.0),
+            Vec3::new(-1.0, 0.0, 1.0),
+            Vec3::new(0.0, 0.5, -1.0),
+            Vec3::new(0.0, 0.5, 1.0),
+            Vec3::new(1.0, 0.0, -1.0),
+            Vec3::new(1.0, 0.0, 1.0),
+        ];
+        let t = vec![[0, 1, 3], [0, 3, 2], [2, 3, 5], [2, 5, 4]];
+        let up = |t: &[u32; 3]| (v[t[1] as usize] - v[t[0] as usize]).cross(v[t[2] as usize] - v[t[0] as usize]).y;
+        assert!(t.iter().all(|t| up(t) > 0.0), "the slopes are wound with their normals up");
+        let ridge = SharpFeatures::of(&v, &t, false);
+        assert_eq!(ridge.len(), 1);
+        assert_eq!((ridge.edges[0].a.y, ridge.edges[0].b.y), (0.5, 0.5), "the ridge, not a slope's diagonal");
+        assert!(SharpFeatures::of(&v, &t, true).is_empty(), "seen from below the ridge is a valley");
+    }
+
     #[test]
     fn a_box_edges_are_its_corners_joined_along_each_axis() {
         let edges = box_edges(Vec3::new(1.0, 2.0, 3.0), Vec3::new(0.5, 0.25, 0.1), 0.3);
