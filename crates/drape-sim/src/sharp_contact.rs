@@ -46,6 +46,8 @@ struct Contact {
     weights: [f32; 3],
     /// The collider edge's closest point.
     point: Vec3,
+    /// Where the collider's centre was then (a collider moved since carries the point).
+    anchor: Vec3,
     /// The direction the cloth is kept out along.
     normal: Vec3,
     /// Which collider.
@@ -87,21 +89,22 @@ impl SharpContacts {
 
     /// Carries the last step's contacts into XPBD's next step (`held`, already started by
     /// self-collision), each as the constraint n · (Σ b_k x_k − p) ≥ h (or the gap at the
-    /// step's start where smaller), for those whose points are still within 2 h at `x`.
+    /// step's start where smaller; p moved with its collider, which moves before the step),
+    /// for those whose points are still within 2 h at `x`.
     pub fn hold(&self, model: &Model, x: &[Vec3], held: &mut HeldContacts) {
-        let h = model.environment.collision.thickness;
+        let env = &model.environment;
+        let h = env.collision.thickness;
         for c in &self.contacts {
             let in_range = c.particles.iter().all(|&p| (p as usize) < x.len());
-            if !in_range {
-                continue;
-            }
+            let Some(collider) = env.colliders.get(c.collider as usize).filter(|_| in_range) else { continue };
+            let point = c.point + (collider.center() - c.anchor);
             let (particles, _, _) = stencil(model, c);
-            let apart = blend(c, x, particles) - c.point;
+            let apart = blend(c, x, particles) - point;
             if apart.length() <= 2.0 * h {
                 let gap = c.normal.dot(apart);
                 let [a, b, d] = particles;
                 let [wa, wb, wd] = c.weights;
-                held.push_against([a, b, d, d], [wa, wb, wd, 0.0], c.normal, c.point, gap, &model.inv_mass);
+                held.push_against([a, b, d, d], [wa, wb, wd, 0.0], c.normal, point, gap, &model.inv_mass);
             }
         }
     }
@@ -167,7 +170,7 @@ impl SharpContacts {
                 let (elo, ehi) = (elo - h, ehi + h);
                 (!(ehi.cmplt(lo).any() || elo.cmpgt(hi).any()) && free(p)).then_some((elo, ehi))
             };
-            let collider_id = k as u32;
+            let (collider_id, anchor) = (k as u32, collider.center());
             for &[i, j] in &self.edges {
                 let Some((elo, ehi)) = boxed(&[i, j]) else { continue };
                 self.near.clear();
@@ -175,7 +178,7 @@ impl SharpContacts {
                 for edge in &self.near {
                     if let Some((t, point, normal)) = crossing(edge, x[i as usize], x[j as usize], h) {
                         let (particles, weights) = ([i, j, j], [1.0 - t, t, 0.0]);
-                        self.contacts.push(Contact { particles, weights, point, normal, collider: collider_id });
+                        self.contacts.push(Contact { particles, weights, point, anchor, normal, collider: collider_id });
                     }
                 }
             }
@@ -185,7 +188,8 @@ impl SharpContacts {
                 collider.sharp_corners_near(tlo, thi, &mut self.corners);
                 for corner in &self.corners {
                     if let Some((weights, normal)) = over_corner(corner, triangle.map(|i| x[i as usize]), h) {
-                        self.contacts.push(Contact { particles: triangle, weights, point: corner.point, normal, collider: collider_id });
+                        let point = corner.point;
+                        self.contacts.push(Contact { particles: triangle, weights, point, anchor, normal, collider: collider_id });
                     }
                 }
             }

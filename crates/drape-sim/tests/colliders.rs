@@ -171,35 +171,44 @@ fn box_segments(center: Vec3, half: Vec3, rotation: f32) -> Vec<[Vec3; 2]> {
     segments
 }
 
+/// A box (center, half sizes, turn about y) as a `Box` collider and as a closed mesh, with
+/// its twelve edges.
+fn turned_box() -> ([(&'static str, ColliderShape); 2], Vec<[Vec3; 2]>) {
+    let (center, half, rotation) = (Vec3::new(0.05, 0.2, 0.0), Vec3::new(0.2, 0.2, 0.15), 0.3f32);
+    let (s, c) = rotation.sin_cos();
+    let turned = |v: Vec3| Vec3::new(c * v.x + s * v.z, v.y, -s * v.x + c * v.z);
+    let corners: Vec<Vec3> = (0..8)
+        .map(|k| {
+            let sign = |bit: usize| if (k >> bit) & 1 == 1 { 1.0 } else { -1.0 };
+            center + turned(Vec3::new(sign(0) * half.x, sign(1) * half.y, sign(2) * half.z))
+        })
+        .collect();
+    let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+    let mesh = MeshCollider::new(corners, quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect()).unwrap();
+    let shapes = [("box", ColliderShape::Box { center, half_extents: half, rotation }), ("mesh", ColliderShape::Mesh(mesh))];
+    (shapes, box_segments(center, half, rotation))
+}
+
+/// A 24 × 24 sheet 1 m across, flat over `shape` (nothing else in the world), under `kind`.
+fn sheet_over(shape: &ColliderShape, kind: IntegratorKind) -> Simulation {
+    let mut sim = Simulation::new(grid(24, drape_sim::Plane::Xz, Vec3::new(0.0, 0.45, 0.0)), &PinSpec::None, Vec3::ZERO, kind).unwrap();
+    only(shape.clone(), ContactMaterial { friction: 0.5, restitution: 0.0 })(&mut sim.model.environment);
+    sim
+}
+
 /// A sheet dropped flat over a box (and over the same box as a mesh) drapes over its edges
 /// and corners without any of them showing through: no edge of the box passes through a
 /// triangle of the cloth in any frame of its last half second, with XPBD, BDF2 and backward
 /// Euler. Particle contacts alone keep the particles h off the box while the triangles between
 /// them cut its corners — a grid 4.3 cm apart over a right angle leaves the chord about
-/// 4.3 / (2√2) − 0.4 = 1.1 cm inside: without the sharp features' contacts, dozens of pairs
-/// each frame.
+/// 4.3 / (2√2) − 0.4 = 1.1 cm inside: without the sharp features' contacts, 6–22 pairs each
+/// frame (6 with the edges' alone, the corners poking through).
 #[test]
 fn a_sheet_draped_over_a_box_hides_its_edges_and_corners() {
-    let (center, half, rotation) = (Vec3::new(0.05, 0.2, 0.0), Vec3::new(0.2, 0.2, 0.15), 0.3);
-    let segments = box_segments(center, half, rotation);
-    let (s, c) = rotation.sin_cos();
-    let turned = |v: Vec3| Vec3::new(c * v.x + s * v.z, v.y, -s * v.x + c * v.z);
-    let mesh = {
-        let corners: Vec<Vec3> = (0..8)
-            .map(|k| {
-                let sign = |bit: usize| if (k >> bit) & 1 == 1 { 1.0 } else { -1.0 };
-                center + turned(Vec3::new(sign(0) * half.x, sign(1) * half.y, sign(2) * half.z))
-            })
-            .collect();
-        let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
-        MeshCollider::new(corners, quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect()).unwrap()
-    };
-    let shapes = [("box", ColliderShape::Box { center, half_extents: half, rotation }), ("mesh", ColliderShape::Mesh(mesh))];
-    for (name, shape) in shapes {
+    let (shapes, segments) = turned_box();
+    for (name, shape) in &shapes {
         for kind in [IntegratorKind::Xpbd, IntegratorKind::Bdf2, IntegratorKind::BackwardEuler] {
-            let mut sim =
-                Simulation::new(grid(24, drape_sim::Plane::Xz, Vec3::new(0.0, 0.45, 0.0)), &PinSpec::None, Vec3::ZERO, kind).unwrap();
-            only(shape.clone(), ContactMaterial { friction: 0.5, restitution: 0.0 })(&mut sim.model.environment);
+            let mut sim = sheet_over(shape, kind);
             let mut worst = 0;
             for frame in 0..60 {
                 run(&mut sim, 1.0 / 240.0, 4);
@@ -211,5 +220,33 @@ fn a_sheet_draped_over_a_box_hides_its_edges_and_corners() {
             let lowest = sim.state.positions.iter().map(|x| x.y).fold(f32::MAX, f32::min);
             assert!(lowest < 0.2, "{name}, {kind}: the cloth drapes over the box (lowest point {lowest})");
         }
+    }
+}
+
+/// The draped sheet stays over the box's edges while the box slides under it at 0.24 m/s
+/// (1 mm a step, moved before each step as the app's keys move it), XPBD holding the contacts
+/// inside its substeps at the edges' new places: no edge through the cloth in any frame, and
+/// the sheet carried along by friction.
+#[test]
+fn a_box_sliding_under_a_draped_sheet_never_shows_through_it() {
+    let (shapes, segments) = turned_box();
+    for kind in [IntegratorKind::Xpbd, IntegratorKind::Bdf2] {
+        let mut sim = sheet_over(&shapes[0].1, kind);
+        run(&mut sim, 1.0 / 240.0, 120);
+        let mut worst = 0;
+        for step in 1..=120 {
+            sim.move_collider(0, Vec3::new(0.001, 0.0, 0.0));
+            run(&mut sim, 1.0 / 240.0, 1);
+            let moved: Vec<[Vec3; 2]> =
+                segments.iter().map(|[a, b]| [*a + Vec3::X * (0.001 * step as f32), *b + Vec3::X * (0.001 * step as f32)]).collect();
+            worst = worst.max(common::crossings::segments_through(&sim.state.positions, &sim.model.triangles, &moved));
+        }
+        assert_eq!(worst, 0, "{kind}: the sliding box's edges pass through the cloth");
+        // Against the same sheet over a box left still (which slides off its longer side).
+        let mut still = sheet_over(&shapes[0].1, kind);
+        run(&mut still, 1.0 / 240.0, 240);
+        let mean_x = |x: &[Vec3]| x.iter().map(|p| p.x).sum::<f32>() / x.len() as f32;
+        let carried = mean_x(&sim.state.positions) - mean_x(&still.state.positions);
+        assert!(carried > 0.02, "{kind}: the sheet is carried along by friction ({carried} m of the box's 0.12 m)");
     }
 }
