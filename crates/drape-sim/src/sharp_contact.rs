@@ -15,7 +15,8 @@
 //! velocity relative to the collider is removed and its tangential velocity reduced by up to
 //! μ times that change (Coulomb friction, the collider's μ).
 //!
-//! Run once per step after the integrator (and self-collision), on every integrator, serially
+//! Run once per step after the integrator (and self-collision), for backward Euler, BDF2 and
+//! XPBD ([`crate::IntegratorKind::meets_sharp_features`]: not the explicit methods), serially
 //! over the contacts in cloth-edge order: results do not depend on the thread count. XPBD
 //! also holds the last step's contacts inside its substeps ([`SharpContacts::hold`]), as it
 //! holds its self-contacts: its stiff springs otherwise pulled each step's chord back into

@@ -222,6 +222,17 @@ impl IntegratorKind {
         matches!(self, IntegratorKind::BackwardEuler | IntegratorKind::Xpbd | IntegratorKind::Bdf2)
     }
 
+    /// Whether the colliders' sharp edges and corners are contacts of its steps
+    /// ([`crate::sharp_contact`]): for the methods that meet them at the pace they take their
+    /// own contacts — backward Euler and BDF2 once per substep (one a step unless asked for
+    /// more), XPBD holding them inside its substeps. The explicit methods take a hundred-odd
+    /// substeps a step, each with its particle contacts, between the stage's projections:
+    /// their springs pulled the cloth back into the `table` preset's corners through them and
+    /// each step's projection pushed it out again, pumping it to 41 % stretch (0.26 % without).
+    pub fn meets_sharp_features(self) -> bool {
+        self.unconditionally_stable()
+    }
+
     /// A fresh integrator of this kind.
     pub fn create(self) -> Box<dyn Integrator> {
         match self {
