@@ -137,7 +137,6 @@ impl AccuracyCheck {
     /// change of the substeps — puts the last measurement into `stats` and, when `adapt`, sets the factor of
     /// the substeps from it against `tolerance`.
     #[allow(clippy::too_many_arguments)]
-    #[allow(clippy::too_many_arguments)]
     pub fn apply(
         &mut self,
         time: f64,

@@ -3,25 +3,26 @@
 //! Particle contacts ([`crate::contact`]) keep each particle h off a collider, but the cloth
 //! between particles is made of flat triangles, and over a sharp edge — a table's rim, a
 //! box's edges — a triangle is a chord that cuts the corner and lets the edge show through
-//! ([`crate::colliders::edges`]). Here each cloth edge is tested against the colliders' sharp
-//! edges near it (a `parry3d` bounding-volume hierarchy over a mesh's, a box's twelve), the
-//! edge–edge contacts of Bridson, Fedkiw & Anderson (2002, §6) with the collider as the side
-//! that does not move: where the closest points of the two edges are interior to both and
-//! the cloth's is less than h outside the solid, or inside it, the contact is the inequality
-//! constraint C = n · ((1 − t) x_i + t x_j − p) − h ≥ 0 (p the collider edge's point, t the
-//! cloth edge's, n the direction the distance is measured along,
-//! [`SharpEdge::separation`]), projected with the inverse masses (Müller et al. 2007)
-//! [`ITERATIONS`] Gauss–Seidel sweeps in a fixed order; then each contact's approach
-//! velocity relative to the collider is removed and its tangential velocity reduced by up to
-//! μ times that change (Coulomb friction, the collider's μ).
+//! ([`crate::colliders::sharp`]). Here each cloth edge is tested against the colliders' sharp
+//! edges near it and each cloth triangle against their sharp corners (a `parry3d`
+//! bounding-volume hierarchy over a mesh's, a box's twelve and eight), the edge–edge and
+//! vertex–face contacts of Bridson, Fedkiw & Anderson (2002, §6) with the collider as the side
+//! that does not move: where the closest points are interior to both features and the
+//! cloth's is less than h outside the solid, or inside it, the contact is the inequality
+//! constraint C = n · (Σ_k b_k x_k − p) − h ≥ 0 (p the collider's point, b the barycentric
+//! weights of the cloth's, n the direction the distance is measured along,
+//! [`SharpEdge::separation`], [`SharpCorner::separation`]), projected with the inverse masses
+//! (Müller et al. 2007) [`ITERATIONS`] Gauss–Seidel sweeps in a fixed order; then each
+//! contact's approach velocity relative to the collider is removed and its tangential
+//! velocity reduced by up to μ times that change (Coulomb friction, the collider's μ).
 //!
 //! Run once per step after the integrator (and self-collision), for backward Euler, BDF2 and
 //! XPBD ([`crate::IntegratorKind::meets_sharp_features`]: not the explicit methods), serially
-//! over the contacts in cloth-edge order: results do not depend on the thread count. XPBD
-//! also holds the last step's contacts inside its substeps ([`SharpContacts::hold`]), as it
-//! holds its self-contacts: its stiff springs otherwise pulled each step's chord back into
-//! the corner the response had lifted it off, a few millimetres every step, and the fight
-//! heaped the cloth on the table's corners 70 % stretched.
+//! over the contacts in cloth order: results do not depend on the thread count. XPBD also
+//! holds the last step's contacts inside its substeps ([`SharpContacts::hold`]), as it holds
+//! its self-contacts: its stiff springs otherwise pulled each step's chord back into the
+//! corner the response had lifted it off, a few millimetres every step, and the fight heaped
+//! the cloth on the table's corners 73 % stretched.
 
 use glam::Vec3;
 
@@ -253,14 +254,8 @@ fn separate(model: &Model, x: &mut [Vec3], c: &Contact, h: f32) {
 fn stop_approach(model: &Model, v: &mut [Vec3], c: &Contact, collider_velocity: Vec3, mu: f32) {
     let (particles, scaled, weight) = stencil(model, c);
     let relative = blend(c, v, particles) - collider_velocity;
-    let approach = relative.dot(c.normal);
-    if approach >= 0.0 || weight <= 0.0 {
-        return;
-    }
-    let tangential = relative - c.normal * approach;
-    let speed = tangential.length();
-    let slip = if speed > 0.0 { tangential * ((mu * -approach).min(speed) / speed) } else { Vec3::ZERO };
-    let change = (-c.normal * approach - slip) / weight;
+    let Some(change) = crate::self_collision::inelastic_change(relative, c.normal, mu).filter(|_| weight > 0.0) else { return };
+    let change = change / weight;
     for k in 0..3 {
         v[particles[k]] += change * scaled[k];
     }

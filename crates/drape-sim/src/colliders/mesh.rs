@@ -34,8 +34,9 @@ pub struct MeshCollider {
     open: bool,
     /// Open meshes: the solid side is in front of the pseudo-normals instead of behind.
     flipped: bool,
-    /// The sharp convex edges, solid behind the faces as wound and (open meshes) in front.
-    edges: Arc<[SharpFeatures; 2]>,
+    /// The sharp convex edges and corners, solid behind the faces as wound and (open meshes)
+    /// in front.
+    sharp: Arc<[SharpFeatures; 2]>,
 }
 
 impl std::fmt::Debug for MeshCollider {
@@ -132,8 +133,8 @@ impl MeshCollider {
         let mesh = TriMesh::with_flags(points, triangles, flags).map_err(|e| MeshError::Geometry(e.to_string()))?;
         let merged: Vec<Vec3> = mesh.vertices().iter().map(|v| Vec3::new(v.x, v.y, v.z)).collect();
         let sides = [false, true].map(|flipped| SharpFeatures::of(&merged, if open || !flipped { mesh.indices() } else { &[] }, flipped));
-        let (origin, placed_at, edges) = (0.5 * (lo + hi), Vec3::ZERO, Arc::new(sides));
-        Ok(MeshCollider { mesh: Arc::new(mesh), offset: Vec3::ZERO, origin, placed_at, open, flipped: false, edges })
+        let (origin, placed_at, sharp) = (0.5 * (lo + hi), Vec3::ZERO, Arc::new(sides));
+        Ok(MeshCollider { mesh: Arc::new(mesh), offset: Vec3::ZERO, origin, placed_at, open, flipped: false, sharp })
     }
 
     /// Records where the scene placed the file's origin (see [`MeshCollider::placement`]).
@@ -229,11 +230,16 @@ impl MeshCollider {
         })
     }
 
-    /// The sharp convex edges ([`super::edges`]) whose bounding boxes meet the box
+    /// The sharp features of the side that is solid now.
+    fn sharp(&self) -> &SharpFeatures {
+        &self.sharp[usize::from(self.flipped)]
+    }
+
+    /// The sharp convex edges ([`super::sharp`]) whose bounding boxes meet the box
     /// `lo`..`hi` (world), appended to `found` in a fixed order.
     pub fn sharp_edges_near(&self, lo: Vec3, hi: Vec3, found: &mut Vec<SharpEdge>) {
         let start = found.len();
-        self.edges[usize::from(self.flipped)].edges_near(lo - self.offset, hi - self.offset, found);
+        self.sharp().edges_near(lo - self.offset, hi - self.offset, found);
         for edge in &mut found[start..] {
             *edge = edge.translated(self.offset);
         }
@@ -241,14 +247,14 @@ impl MeshCollider {
 
     /// Whether the mesh has sharp edges (as the solid side is now).
     pub fn has_sharp_features(&self) -> bool {
-        !self.edges[usize::from(self.flipped)].is_empty()
+        !self.sharp().is_empty()
     }
 
     /// The sharp corners within the box `lo`..`hi` (world), appended to `found` in a fixed
     /// order.
     pub fn sharp_corners_near(&self, lo: Vec3, hi: Vec3, found: &mut Vec<SharpCorner>) {
         let start = found.len();
-        self.edges[usize::from(self.flipped)].corners_near(lo - self.offset, hi - self.offset, found);
+        self.sharp().corners_near(lo - self.offset, hi - self.offset, found);
         for corner in &mut found[start..] {
             *corner = corner.translated(self.offset);
         }

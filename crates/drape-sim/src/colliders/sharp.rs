@@ -47,7 +47,8 @@ impl SharpEdge {
     pub fn separation(&self, u: Vec3) -> Option<(f32, Vec3)> {
         let [n1, n2] = self.normals;
         if u.dot(n1) < 0.0 && u.dot(n2) < 0.0 {
-            return Some(radial(-u, n1 + n2).map_distance(|d| -d));
+            let (depth, normal) = radial(-u, n1 + n2);
+            return Some((-depth, normal));
         }
         // The directions into each face from the edge, perpendicular to it.
         let along = (self.b - self.a).normalize_or_zero();
@@ -66,17 +67,6 @@ impl SharpEdge {
 fn radial(w: Vec3, fallback: Vec3) -> (f32, Vec3) {
     let length = w.length();
     (length, if length > 1e-9 { w / length } else { fallback.normalize_or_zero() })
-}
-
-/// A distance and a direction, with the distance changed.
-trait MapDistance {
-    fn map_distance(self, f: impl Fn(f32) -> f32) -> Self;
-}
-
-impl MapDistance for (f32, Vec3) {
-    fn map_distance(self, f: impl Fn(f32) -> f32) -> Self {
-        (f(self.0), self.1)
-    }
 }
 
 /// Most faces and edges a corner keeps (a vertex where more sharp edges meet keeps these).
@@ -110,7 +100,8 @@ impl SharpCorner {
         let normals = &self.normals[..self.faces as usize];
         let mean: Vec3 = normals.iter().copied().sum();
         if normals.iter().all(|n| u.dot(*n) < 0.0) {
-            return Some(radial(-u, mean).map_distance(|d| -d));
+            let (depth, normal) = radial(-u, mean);
+            return Some((-depth, normal));
         }
         if self.edges[..self.edge_count as usize].iter().any(|e| u.dot(*e) > 0.0) {
             return None;
@@ -187,12 +178,7 @@ impl SharpFeatures {
 
     /// The corners within the box `lo`..`hi` (mesh coordinates), in a fixed order.
     pub fn corners_near(&self, lo: Vec3, hi: Vec3, found: &mut Vec<SharpCorner>) {
-        if self.corners.is_empty() {
-            return;
-        }
-        let start = found.len();
-        found.extend(self.corner_bvh.intersect_aabb(&aabb(lo, hi)).map(|i| self.corners[i as usize]));
-        found[start..].sort_by(|p, q| p.point.to_array().partial_cmp(&q.point.to_array()).unwrap_or(std::cmp::Ordering::Equal));
+        query(&self.corner_bvh, &self.corners, lo, hi, found, |c| c.point);
     }
 
     /// Number of sharp edges.
@@ -208,14 +194,19 @@ impl SharpFeatures {
     /// The edges whose bounding boxes meet the box `lo`..`hi` (mesh coordinates), in a fixed
     /// order.
     pub fn edges_near(&self, lo: Vec3, hi: Vec3, found: &mut Vec<SharpEdge>) {
-        if self.edges.is_empty() {
-            return;
-        }
-        let start = found.len();
-        found.extend(self.bvh.intersect_aabb(&aabb(lo, hi)).map(|i| self.edges[i as usize]));
-        // The hierarchy's order depends on how it was built; the response's order must not.
-        found[start..].sort_by(|p, q| p.a.to_array().partial_cmp(&q.a.to_array()).unwrap_or(std::cmp::Ordering::Equal));
+        query(&self.bvh, &self.edges, lo, hi, found, |e| e.a);
     }
+}
+
+/// The `items` whose leaves of `bvh` meet the box `lo`..`hi`, appended to `found` sorted by
+/// `key`: the hierarchy's order depends on how it was built, the response's must not.
+fn query<T: Copy>(bvh: &Bvh, items: &[T], lo: Vec3, hi: Vec3, found: &mut Vec<T>, key: fn(&T) -> Vec3) {
+    if items.is_empty() {
+        return;
+    }
+    let start = found.len();
+    found.extend(bvh.intersect_aabb(&aabb(lo, hi)).map(|i| items[i as usize]));
+    found[start..].sort_by(|p, q| key(p).to_array().partial_cmp(&key(q).to_array()).unwrap_or(std::cmp::Ordering::Equal));
 }
 
 /// The convex edges whose faces turn by more than [`SHARP_TURN`].
@@ -248,11 +239,16 @@ fn sharp_edges(vertices: &[Vec3], triangles: &[[u32; 3]], flipped: bool) -> Vec<
     edges
 }
 
+/// A box's own axes turned by `rotation` (radians) about +y.
+fn box_axes(rotation: f32) -> [Vec3; 3] {
+    let (s, c) = rotation.sin_cos();
+    [Vec3::new(c, 0.0, -s), Vec3::Y, Vec3::new(s, 0.0, c)]
+}
+
 /// The twelve edges of a box centred at `center` with half sizes `half`, turned by
 /// `rotation` (radians) about +y.
 pub fn box_edges(center: Vec3, half: Vec3, rotation: f32) -> [SharpEdge; 12] {
-    let (s, c) = rotation.sin_cos();
-    let axes = [Vec3::new(c, 0.0, -s), Vec3::Y, Vec3::new(s, 0.0, c)];
+    let axes = box_axes(rotation);
     let corner = |signs: [f32; 3]| center + axes[0] * (signs[0] * half.x) + axes[1] * (signs[1] * half.y) + axes[2] * (signs[2] * half.z);
     let mut edges = [SharpEdge { a: Vec3::ZERO, b: Vec3::ZERO, normals: [Vec3::ZERO; 2] }; 12];
     let mut k = 0;
@@ -274,8 +270,7 @@ pub fn box_edges(center: Vec3, half: Vec3, rotation: f32) -> [SharpEdge; 12] {
 
 /// The eight corners of the box of [`box_edges`].
 pub fn box_corners(center: Vec3, half: Vec3, rotation: f32) -> [SharpCorner; 8] {
-    let (s, c) = rotation.sin_cos();
-    let axes = [Vec3::new(c, 0.0, -s), Vec3::Y, Vec3::new(s, 0.0, c)];
+    let axes = box_axes(rotation);
     std::array::from_fn(|k| {
         let signs = [0, 1, 2].map(|a| if (k >> a) & 1 == 1 { 1.0 } else { -1.0 });
         let normals: [Vec3; 3] = std::array::from_fn(|a| axes[a] * signs[a]);

@@ -714,16 +714,23 @@ fn separate(model: &Model, x: &[Vec3], stencil: &Stencil, h: f32, shift: &mut [(
 /// approaching, is removed, and its relative tangential velocity reduced by up to μ times
 /// that change (Coulomb), each as an impulse shared by inverse mass.
 fn stop(model: &Model, v: &mut [Vec3], stencil: &Stencil, mu: f32) {
-    let normal = stencil.normal;
-    let relative = stencil.blend(v);
+    if let Some(change) = inelastic_change(stencil.blend(v), stencil.normal, mu) {
+        stencil.apply(model, v, change);
+    }
+}
+
+/// The change of a contact point's velocity `relative` (to the other side) that removes its
+/// approach along `normal` and reduces its tangential velocity by up to `mu` times that
+/// (Coulomb); `None` when it is not approaching.
+pub(crate) fn inelastic_change(relative: Vec3, normal: Vec3, mu: f32) -> Option<Vec3> {
     let approach = normal.dot(relative);
     if approach >= 0.0 {
-        return;
+        return None;
     }
     let tangential = relative - normal * approach;
     let speed = tangential.length();
     let slip = if speed > 0.0 { tangential * ((mu * -approach).min(speed) / speed) } else { Vec3::ZERO };
-    stencil.apply(model, v, -normal * approach - slip);
+    Some(-normal * approach - slip)
 }
 
 /// Each edge of the triangles once, in order of first appearance.
