@@ -268,3 +268,24 @@ fn measure_heap_under_each_integrator() {
         );
     }
 }
+
+/// The table under every integrator over 2 s: worst crossings, collider edges through the
+/// cloth, depth in the table, final and peak stretch, and cost (the explicit methods at their
+/// stability bound take 130-odd substeps a step: minutes in all).
+#[test]
+#[ignore = "measurement: cargo test --release -p drape-scene --test contact_presets measure_table -- --ignored --nocapture"]
+fn measure_table_under_each_integrator() {
+    for kind in drape_sim::IntegratorKind::ALL {
+        let t = std::time::Instant::now();
+        let (worst, stretch) = run_at("table.toml", 2.0, Some(kind), None, None);
+        println!(
+            "{kind}: crossings {}, edges through {}, deepest {:.2} mm, final / peak stretch {:.2} % / {:.2} %, {:.1} s",
+            worst.crossings,
+            worst.pierced,
+            worst.depth * 1000.0,
+            stretch * 100.0,
+            worst.stretch * 100.0,
+            t.elapsed().as_secs_f32()
+        );
+    }
+}

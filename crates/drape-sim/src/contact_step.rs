@@ -78,11 +78,7 @@ impl Stage<'_> {
         }
         let rounds = if self.check.is_some() { DETECTION_ROUNDS } else { MOST_DETECTION_ROUNDS };
         self.self_collision.resolve(self.model, &start.positions, &mut state.positions, &mut state.velocities, dt, rounds);
-        if self.integrator.kind().meets_sharp_features() {
-            self.sharp.resolve(self.model, &mut state.positions, &mut state.velocities, dt);
-        } else {
-            self.sharp.forget();
-        }
+        self.sharp.resolve(self.model, &mut state.positions, &mut state.velocities, dt);
         let tangled = self.self_collision.passed_through() > 0;
         let strained = || self.self_collision.strain_added(self.model, &state.positions) > MOST_STRAIN_ADDED;
         let halve = self.check.is_none() && !scratch.is_empty() && (tangled || strained()) && self.sound(state);

@@ -16,20 +16,20 @@
 //! contact's approach velocity relative to the collider is removed and its tangential
 //! velocity reduced by up to μ times that change (Coulomb friction, the collider's μ).
 //!
-//! Run once per step after the integrator (and self-collision), for backward Euler, BDF2 and
-//! XPBD ([`crate::IntegratorKind::meets_sharp_features`]: not the explicit methods), serially
-//! over the contacts in cloth order: results do not depend on the thread count. XPBD also
-//! holds the last step's contacts inside its substeps ([`SharpContacts::hold`]), as it holds
-//! its self-contacts: its stiff springs otherwise pulled each step's chord back into the
-//! corner the response had lifted it off, a few millimetres every step, and the fight heaped
-//! the cloth on the table's corners 73 % stretched.
+//! Run once per step after the integrator (and self-collision), serially over the contacts in
+//! cloth order: results do not depend on the thread count. The methods of many substeps (XPBD
+//! and the explicit ones) also hold the last step's contacts inside their substeps
+//! ([`SharpContacts::hold`]), as they hold their self-contacts: their stiff springs otherwise
+//! pulled each step's chord back into the corner the response had lifted it off, a few
+//! millimetres every step, and the fight heaped the cloth on the table's corners 73 %
+//! stretched under XPBD, 41 % under symplectic Euler.
 
 use glam::Vec3;
 
 use crate::colliders::sharp::{SharpCorner, SharpEdge};
 use crate::contact;
 use crate::model::Model;
-use crate::self_collision::HeldContacts;
+use crate::self_collision::{HeldContacts, Other};
 
 /// Gauss–Seidel sweeps over a step's contacts (neighbouring cloth edges across one collider
 /// edge share particles).
@@ -89,7 +89,7 @@ impl SharpContacts {
         &self.moved
     }
 
-    /// Carries the last step's contacts into XPBD's next step (`held`, already started by
+    /// Carries the last step's contacts into the next step's substeps (`held`, already started by
     /// self-collision), each as the constraint n · (Σ b_k x_k − p) ≥ h (or the gap at the
     /// step's start where smaller; p moved with its collider, which moves before the step),
     /// for those whose points are still within 2 h at `x`.
@@ -106,7 +106,8 @@ impl SharpContacts {
                 let gap = c.normal.dot(apart);
                 let [a, b, d] = particles;
                 let [wa, wb, wd] = c.weights;
-                held.push_against([a, b, d, d], [wa, wb, wd, 0.0], c.normal, point, gap, &model.inv_mass);
+                let other = Other { point, velocity: collider.velocity, friction: collider.contact.friction };
+                held.push_against([a, b, d, d], [wa, wb, wd, 0.0], c.normal, other, gap, &model.inv_mass);
             }
         }
     }

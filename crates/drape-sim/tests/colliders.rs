@@ -189,17 +189,21 @@ fn turned_box() -> ([(&'static str, ColliderShape); 2], Vec<[Vec3; 2]>) {
     (shapes, box_segments(center, half, rotation))
 }
 
-/// A 24 × 24 sheet 1 m across, flat over `shape` (nothing else in the world), under `kind`.
+/// A sheet 1 m across, flat over `shape` (nothing else in the world), under `kind`: 24 × 24,
+/// or 12 × 12 for the explicit methods, whose stability bound asks for 1 378 substeps a step
+/// at 24 × 24 (20 s a run) and 315 at 12 × 12, where the chords cut the box's edges deeper
+/// (9 cm apart).
 fn sheet_over(shape: &ColliderShape, kind: IntegratorKind) -> Simulation {
-    let mut sim = Simulation::new(grid(24, drape_sim::Plane::Xz, Vec3::new(0.0, 0.45, 0.0)), &PinSpec::None, Vec3::ZERO, kind).unwrap();
+    let n = if kind.unconditionally_stable() { 24 } else { 12 };
+    let mut sim = Simulation::new(grid(n, drape_sim::Plane::Xz, Vec3::new(0.0, 0.45, 0.0)), &PinSpec::None, Vec3::ZERO, kind).unwrap();
     only(shape.clone(), ContactMaterial { friction: 0.5, restitution: 0.0 })(&mut sim.model.environment);
     sim
 }
 
 /// A sheet dropped flat over a box (and over the same box as a mesh) drapes over its edges
 /// and corners without any of them showing through: no edge of the box passes through a
-/// triangle of the cloth in any frame of its last half second, with XPBD, BDF2 and backward
-/// Euler. Particle contacts alone keep the particles h off the box while the triangles between
+/// triangle of the cloth in any frame of its last half second, with every integrator (the
+/// explicit methods hold the contacts inside their substeps). Particle contacts alone keep the particles h off the box while the triangles between
 /// them cut its corners — a grid 4.3 cm apart over a right angle leaves the chord about
 /// 4.3 / (2√2) − 0.4 = 1.1 cm inside: without the sharp features' contacts, 6–22 pairs each
 /// frame (6 with the edges' alone, the corners poking through).
@@ -207,7 +211,7 @@ fn sheet_over(shape: &ColliderShape, kind: IntegratorKind) -> Simulation {
 fn a_sheet_draped_over_a_box_hides_its_edges_and_corners() {
     let (shapes, segments) = turned_box();
     for (name, shape) in &shapes {
-        for kind in [IntegratorKind::Xpbd, IntegratorKind::Bdf2, IntegratorKind::BackwardEuler] {
+        for kind in IntegratorKind::ALL {
             let mut sim = sheet_over(shape, kind);
             let mut worst = 0;
             for frame in 0..60 {
@@ -224,13 +228,13 @@ fn a_sheet_draped_over_a_box_hides_its_edges_and_corners() {
 }
 
 /// The draped sheet stays over the box's edges while the box slides under it at 0.24 m/s
-/// (1 mm a step, moved before each step as the app's keys move it), XPBD holding the contacts
-/// inside its substeps at the edges' new places: no edge through the cloth in any frame, and
+/// (1 mm a step, moved before each step as the app's keys move it), XPBD and symplectic Euler
+/// holding the contacts inside their substeps at the edges' new places: no edge through the cloth in any frame, and
 /// the sheet carried along by friction.
 #[test]
 fn a_box_sliding_under_a_draped_sheet_never_shows_through_it() {
     let (shapes, segments) = turned_box();
-    for kind in [IntegratorKind::Xpbd, IntegratorKind::Bdf2] {
+    for kind in [IntegratorKind::Xpbd, IntegratorKind::Bdf2, IntegratorKind::SymplecticEuler] {
         let mut sim = sheet_over(&shapes[0].1, kind);
         run(&mut sim, 1.0 / 240.0, 120);
         let mut worst = 0;

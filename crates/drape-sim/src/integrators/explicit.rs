@@ -3,11 +3,19 @@
 //! Positions and velocities are copied into struct-of-arrays once per step and out once; a
 //! substep is the spring-force passes (a grid's vectorised families, or one pass over the
 //! springs), the drag pass when the air drags, and one per-particle pass that sums the
-//! forces, integrates and collides — all one parallel region of ordered phases
-//! ([`parallel::phases_local`]), whose parts touch disjoint particles or springs, so results do not
-//! depend on the thread count.
+//! forces, integrates and collides, then, where the last step left contacts to hold, one
+//! serial pass projecting them ([`HeldContacts::project_moving`]) — all one parallel region
+//! of ordered phases ([`parallel::phases_local`]), whose parts touch disjoint particles or
+//! springs, so results do not depend on the thread count.
+//!
+//! The held contacts are the last step's self-contacts and sharp-edge contacts, as XPBD
+//! holds them: the stages that answer them run once per step, and the hundred-odd substeps
+//! between would otherwise pull the cloth back through them (the `table` preset under
+//! symplectic Euler rose to 41 % stretch, its corners' chords pushed out after every step and
+//! pulled back in by every step's substeps).
 
 use std::ops::Range;
+use std::sync::Mutex;
 
 use glam::Vec3;
 
@@ -17,6 +25,7 @@ use crate::forces::grid::{self, GridForces, SharedForces};
 use crate::forces::{self, gather_springs};
 use crate::model::{Layout, Model};
 use crate::parallel;
+use crate::self_collision::HeldContacts;
 use crate::soa::{SharedSoa, Soa, select};
 use crate::state::State;
 
@@ -46,6 +55,8 @@ pub(crate) struct Explicit {
     triangle: Vec<Vec3>,
     /// What each part of each phase of a substep touches (phase × parts + part).
     footprints: Vec<Range<usize>>,
+    /// The last step's contacts, held inside this step's substeps.
+    pub(crate) held: HeldContacts,
 }
 
 /// One phase of a substep.
@@ -57,6 +68,8 @@ enum Phase {
     Drag,
     /// Sum, integrate, collide.
     Integrate,
+    /// The held contacts (part 0).
+    Contacts,
 }
 
 impl Explicit {
@@ -67,11 +80,14 @@ impl Explicit {
         self.fit(model, state);
         let drag = forces::drag_on(model);
         let spring_passes = if self.grid.is_some() { grid::PASSES } else { 1 };
-        let per_substep = spring_passes + usize::from(drag) + 1;
+        let contacts = !self.held.is_empty();
+        let integrate = spring_passes + usize::from(drag);
+        let per_substep = integrate + 1 + usize::from(contacts);
         let phase_of = |k: usize| match k {
             k if k < spring_passes => Phase::Springs(k),
             k if drag && k == spring_passes => Phase::Drag,
-            _ => Phase::Integrate,
+            k if k == integrate => Phase::Integrate,
+            _ => Phase::Contacts,
         };
         let parts = parallel::parts_for(model.springs.len());
         let n = model.particle_count();
@@ -79,12 +95,13 @@ impl Explicit {
         // triangles of a mesh, gathered per particle afterwards) anything.
         let footprint = |grid: &Option<GridForces>, phase: usize, part: usize| match phase_of(phase) {
             Phase::Springs(pass) => grid.as_ref().map_or(0..usize::MAX, |g| g.pass_footprint(pass, part, parts)),
-            Phase::Drag => 0..usize::MAX,
+            Phase::Drag | Phase::Contacts => 0..usize::MAX,
             Phase::Integrate => parallel::runs_span(n, part, parts),
         };
         self.footprints.clear();
         self.footprints.extend((0..per_substep * parts).map(|t| footprint(&self.grid, t / parts, t % parts)));
-        let Explicit { x, v, sum, grid, spring, triangle, footprints, .. } = self;
+        let Explicit { x, v, sum, grid, spring, triangle, footprints, held, .. } = self;
+        let held = Mutex::new(held);
         let (sx, sv) = (SharedSoa::new(x), SharedSoa::new(v));
         let (spring_out, triangle_out) = (ElementForces(spring.as_mut_ptr()), ElementForces(triangle.as_mut_ptr()));
         let (spring, triangle) = (&*spring, &*triangle);
@@ -100,7 +117,8 @@ impl Explicit {
             // SAFETY: a part runs after the earlier parts that touch its particles (its
             // footprint); parts of a force phase write disjoint rows of the sums (grid), or
             // disjoint springs or triangles, and read x and v, which only the integrate
-            // phase writes, in disjoint runs of particles.
+            // phase writes, in disjoint runs of particles, and the contacts phase, on part 0,
+            // whose footprint is every particle.
             unsafe {
                 match phase_of(phase % per_substep) {
                     Phase::Springs(pass) => match &grid {
@@ -109,6 +127,11 @@ impl Explicit {
                     },
                     Phase::Drag => substep.drag(triangle_out, part, parts),
                     Phase::Integrate => substep.integrate(grid.is_none(), spring, drag.then_some(triangle), part, parts),
+                    Phase::Contacts if part == 0 => {
+                        let mut held = held.lock().unwrap_or_else(|e| e.into_inner());
+                        held.project_moving((|i| sx.get(i), |i, p| sx.set(i, p)), (|i| sv.get(i), |i, u| sv.set(i, u)));
+                    }
+                    Phase::Contacts => {}
                 }
             }
         });

@@ -61,6 +61,10 @@ impl Integrator for ExplicitEuler {
         self.explicit.run(model, state, control, scheme, dt, substeps);
         StepStats { substeps, ..StepStats::default() }
     }
+
+    fn held_contacts(&mut self) -> Option<&mut crate::self_collision::HeldContacts> {
+        Some(&mut self.explicit.held)
+    }
 }
 
 /// Each free particle's local oscillator: Gershgorin bounds ω² ≤ 2K/m and c ≤ 2D/m + air (+

@@ -167,9 +167,10 @@ pub trait Integrator: Send + Sync {
     /// Advances `state` by `dt` seconds. Fixed particles move with their current velocity.
     fn step(&mut self, model: &Model, state: &mut State, control: &Control, params: &IntegrationParameters, dt: f32) -> StepStats;
 
-    /// Where a method that takes substeps of its own holds the last step's self-contacts
-    /// inside them ([`crate::self_collision::HeldContacts`]); `None` (the default) for methods
-    /// that leave contact to the self-collision stage after their step.
+    /// Where a method that takes many substeps of its own (XPBD, the explicit methods) holds
+    /// the last step's self-contacts and sharp-feature contacts inside them
+    /// ([`crate::self_collision::HeldContacts`]); `None` (the default) for methods that leave
+    /// contact to the stage after their step.
     fn held_contacts(&mut self) -> Option<&mut HeldContacts> {
         None
     }
@@ -220,17 +221,6 @@ impl IntegratorKind {
     /// True for methods that stay finite at any step size.
     pub fn unconditionally_stable(self) -> bool {
         matches!(self, IntegratorKind::BackwardEuler | IntegratorKind::Xpbd | IntegratorKind::Bdf2)
-    }
-
-    /// Whether the colliders' sharp edges and corners are contacts of its steps
-    /// ([`crate::sharp_contact`]): for the methods that meet them at the pace they take their
-    /// own contacts — backward Euler and BDF2 once per substep (one a step unless asked for
-    /// more), XPBD holding them inside its substeps. The explicit methods take a hundred-odd
-    /// substeps a step, each with its particle contacts, between the stage's projections:
-    /// their springs pulled the cloth back into the `table` preset's corners through them and
-    /// each step's projection pushed it out again, pumping it to 41 % stretch (0.26 % without).
-    pub fn meets_sharp_features(self) -> bool {
-        self.unconditionally_stable()
     }
 
     /// A fresh integrator of this kind.

@@ -1,7 +1,8 @@
 //! Self-contacts held inside a substepping method's substeps.
 //!
 //! The self-collision stage resolves contacts once per step, after the integrator. A method
-//! that takes many small substeps of its own (XPBD) would otherwise spend them pulling its
+//! that takes many small substeps of its own (XPBD, the explicit methods) would otherwise
+//! spend them pulling its
 //! springs back through the layers the last step's response separated, and the response
 //! would push them apart again: a dense heap ends up held stretched by the contacts (54 %
 //! stretch and dozens of crossing triangle pairs at the `heap` preset's 40 × 40). So the
@@ -11,6 +12,8 @@
 //! contacts of the substep loop in Macklin et al. 2014 ("Unified particle physics for
 //! real-time applications", §4–5), with constraint averaging (their §4.2) as in the stage's
 //! own response. New contacts, and whatever these leave, are still the stage's after the step.
+//! A method that carries velocities apart from positions (the explicit methods) also removes
+//! each pushed contact's approach velocity ([`HeldContacts::project_moving`]).
 
 use glam::Vec3;
 
@@ -25,6 +28,11 @@ struct Held {
     /// The least n · Σ w x kept: the thickness, or the gap at the start of the step where
     /// that was smaller (below), plus n · p for a contact with a collider's point p.
     least: f32,
+    /// The other side's velocity (a collider's; zero for the cloth's own contacts, whose
+    /// weights already make Σ w v the relative velocity).
+    velocity: Vec3,
+    /// The Coulomb friction coefficient between the two sides.
+    friction: f32,
 }
 
 /// The contacts a step holds inside its substeps, with the scratch of their projection.
@@ -35,6 +43,8 @@ pub struct HeldContacts {
     thickness: f32,
     /// Each particle's summed correction and contact count in a sweep.
     shift: Vec<(Vec3, u32)>,
+    /// Which contacts the last sweep pushed (scratch of [`Self::project_moving`]).
+    pushed: Vec<bool>,
 }
 
 impl HeldContacts {
@@ -58,36 +68,83 @@ impl HeldContacts {
     /// pushing out a millimetre's deficit in one of XPBD's 65 µs substeps would throw the
     /// particle off at 15 m/s (the `twist` preset tore). The stage's response after the
     /// step restores the thickness, as it does for every contact.
-    pub(super) fn push(&mut self, particles: [usize; 4], weights: [f32; 4], normal: Vec3, gap: f32, inv_mass: &[f32]) {
-        self.push_against(particles, weights, normal, Vec3::ZERO, gap, inv_mass);
+    /// `friction` is the Coulomb coefficient between the layers (used by
+    /// [`Self::project_moving`]).
+    pub(super) fn push(&mut self, particles: [usize; 4], weights: [f32; 4], normal: Vec3, gap: f32, friction: f32, inv_mass: &[f32]) {
+        let other = Other { point: Vec3::ZERO, velocity: Vec3::ZERO, friction };
+        self.push_against(particles, weights, normal, other, gap, inv_mass);
     }
 
-    /// Holds a contact of the cloth's point Σ w_k x_k with a collider's fixed `point`: the
+    /// Holds a contact of the cloth's point Σ w_k x_k with a collider's `other.point`: the
     /// constraint n · (Σ w_k x_k − p) ≥ the thickness, or `gap` where that is smaller, as
     /// [`Self::push`] holds the cloth's own contacts.
-    pub(crate) fn push_against(&mut self, particles: [usize; 4], weights: [f32; 4], normal: Vec3, point: Vec3, gap: f32, inv_mass: &[f32]) {
+    pub(crate) fn push_against(
+        &mut self,
+        particles: [usize; 4],
+        weights: [f32; 4],
+        normal: Vec3,
+        other: Other,
+        gap: f32,
+        inv_mass: &[f32],
+    ) {
         let denominator: f32 = (0..4).map(|k| weights[k] * weights[k] * inv_mass[particles[k]]).sum();
         if denominator <= 0.0 || !denominator.is_finite() {
             return;
         }
         let shares = std::array::from_fn(|k| weights[k] * inv_mass[particles[k]] / denominator);
-        let least = gap.min(self.thickness) + normal.dot(point);
-        self.list.push(Held { particles: particles.map(|i| i as u32), weights, shares, normal, least });
+        let least = gap.min(self.thickness) + normal.dot(other.point);
+        let (velocity, friction) = (other.velocity, other.friction);
+        self.list.push(Held { particles: particles.map(|i| i as u32), weights, shares, normal, least, velocity, friction });
     }
 
     /// One sweep over the held contacts at the positions `get` reads: each one closer than
     /// its least gap is pushed apart to it, shared by inverse mass, and each particle moves by
     /// the mean of its contacts' pushes (written with `set`). The order is the list's, so the
-    /// result does not depend on threads.
-    pub fn project(&mut self, get: impl Fn(usize) -> Vec3, mut set: impl FnMut(usize, Vec3)) {
+    /// result does not depend on threads. For a method whose velocities follow from its
+    /// positions (XPBD: v = (x − x_prev) / h).
+    pub fn project(&mut self, get: impl Fn(usize) -> Vec3, set: impl FnMut(usize, Vec3)) {
+        self.sweep(&get, |_, held, get| {
+            let gap = held.normal.dot(blend(held, get));
+            (gap < held.least).then(|| held.normal * (held.least - gap))
+        });
+        self.apply(get, set);
+    }
+
+    /// [`Self::project`] for a method that carries its velocities apart from its positions
+    /// (the explicit methods): the positions are projected as there, then each contact the
+    /// sweep pushed loses its approach velocity relative to the other side, Σ w_k v_k − v_o,
+    /// along the normal, and up to μ times that change of its tangential velocity (Coulomb),
+    /// shared by inverse mass and averaged per particle as the pushes are. A pushed contact
+    /// whose velocity still pointed into it would be pushed again every substep, and leave
+    /// the contact with a velocity it never had.
+    pub fn project_moving(
+        &mut self,
+        x: (impl Fn(usize) -> Vec3, impl FnMut(usize, Vec3)),
+        v: (impl Fn(usize) -> Vec3, impl FnMut(usize, Vec3)),
+    ) {
+        let mut pushed = std::mem::take(&mut self.pushed);
+        pushed.clear();
+        self.sweep(&x.0, |_, held, get| {
+            let gap = held.normal.dot(blend(held, get));
+            pushed.push(gap < held.least);
+            (gap < held.least).then(|| held.normal * (held.least - gap))
+        });
+        self.apply(x.0, x.1);
+        self.sweep(&v.0, |k, held, get| {
+            let relative = blend(held, get) - held.velocity;
+            pushed[k].then(|| super::inelastic_change(relative, held.normal, held.friction)).flatten()
+        });
+        self.apply(v.0, v.1);
+        self.pushed = pushed;
+    }
+
+    /// Sums each contact's change `change(index, contact, get)` (of the blend of what `get`
+    /// reads; `None`: none) into its particles' shifts, shared by the contact's shares,
+    /// counting the contacts.
+    fn sweep<G: Fn(usize) -> Vec3>(&mut self, get: &G, mut change: impl FnMut(usize, &Held, &G) -> Option<Vec3>) {
         let HeldContacts { list, shift, .. } = self;
-        for held in list.iter() {
-            let blend: Vec3 = (0..4).map(|k| get(held.particles[k] as usize) * held.weights[k]).sum();
-            let gap = held.normal.dot(blend);
-            if gap >= held.least {
-                continue;
-            }
-            let push = held.normal * (held.least - gap);
+        for (index, held) in list.iter().enumerate() {
+            let Some(push) = change(index, held, get) else { continue };
             for k in 0..4 {
                 if held.shares[k] != 0.0 {
                     let entry = &mut shift[held.particles[k] as usize];
@@ -96,6 +153,12 @@ impl HeldContacts {
                 }
             }
         }
+    }
+
+    /// Moves each particle with a shift by the mean of its contacts' changes, and clears the
+    /// shifts.
+    fn apply(&mut self, get: impl Fn(usize) -> Vec3, mut set: impl FnMut(usize, Vec3)) {
+        let HeldContacts { list, shift, .. } = self;
         for held in list.iter() {
             for &i in &held.particles {
                 let entry = &mut shift[i as usize];
@@ -106,6 +169,20 @@ impl HeldContacts {
             }
         }
     }
+}
+
+/// What a held contact is against besides the cloth: a collider's point, its velocity and
+/// the friction between them.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Other {
+    pub point: Vec3,
+    pub velocity: Vec3,
+    pub friction: f32,
+}
+
+/// The contact's blend Σ_k w_k y_k of what `get` reads.
+fn blend(held: &Held, get: impl Fn(usize) -> Vec3) -> Vec3 {
+    (0..4).map(|k| get(held.particles[k] as usize) * held.weights[k]).sum()
 }
 
 #[cfg(test)]
@@ -121,7 +198,7 @@ mod tests {
         let mut held = HeldContacts::default();
         held.start(thickness, x.len());
         // The particle minus its closest point, (1/4, 0, 1/4) = ½ a + ¼ b + ¼ c.
-        held.push([0, 1, 2, 3], [1.0, -0.5, -0.25, -0.25], Vec3::Y, gap, &[1.0; 4]);
+        held.push([0, 1, 2, 3], [1.0, -0.5, -0.25, -0.25], Vec3::Y, gap, 0.0, &[1.0; 4]);
         (x, held)
     }
 

@@ -33,8 +33,9 @@
 //!   [`VELOCITY_ITERATIONS`] sweeps.
 //!
 //! - **Held contacts**: the contacts a step resolved are carried into the next step for a
-//!   method of many substeps (XPBD) to hold inside them ([`HeldContacts`], `held.rs`), so that
-//!   its springs do not pull the layers back through each other between responses.
+//!   method of many substeps (XPBD, the explicit methods) to hold inside them
+//!   ([`HeldContacts`], `held.rs`), so that its springs do not pull the layers back through
+//!   each other between responses.
 //!
 //! Detection runs in parallel, one particle per task with its contacts in triangle order;
 //! the response is serial over that list, so results are bit-identical for any thread count.
@@ -52,6 +53,7 @@ pub use geometry::closest_on_triangle;
 use geometry::{OVERLAP, plane_weights};
 use grid::{Grid, swept_box};
 pub use held::HeldContacts;
+pub(crate) use held::Other;
 use patches::Patches;
 
 use crate::ccd;
@@ -294,7 +296,14 @@ impl SelfCollision {
             let Some(stencil) = in_range.then(|| stencil(model, &self.edge_list, x, c)).flatten() else { continue };
             let apart = stencil.blend(x);
             if apart.length() <= 2.0 * h {
-                held.push(stencil.particles, stencil.weights, stencil.normal, stencil.normal.dot(apart), &model.inv_mass);
+                held.push(
+                    stencil.particles,
+                    stencil.weights,
+                    stencil.normal,
+                    stencil.normal.dot(apart),
+                    collision.self_friction,
+                    &model.inv_mass,
+                );
             }
         }
     }
