@@ -107,11 +107,48 @@ pub(crate) enum Solids<'a> {
 /// Whether a particle at `x` touches a collider or the ground: within `margin` of where
 /// [`resolve_particle`] keeps it (the surface plus the thickness), so a contact force may hold it.
 pub fn touching(env: &Environment, x: Vec3, margin: f32) -> bool {
+    let mut touching = false;
+    planes_near(env, x, margin, true, |_| touching = true);
+    touching
+}
+
+/// A surface a particle rests on, as the plane where contacts keep it: n · x ≥ `level`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RestingPlane {
+    /// Outward unit normal.
+    pub normal: Vec3,
+    /// n · x where contacts keep a particle (the surface plus the thickness).
+    pub level: f32,
+    /// The surface's velocity.
+    pub velocity: Vec3,
+    /// The surface's friction and restitution.
+    pub material: ContactMaterial,
+}
+
+/// Calls `found` with the plane of each surface (the ground where `ground`, the sphere, each
+/// collider) whose contact level a particle at `x` lies within `margin` of, or below: the
+/// tangent plane at the closest point, raised by the thickness.
+pub(crate) fn planes_near(env: &Environment, x: Vec3, margin: f32, ground: bool, mut found: impl FnMut(RestingPlane)) {
     let thickness = env.collision.thickness;
+    if ground && env.ground.enabled && x.y <= env.ground_level() + margin {
+        found(RestingPlane { normal: Vec3::Y, level: env.ground_level(), velocity: Vec3::ZERO, material: env.ground.contact });
+    }
     let sphere = &env.sphere;
-    (env.ground.enabled && x.y <= env.ground_level() + margin)
-        || (sphere.enabled && x.distance(sphere.center) <= sphere.radius + thickness + margin)
-        || env.colliders.iter().any(|c| c.surface(x, thickness + margin).is_some_and(|s| s.distance <= thickness + margin))
+    if sphere.enabled {
+        let offset = x - sphere.center;
+        let reach = sphere.radius + thickness;
+        if offset.length() <= reach + margin {
+            let normal = offset.normalize_or(Vec3::Y);
+            let level = normal.dot(sphere.center) + reach;
+            found(RestingPlane { normal, level, velocity: Vec3::ZERO, material: sphere.contact });
+        }
+    }
+    for collider in &env.colliders {
+        if let Some(surface) = collider.surface(x, thickness + margin).filter(|s| s.distance <= thickness + margin) {
+            let level = surface.normal.dot(x) - surface.distance + thickness;
+            found(RestingPlane { normal: surface.normal, level, velocity: collider.velocity, material: collider.contact });
+        }
+    }
 }
 
 /// [`resolve`] for a run of particles stored as struct-of-arrays (`fixed`, `x` and `v` of one

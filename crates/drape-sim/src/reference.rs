@@ -12,7 +12,10 @@
 //! agrees within the two solves' residuals and the rounding of the system, a bound the test
 //! derives from [`LinearSolve`]. BDF2's reference ([`bdf2_step`]) iterates Newton's method on
 //! the same equations with that solve to the positions' rounding; the fast path, stopping at
-//! its tolerance, agrees within the error that tolerance allows.
+//! its tolerance, agrees within the error that tolerance allows. Both take the particles
+//! resting on a surface into their solves as constraints, as the fast paths do
+//! ([`crate::integrators::contact_filter`]: which particles, their planes and the active
+//! set's rules are that module's; the filtered solve is plain CG here).
 
 use glam::{DVec3, Mat3, Vec3};
 
@@ -20,8 +23,10 @@ use crate::contact;
 use crate::control::Control;
 use crate::forces::spring::{SpringFrame, damping_block, outer, stiffness_block};
 use crate::forces::{self, ForceBuffers, ForceSet};
+use crate::integrators::contact_filter::ContactFilter;
 use crate::integrators::{constraint_delta, grab_delta, impacts};
 use crate::model::Model;
+use crate::soa::Soa;
 use crate::state::State;
 
 /// `substeps` substeps of forward (`symplectic = false`) or symplectic Euler over `dt`:
@@ -167,8 +172,12 @@ pub fn backward_euler_step(model: &Model, state: &mut State, control: &Control, 
         let (system, f) = implicit_system(model, x, &u, Drag::LinearisedAbout(v), control, h);
         let b =
             (0..x.len()).map(|i| if model.fixed[i] { Vec3::ZERO } else { f[i] * (h * h) + v[i] * (model.mass[i] * h) }).collect::<Vec<_>>();
-        let (dx, solve) = system.solve(&b, tolerance);
+        let mut contacts = ContactFilter::default();
+        contacts.find(model, &soa(x), &soa(v), impacts(model, h, h).resting_speed);
+        contacts.select(&soa(x), &soa(&b));
+        let (dx, solve, ay) = system.solve_constrained(&b, &mut contacts, x, tolerance);
         report = solve;
+        contacts.update(&soa(&ay));
         let State { positions: x, velocities: v, .. } = &mut *state;
         for i in 0..model.particle_count() {
             if model.fixed[i] {
@@ -178,6 +187,9 @@ pub fn backward_euler_step(model: &Model, state: &mut State, control: &Control, 
                 v[i] = dx[i] / h;
             }
         }
+        let mut velocities = soa(v);
+        contacts.respond(model, &soa(x), &mut velocities, h, h, |_, _, _| {});
+        velocities.store(v);
         contact::resolve(&model.environment, &model.fixed, x, v, impacts(model, h, h));
     }
     report
@@ -217,7 +229,8 @@ pub struct NewtonSolve {
 /// Each Newton iteration solves (M (1 + h_e c_air) + h_e D + h_e² K) Δx = G(x) (the exact
 /// spring blocks, the drag's normal damping; the drag's and damping's ∂/∂x left out, which
 /// changes the iterations' path, not the root) by plain CG to `tolerance` in f64, from
-/// x = x̂ + h_e v̂, until the correction is within 4 ulp of the largest coordinate (at most 100
+/// x = x̂ + h_e v̂ plus the last substep's acceleration along gravity (clamped to [0, g]; g
+/// without a history) times h_e², as the fast path starts, until the correction is within 4 ulp of the largest coordinate (at most 100
 /// iterations). The iterate is kept as its offset from x̂ + h_e v̂, so that v(x) is computed
 /// from small numbers. Fixed particles move with their velocity. Then contacts, friction
 /// scaled by h / h_e; a particle that a contact moved gets the history of a particle that was
@@ -252,18 +265,33 @@ pub fn bdf2_step(
         let target: Vec<Vec3> =
             (0..n).map(|i| if model.fixed[i] { xn[i] + vn[i] * h } else { extrapolate(xn, |p| &p.positions, i) + v_hat[i] * he }).collect();
         // 2. Newton iterations on G(x) = 0 over the offset x − (x̂ + h_e v̂).
-        let mut offset = vec![Vec3::ZERO; n];
-        let mut x = target.clone();
+        // The first iterate: the prediction plus the last substep's acceleration along
+        // gravity, clamped to [0, g] (g without a history), as the fast path starts — which
+        // resting contacts the solve takes is decided there ([`ContactFilter::select`]).
+        let g = model.environment.gravity;
+        let g2 = g.length_squared();
+        let along = |i: usize| match previous {
+            Some(p) if g2 > 0.0 => g * (((vn[i] - p.velocities[i]) / p.step).dot(g) / g2).clamp(0.0, 1.0),
+            Some(_) => Vec3::ZERO,
+            None => g,
+        };
+        let mut offset: Vec<Vec3> = (0..n).map(|i| if model.fixed[i] { Vec3::ZERO } else { along(i) * (he * he) }).collect();
+        let mut x: Vec<Vec3> = (0..n).map(|i| target[i] + offset[i]).collect();
         let mut v = v_hat.clone();
         let (mut converged, mut last) = (false, 0.0f32);
-        for _ in 0..100 {
+        let mut contacts = ContactFilter::default();
+        contacts.find(model, &soa(xn), &soa(vn), impacts(model, h, he).resting_speed);
+        for iteration in 0..100 {
             for i in (0..n).filter(|&i| !model.fixed[i]) {
                 v[i] = v_hat[i] + offset[i] / he;
             }
             let (system, f) = implicit_system(model, &x, &v, Drag::AtIterate, control, he);
             let g: Vec<Vec3> =
                 (0..n).map(|i| if model.fixed[i] { Vec3::ZERO } else { f[i] * (he * he) - offset[i] * model.mass[i] }).collect();
-            let (dx, _) = system.solve(&g, tolerance);
+            if iteration == 0 {
+                contacts.select(&soa(&x), &soa(&g));
+            }
+            let (dx, _, ay) = system.solve_constrained(&g, &mut contacts, &x, tolerance);
             report.iterations += 1;
             let mut largest = (0.0f32, 0.0f32);
             for i in (0..n).filter(|&i| !model.fixed[i]) {
@@ -272,6 +300,7 @@ pub fn bdf2_step(
                 largest = (largest.0.max(dx[i].length()), largest.1.max(x[i].abs().max_element()));
             }
             last = largest.0;
+            contacts.update(&soa(&ay));
             if largest.0 <= 4.0 * f32::EPSILON * largest.1 {
                 converged = true;
                 break;
@@ -291,6 +320,12 @@ pub fn bdf2_step(
         let past = history.insert(past);
         let resting = impacts(model, h, he);
         let State { positions: x, velocities: v, .. } = &mut *state;
+        let mut velocities = soa(v);
+        contacts.respond(model, &soa(x), &mut velocities, h, he, |i, x, v| {
+            past.positions[i] = x - v * h;
+            past.velocities[i] = v;
+        });
+        velocities.store(v);
         for i in 0..n {
             if model.fixed[i] || !contact::may_touch(&model.environment, x[i]) {
                 continue;
@@ -385,17 +420,47 @@ impl System<'_> {
         q
     }
 
-    /// Δx with A Δx = b to a relative residual `tolerance` by plain conjugate gradients.
-    fn solve(&self, b: &[Vec3], tolerance: f64) -> (Vec<Vec3>, LinearSolve) {
+    /// Δx with A Δx = b under the resting contacts' constraints at the iterate `at`
+    /// ([`ContactFilter`]): their prescribed correction z, and the free part y from
+    /// S A S y = S (b − A z) by [`Self::solve`] with the filter; Δx = z + y. Also returns A y
+    /// (the constraints' forces follow from it, [`ContactFilter::update`]).
+    fn solve_constrained(
+        &self,
+        b: &[Vec3],
+        contacts: &mut ContactFilter,
+        at: &[Vec3],
+        tolerance: f64,
+    ) -> (Vec<Vec3>, LinearSolve, Vec<Vec3>) {
+        let mut z = soa(&vec![Vec3::ZERO; b.len()]);
+        contacts.prescribe(&soa(at), &mut z);
+        let z: Vec<DVec3> = (0..b.len()).map(|i| z.get(i).as_dvec3()).collect();
+        let az = self.times(&z);
+        let free: Vec<Vec3> = b.iter().zip(&az).map(|(b, az)| (b.as_dvec3() - *az).as_vec3()).collect();
+        contacts.record(&soa(&free));
+        let (y, report) = self.solve(&free, tolerance, &|v| contacts.filter_f64(v));
+        let ay = self.times(&y.iter().map(|y| y.as_dvec3()).collect::<Vec<_>>()).iter().map(|q| q.as_vec3()).collect();
+        let dx = y.iter().zip(&z).map(|(y, z)| (y.as_dvec3() + *z).as_vec3()).collect();
+        (dx, report, ay)
+    }
+
+    /// Δx with S A S Δx = S b (S the projection `filter`) to a relative residual `tolerance`
+    /// by plain conjugate gradients.
+    fn solve(&self, b: &[Vec3], tolerance: f64, filter: &dyn Fn(&mut [DVec3])) -> (Vec<Vec3>, LinearSolve) {
         let dot = |a: &[DVec3], b: &[DVec3]| a.iter().zip(b).map(|(a, b)| a.dot(*b)).sum::<f64>();
-        let b: Vec<DVec3> = b.iter().map(|b| b.as_dvec3()).collect();
+        let mut b: Vec<DVec3> = b.iter().map(|b| b.as_dvec3()).collect();
+        filter(&mut b);
         let mut x = vec![DVec3::ZERO; b.len()];
         let (mut r, mut p) = (b.clone(), b.clone());
         let (b2, mut r2) = (dot(&b, &b), dot(&b, &b));
         let mut iterations = 0;
         while r2 > tolerance * tolerance * b2 && iterations < 100_000 {
-            let q = self.times(&p);
-            let alpha = r2 / dot(&p, &q);
+            let mut q = self.times(&p);
+            filter(&mut q);
+            let pq = dot(&p, &q);
+            if pq.is_nan() || pq <= 0.0 {
+                break; // at f64's rounding of A p: the residual can go no lower
+            }
+            let alpha = r2 / pq;
             x.iter_mut().zip(&p).for_each(|(x, p)| *x += *p * alpha);
             r.iter_mut().zip(&q).for_each(|(r, q)| *r -= *q * alpha);
             let next = dot(&r, &r);
@@ -426,4 +491,11 @@ impl System<'_> {
 fn row_sum(m: Mat3) -> f64 {
     let t = m.as_dmat3().abs().transpose();
     [t.x_axis, t.y_axis, t.z_axis].map(|row| row.x + row.y + row.z).into_iter().fold(0.0, f64::max)
+}
+
+/// `v` as struct-of-arrays (what [`ContactFilter`] reads and writes).
+fn soa(v: &[Vec3]) -> Soa {
+    let mut s = Soa::default();
+    s.load(v);
+    s
 }

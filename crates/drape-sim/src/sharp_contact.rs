@@ -27,7 +27,7 @@
 use glam::Vec3;
 
 use crate::colliders::sharp::{SharpCorner, SharpEdge};
-use crate::contact;
+use crate::contact::{self, RestingPlane};
 use crate::model::Model;
 use crate::self_collision::{HeldContacts, Other};
 
@@ -108,6 +108,33 @@ impl SharpContacts {
                 let [wa, wb, wd] = c.weights;
                 let other = Other { point, velocity: collider.velocity, friction: collider.contact.friction };
                 held.push_against([a, b, d, d], [wa, wb, wd, 0.0], c.normal, other, gap, &model.inv_mass);
+            }
+        }
+    }
+
+    /// The last step's contacts as planes for an implicit method's next solve
+    /// ([`crate::integrators`]' contact filter): each free particle of a contact whose point
+    /// is still within 2 h at `x` is kept from moving towards the collider's edge or corner,
+    /// n · x_k ≥ n · x_k now (what the gap lacks of h is the stage's after the step).
+    pub fn planes(&self, model: &Model, x: &[Vec3], planes: &mut Vec<(u32, RestingPlane)>) {
+        let env = &model.environment;
+        let h = env.collision.thickness;
+        for c in &self.contacts {
+            let in_range = c.particles.iter().all(|&p| (p as usize) < x.len());
+            let Some(collider) = env.colliders.get(c.collider as usize).filter(|_| in_range) else { continue };
+            let point = c.point + (collider.center() - c.anchor);
+            let (particles, _, _) = stencil(model, c);
+            let apart = blend(c, x, particles) - point;
+            if apart.length() > 2.0 * h {
+                continue;
+            }
+            for (k, &i) in particles.iter().enumerate() {
+                // The edges' third particle repeats the second with weight 0.
+                if c.weights[k] > 0.0 && model.inv_mass[i] > 0.0 {
+                    let level = c.normal.dot(x[i]);
+                    let plane = RestingPlane { normal: c.normal, level, velocity: collider.velocity, material: collider.contact };
+                    planes.push((i as u32, plane));
+                }
             }
         }
     }

@@ -161,6 +161,10 @@ impl Simulation {
                 self_collision.hold(model, &state.positions, held);
                 sharp.hold(model, &state.positions, held);
             }
+            if let Some(planes) = integrator.given_planes() {
+                planes.clear();
+                sharp.planes(model, &state.positions, planes);
+            }
             let check = xpbd.then_some(Check { accuracy, time, adapt });
             let mut stage =
                 Stage { integrator: integrator.as_mut(), self_collision, sharp, model, control, params, check, limits, retaken: 0 };

@@ -49,6 +49,7 @@
 
 use glam::Vec3;
 
+use super::contact_filter::ContactFilter;
 use super::{IntegrationParameters, Integrator, IntegratorKind, StepStats};
 use crate::contact;
 use crate::control::Control;
@@ -138,6 +139,14 @@ pub struct Implicit {
     held: Vec<bool>,
     /// Rest length of the shortest structural spring.
     shortest: f32,
+    /// The substep's resting contacts, constraints of its solve.
+    contacts: ContactFilter,
+    /// A product with the system (scratch of the constraints' solve).
+    product: Soa,
+    /// S (b − A z), the right-hand side of the constraints' solve.
+    free_rhs: Soa,
+    /// The constraints' prescribed correction z.
+    prescribed: Soa,
 }
 
 /// What one substep did.
@@ -189,6 +198,10 @@ impl Integrator for Implicit {
         self.handed.0.clone_from(&state.positions);
         self.handed.1.clone_from(&state.velocities);
         stats
+    }
+
+    fn given_planes(&mut self) -> Option<&mut Vec<(u32, crate::contact::RestingPlane)>> {
+        Some(self.contacts.given())
     }
 }
 
@@ -250,6 +263,7 @@ impl Implicit {
         self.lengths.clear();
         self.strain_change(model);
         self.velocities(model, dt);
+        self.contacts.clear(); // the particles touching a collider are held whole instead
         self.assemble(model, control, scale, dt);
         let env = &model.environment;
         self.held.clear();
@@ -313,6 +327,7 @@ impl Implicit {
             v.resize(n);
         }
         let he = self.predict(model, h);
+        self.contacts.find(model, &self.xn, &self.vn, super::impacts(model, h, he).resting_speed);
         let scale = SystemScale { inertia: 1.0 + he * model.environment.air.damping, damping: he, stiffness: he * he };
         let mut outcome = Outcome::default();
         match self.scheme {
@@ -321,7 +336,9 @@ impl Implicit {
                 self.velocities(model, he);
                 self.assemble(model, control, scale, he);
                 let floor = (he * he) as f64 * self.weight(model);
+                self.contacts.select(&self.x, &self.rhs);
                 let result = self.solve(model, params.cg_tolerance, floor, params.cg_max_iterations.max(1));
+                self.contacts.update(&self.product);
                 outcome =
                     Outcome { iterations: result.iterations, linear_iterations: result.iterations, residual: result.relative_residual };
             }
@@ -332,8 +349,12 @@ impl Implicit {
                 loop {
                     self.velocities(model, he);
                     self.assemble(model, control, scale, he);
+                    if outcome.iterations == 0 {
+                        self.contacts.select(&self.x, &self.rhs);
+                    }
                     outcome.linear_iterations += self.solve(model, FORCING, 0.0, LINEAR_ITERATIONS).iterations;
                     outcome.iterations += 1;
+                    self.contacts.update(&self.product);
                     let (step, motion, rounding) = self.correction(model);
                     // What f32 positions cannot resolve does not count (a tolerance below it
                     // could never be met).
@@ -356,6 +377,7 @@ impl Implicit {
         previous.2 = h;
         std::mem::swap(&mut self.xn, &mut self.x);
         std::mem::swap(&mut self.vn, &mut self.v);
+        self.contacts.respond(model, &self.xn, &mut self.vn, h, he, |i, x, v| restart_history(previous, i, x, v));
         self.collide(model, h, he);
         outcome
     }
@@ -546,8 +568,30 @@ impl Implicit {
     /// One Newton correction: Δx from the system to a residual of `tolerance` relative to the
     /// larger of ‖b‖ and `floor`, in at most `iterations` CG iterations; x += Δx.
     fn solve(&mut self, model: &Model, tolerance: f32, floor: f64, iterations: u32) -> PcgResult {
+        if !self.contacts.is_empty() {
+            self.contacts.fit_diagonal(self.operator.as_mut().expect("refresh builds the operator").diagonal_mut());
+        }
         let operator = self.operator.as_ref().expect("refresh builds the operator");
-        self.dx.zero(model.particle_count());
+        let n = model.particle_count();
+        self.dx.zero(n);
+        // The resting contacts' prescribed corrections z: the free part y solves
+        // S A S y = S (b − A z), and Δx = z + y ([`ContactFilter`]).
+        let contacts = &mut self.contacts;
+        self.product.resize(n);
+        if !contacts.is_empty() {
+            contacts.prescribe(&self.x, &mut self.dx);
+            operator.apply(model, &self.dx, &mut self.product);
+            self.free_rhs.clone_from(&self.rhs);
+            let (b, az) = (&mut self.free_rhs, &self.product);
+            for (b, az) in [(&mut b.x, &az.x), (&mut b.y, &az.y), (&mut b.z, &az.z)] {
+                parallel::for_each_mut(b, |i, b| *b -= az[i]);
+            }
+            contacts.record(&self.free_rhs);
+            contacts.filter(&mut self.free_rhs);
+            std::mem::swap(&mut self.dx, &mut self.prescribed); // z kept aside; y starts at 0
+            self.dx.zero(n);
+        }
+        let contacts = &self.contacts;
         // Held particles: their rows and columns filtered out of every vector the iteration
         // forms (Baraff & Witkin 1998, §5.3), so their correction stays zero.
         let held = &self.held;
@@ -555,10 +599,12 @@ impl Implicit {
             for (i, _) in held.iter().enumerate().filter(|(_, h)| **h) {
                 v.set(i, Vec3::ZERO);
             }
+            contacts.filter(v);
         };
         for (i, _) in held.iter().enumerate().filter(|(_, h)| **h) {
             self.rhs.set(i, Vec3::ZERO);
         }
+        let rhs = if contacts.is_empty() { &self.rhs } else { &self.free_rhs };
         let mut apply = |p: &Soa, q: &mut Soa| {
             operator.apply(model, p, q);
             filter(q);
@@ -566,19 +612,27 @@ impl Implicit {
         let result = match &mut self.hierarchy {
             Some(hierarchy) => {
                 let mut v_cycle = |r: &Soa, z: &mut Soa| {
-                    hierarchy.precondition(model, operator, r, z);
+                    hierarchy.precondition_filtered(model, operator, &filter, r, z);
                     filter(z);
                 };
-                pcg::solve(&mut apply, &mut v_cycle, &self.rhs, &mut self.dx, tolerance, floor, iterations, &mut self.pcg)
+                pcg::solve(&mut apply, &mut v_cycle, rhs, &mut self.dx, tolerance, floor, iterations, &mut self.pcg)
             }
             None => {
                 let mut jacobi = |r: &Soa, z: &mut Soa| {
                     operator.diagonal().jacobi(1.0, r, z);
                     filter(z);
                 };
-                pcg::solve(&mut apply, &mut jacobi, &self.rhs, &mut self.dx, tolerance, floor, iterations, &mut self.pcg)
+                pcg::solve(&mut apply, &mut jacobi, rhs, &mut self.dx, tolerance, floor, iterations, &mut self.pcg)
             }
         };
+        if !self.contacts.is_empty() {
+            // A y for the constraints' forces, then Δx = z + y.
+            operator.apply(model, &self.dx, &mut self.product);
+            let z = &self.prescribed;
+            for (dx, z) in [(&mut self.dx.x, &z.x), (&mut self.dx.y, &z.y), (&mut self.dx.z, &z.z)] {
+                parallel::for_each_mut(dx, |i, dx| *dx += z[i]);
+            }
+        }
         for (x, (offset, dx)) in [
             (&mut self.x.x, (&mut self.offset.x, &self.dx.x)),
             (&mut self.x.y, (&mut self.offset.y, &self.dx.y)),

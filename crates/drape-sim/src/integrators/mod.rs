@@ -14,6 +14,7 @@
 //! their targets at the end of the step), and finishes every substep with
 //! [`crate::contact::resolve`].
 
+pub(crate) mod contact_filter;
 mod explicit;
 mod explicit_euler;
 mod implicit;
@@ -172,6 +173,14 @@ pub trait Integrator: Send + Sync {
     /// ([`crate::self_collision::HeldContacts`]); `None` (the default) for methods that leave
     /// contact to the stage after their step.
     fn held_contacts(&mut self) -> Option<&mut HeldContacts> {
+        None
+    }
+
+    /// Where an implicit method takes planes its next step's particles are constrained to
+    /// stay above in its solve, besides the surfaces they rest on (the last step's sharp-edge
+    /// contacts, [`crate::sharp_contact::SharpContacts::planes`]); `None` (the default) for
+    /// methods that do not constrain their solves.
+    fn given_planes(&mut self) -> Option<&mut Vec<(u32, crate::contact::RestingPlane)>> {
         None
     }
 }

@@ -127,6 +127,31 @@ impl Diagonal {
         }
     }
 
+    /// Makes particle `i`'s inverse the pseudo-inverse of its block restricted to the plane
+    /// (or line) orthogonal to the orthonormal `basis` (its constrained directions):
+    /// F (F d F + Σ e eᵀ)⁻¹ F with F = I − Σ e eᵀ — for a filtered system S A S, the block
+    /// Jacobi step that F d⁻¹ F only approximates (and overshoots where d couples the
+    /// constrained direction to the others). An empty basis restores d⁻¹.
+    pub fn constrain(&mut self, i: usize, basis: &[glam::Vec3]) {
+        if self.free[i] == 0.0 {
+            return;
+        }
+        let inverse = if basis.is_empty() {
+            symmetric_inverse(self.block(i))
+        } else {
+            let [xx, yy, zz, xy, xz, yz] = self.block(i);
+            let d = glam::Mat3::from_cols_array(&[xx, xy, xz, xy, yy, yz, xz, yz, zz]);
+            let projector: glam::Mat3 = basis.iter().map(|e| glam::Mat3::from_cols(*e * e.x, *e * e.y, *e * e.z)).sum();
+            let f = glam::Mat3::IDENTITY - projector;
+            let m = f * d * f + projector;
+            let inv = f * m.inverse() * f;
+            [inv.x_axis.x, inv.y_axis.y, inv.z_axis.z, inv.y_axis.x, inv.z_axis.x, inv.z_axis.y]
+        };
+        for (k, value) in inverse.into_iter().enumerate() {
+            self.inverse[k][i] = value;
+        }
+    }
+
     /// Adds `extra` I to the block of particle `i` (if free) and inverts it again.
     pub fn add(&mut self, i: usize, extra: f32) {
         if self.free[i] == 0.0 {
@@ -208,6 +233,31 @@ pub fn symmetric_inverse(m: [f32; 6]) -> [f32; 6] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The constrained inverse is the pseudo-inverse of the block on the free directions:
+    /// for a free-direction u, inverse · (F d F) u = u, and it maps nothing into the
+    /// constrained directions.
+    #[test]
+    fn a_constrained_inverse_inverts_the_block_on_the_free_directions() {
+        let mut d = Diagonal::new(&[false]);
+        d.accumulate(0, [4.0, 3.0, 5.0, 0.5, -0.25, 1.0]);
+        d.finish(|_| 0.0);
+        let n = glam::Vec3::new(0.3, 1.0, -0.2).normalize();
+        d.constrain(0, &[n]);
+        let [xx, yy, zz, xy, xz, yz] = d.block(0);
+        let block = glam::Mat3::from_cols_array(&[xx, xy, xz, xy, yy, yz, xz, yz, zz]);
+        let [a, b, c, e, f, g] = std::array::from_fn::<f32, 6, _>(|k| d.inverse[k][0]);
+        let inverse = glam::Mat3::from_cols_array(&[a, e, f, e, b, g, f, g, c]);
+        let projector = glam::Mat3::IDENTITY - glam::Mat3::from_cols(n * n.x, n * n.y, n * n.z);
+        for u in [glam::Vec3::X, glam::Vec3::Y, glam::Vec3::Z] {
+            let u = projector * u;
+            let back = inverse * (projector * block * projector * u);
+            assert!((back - u).length() < 1e-5, "{back} against {u}");
+            assert!(n.dot(inverse * u).abs() < 1e-6);
+        }
+        d.constrain(0, &[]);
+        assert_eq!(std::array::from_fn::<f32, 6, _>(|k| d.inverse[k][0]), symmetric_inverse(d.block(0)));
+    }
 
     #[test]
     fn symmetric_inverse_inverts() {

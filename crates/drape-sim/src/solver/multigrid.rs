@@ -216,19 +216,31 @@ impl Hierarchy {
     /// z = V r: one V-cycle from the fine level `fine` of `model` (as the caller assembled
     /// it), the multigrid preconditioner.
     pub fn precondition(&mut self, model: &Model, fine: &Operator, r: &Soa, z: &mut Soa) {
-        let apply = |x: &Soa, y: &mut Soa| fine.apply(model, x, y);
-        cycle(&mut self.levels, &mut self.coarsest, fine.diagonal(), &apply, r, z, &mut self.fine_t);
+        self.precondition_filtered(model, fine, &|_| {}, r, z);
+    }
+
+    /// [`Self::precondition`] for the system filtered by `filter` (a projection that removes
+    /// constrained directions, Baraff & Witkin's S): the fine level's smoothing sweeps and
+    /// coarse correction are each filtered, so the cycle smooths S A S.
+    pub fn precondition_filtered(&mut self, model: &Model, fine: &Operator, filter: &dyn Fn(&mut Soa), r: &Soa, z: &mut Soa) {
+        let apply = |x: &Soa, y: &mut Soa| {
+            fine.apply(model, x, y);
+            filter(y);
+        };
+        cycle(&mut self.levels, &mut self.coarsest, fine.diagonal(), &apply, filter, r, z, &mut self.fine_t);
     }
 }
 
 /// One V-cycle at a level with diagonal `diagonal` (its system applied by `apply`) over the
 /// coarser `levels`: z = S r; z += P V (R (r − A z)); z += S (r − A z), S being [`SWEEPS`]
-/// damped block-Jacobi sweeps.
+/// damped block-Jacobi sweeps, each followed by `filter` (and so is the coarse correction).
+#[allow(clippy::too_many_arguments)]
 fn cycle(
     levels: &mut [Level],
     coarsest: &mut DenseCholesky,
     diagonal: &Diagonal,
     apply: &dyn Fn(&Soa, &mut Soa),
+    filter: &dyn Fn(&mut Soa),
     r: &Soa,
     z: &mut Soa,
     t: &mut Soa,
@@ -242,6 +254,7 @@ fn cycle(
             apply(z, t);
             diagonal.relax_with(OMEGA, r, t, z);
         }
+        filter(z);
     }
     let Some((next, rest)) = levels.split_first_mut() else { return };
     apply(z, t);
@@ -267,7 +280,7 @@ fn cycle(
     } else {
         let Level { system, r: rc, z: zc, t: tc, .. } = next;
         let apply = |x: &Soa, y: &mut Soa| system.apply(x, y);
-        cycle(rest, coarsest, &system.diagonal, &apply, rc, zc, tc);
+        cycle(rest, coarsest, &system.diagonal, &apply, &|_| {}, rc, zc, tc);
     }
     let (prolong, zc, free) = (&next.prolong, &next.z, &diagonal.free);
     let shared = SharedSoa::new(z);
@@ -278,9 +291,11 @@ fn cycle(
             unsafe { shared.set(i, shared.get(i) + correction * free[i]) };
         }
     });
+    filter(z);
     for _ in 0..SWEEPS {
         apply(z, t);
         diagonal.relax_with(OMEGA, r, t, z);
+        filter(z);
     }
 }
 
