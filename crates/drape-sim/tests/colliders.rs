@@ -203,10 +203,11 @@ fn sheet_over(shape: &ColliderShape, kind: IntegratorKind) -> Simulation {
 /// A sheet dropped flat over a box (and over the same box as a mesh) drapes over its edges
 /// and corners without any of them showing through: no edge of the box passes through a
 /// triangle of the cloth in any frame of its last half second, with every integrator (the
-/// explicit methods hold the contacts inside their substeps). Particle contacts alone keep the particles h off the box while the triangles between
-/// them cut its corners — a grid 4.3 cm apart over a right angle leaves the chord about
-/// 4.3 / (2√2) − 0.4 = 1.1 cm inside: without the sharp features' contacts, 6–22 pairs each
-/// frame (6 with the edges' alone, the corners poking through).
+/// explicit methods hold the contacts inside their substeps), and the sheet is not held
+/// stretched over the box by them. Particle contacts alone keep the particles h off the box
+/// while the triangles between them cut its corners — a grid 4.3 cm apart over a right angle
+/// leaves the chord about 4.3 / (2√2) − 0.4 = 1.1 cm inside: without the sharp features'
+/// contacts, 6–22 pairs each frame (6 with the edges' alone, the corners poking through).
 #[test]
 fn a_sheet_draped_over_a_box_hides_its_edges_and_corners() {
     let (shapes, segments) = turned_box();
@@ -223,6 +224,12 @@ fn a_sheet_draped_over_a_box_hides_its_edges_and_corners() {
             assert_eq!(worst, 0, "{name}, {kind}: the box's edges pass through the cloth");
             let lowest = sim.state.positions.iter().map(|x| x.y).fold(f32::MAX, f32::min);
             assert!(lowest < 0.2, "{name}, {kind}: the cloth drapes over the box (lowest point {lowest})");
+            // Not held stretched over the box by its contacts: the methods rest at 2–5 %
+            // (explicit 2.1–2.4 % at 12 × 12, backward Euler 3.0–3.3 %, XPBD 3.7–4.0 %, BDF2
+            // 4.9–5.0 %), where the implicit methods, their contacts answered only after each
+            // solve, were held at 30 % (BDF2) and 41 % (backward Euler).
+            let stretch = sim.diagnostics().max_stretch;
+            assert!(stretch < 0.1, "{name}, {kind}: the sheet over the box is stretched {:.1} %", 100.0 * stretch);
         }
     }
 }
