@@ -56,6 +56,17 @@ struct Contact {
     collider: u32,
 }
 
+/// A last step's contact still near its collider ([`SharpContacts::near`]).
+struct Near<'a> {
+    contact: &'a Contact,
+    collider: &'a crate::colliders::Collider,
+    /// The collider's point, moved with it.
+    point: Vec3,
+    particles: [usize; 3],
+    /// The cloth's point minus the collider's.
+    apart: Vec3,
+}
+
 /// The cloth's edges and a step's contacts with the colliders' sharp edges.
 #[derive(Debug, Default)]
 pub struct SharpContacts {
@@ -94,21 +105,11 @@ impl SharpContacts {
     /// step's start where smaller; p moved with its collider, which moves before the step),
     /// for those whose points are still within 2 h at `x`.
     pub fn hold(&self, model: &Model, x: &[Vec3], held: &mut HeldContacts) {
-        let env = &model.environment;
-        let h = env.collision.thickness;
-        for c in &self.contacts {
-            let in_range = c.particles.iter().all(|&p| (p as usize) < x.len());
-            let Some(collider) = env.colliders.get(c.collider as usize).filter(|_| in_range) else { continue };
-            let point = c.point + (collider.center() - c.anchor);
-            let (particles, _, _) = stencil(model, c);
-            let apart = blend(c, x, particles) - point;
-            if apart.length() <= 2.0 * h {
-                let gap = c.normal.dot(apart);
-                let [a, b, d] = particles;
-                let [wa, wb, wd] = c.weights;
-                let other = Other { point, velocity: collider.velocity, friction: collider.contact.friction };
-                held.push_against([a, b, d, d], [wa, wb, wd, 0.0], c.normal, other, gap, &model.inv_mass);
-            }
+        for Near { contact: c, collider, point, particles, apart } in self.near(model, x) {
+            let [a, b, d] = particles;
+            let [wa, wb, wd] = c.weights;
+            let other = Other { point, velocity: collider.velocity, friction: collider.contact.friction };
+            held.push_against([a, b, d, d], [wa, wb, wd, 0.0], c.normal, other, c.normal.dot(apart), &model.inv_mass);
         }
     }
 
@@ -117,17 +118,7 @@ impl SharpContacts {
     /// is still within 2 h at `x` is kept from moving towards the collider's edge or corner,
     /// n · x_k ≥ n · x_k now (what the gap lacks of h is the stage's after the step).
     pub fn planes(&self, model: &Model, x: &[Vec3], planes: &mut Vec<(u32, RestingPlane)>) {
-        let env = &model.environment;
-        let h = env.collision.thickness;
-        for c in &self.contacts {
-            let in_range = c.particles.iter().all(|&p| (p as usize) < x.len());
-            let Some(collider) = env.colliders.get(c.collider as usize).filter(|_| in_range) else { continue };
-            let point = c.point + (collider.center() - c.anchor);
-            let (particles, _, _) = stencil(model, c);
-            let apart = blend(c, x, particles) - point;
-            if apart.length() > 2.0 * h {
-                continue;
-            }
+        for Near { contact: c, collider, particles, .. } in self.near(model, x) {
             for (k, &i) in particles.iter().enumerate() {
                 // The edges' third particle repeats the second with weight 0.
                 if c.weights[k] > 0.0 && model.inv_mass[i] > 0.0 {
@@ -137,6 +128,21 @@ impl SharpContacts {
                 }
             }
         }
+    }
+
+    /// The last step's contacts whose cloth point is still within 2 h of its collider's point
+    /// at `x` (moved with the collider since), with what holding them needs.
+    fn near<'a>(&'a self, model: &'a Model, x: &'a [Vec3]) -> impl Iterator<Item = Near<'a>> + 'a {
+        let env = &model.environment;
+        let h = env.collision.thickness;
+        self.contacts.iter().filter_map(move |c| {
+            let in_range = c.particles.iter().all(|&p| (p as usize) < x.len());
+            let collider = env.colliders.get(c.collider as usize).filter(|_| in_range)?;
+            let point = c.point + (collider.center() - c.anchor);
+            let (particles, _, _) = stencil(model, c);
+            let apart = blend(c, x, particles) - point;
+            (apart.length() <= 2.0 * h).then_some(Near { contact: c, collider, point, particles, apart })
+        })
     }
 
     /// Keeps the colliders' sharp edges h out of the cloth at the end of a step of length

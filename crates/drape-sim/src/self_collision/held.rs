@@ -103,10 +103,7 @@ impl HeldContacts {
     /// result does not depend on threads. For a method whose velocities follow from its
     /// positions (XPBD: v = (x − x_prev) / h).
     pub fn project(&mut self, get: impl Fn(usize) -> Vec3, set: impl FnMut(usize, Vec3)) {
-        self.sweep(&get, |_, held, get| {
-            let gap = held.normal.dot(blend(held, get));
-            (gap < held.least).then(|| held.normal * (held.least - gap))
-        });
+        self.sweep(&get, |_, held, get| push_of(held, get));
         self.apply(get, set);
     }
 
@@ -125,9 +122,9 @@ impl HeldContacts {
         let mut pushed = std::mem::take(&mut self.pushed);
         pushed.clear();
         self.sweep(&x.0, |_, held, get| {
-            let gap = held.normal.dot(blend(held, get));
-            pushed.push(gap < held.least);
-            (gap < held.least).then(|| held.normal * (held.least - gap))
+            let push = push_of(held, get);
+            pushed.push(push.is_some());
+            push
         });
         self.apply(x.0, x.1);
         self.sweep(&v.0, |k, held, get| {
@@ -178,6 +175,13 @@ pub(crate) struct Other {
     pub point: Vec3,
     pub velocity: Vec3,
     pub friction: f32,
+}
+
+/// The push that brings a contact closer than its least gap at the positions `get` reads
+/// back to it; `None` where it is not closer.
+fn push_of(held: &Held, get: impl Fn(usize) -> Vec3) -> Option<Vec3> {
+    let gap = held.normal.dot(blend(held, get));
+    (gap < held.least).then(|| held.normal * (held.least - gap))
 }
 
 /// The contact's blend Σ_k w_k y_k of what `get` reads.
