@@ -276,3 +276,53 @@ impl Substep<'_> {
         contact::resolve_run(env, fixed, [xs, ys, zs], [vx, vy, vz], super::impacts(model, h, h));
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use glam::{Vec2, Vec3};
+
+    use crate::integrators::explicit_euler::ExplicitEuler;
+    use crate::self_collision::Other;
+    use crate::{Control, GridSpec, IntegrationParameters, Integrator, IntegratorKind, Plane, State};
+
+    /// A flat sheet at rest (its springs at rest length: no force) held, particle by
+    /// particle, on a solid's plane y = 1 − h that slides along x at 1 m/s with friction μ,
+    /// under forward and symplectic Euler, one step of 1/60 s at their stability bound. Each
+    /// substep's gravity g h is the approach velocity the held contacts remove, so the sheet
+    /// stays on the plane (to f32 rounding; falling freely it would sink g dt² / 2 = 1.4 mm)
+    /// and leaves the step with at most one substep's fall, g h, of normal velocity (forward
+    /// Euler moves with the substep's old velocity before it projects) plus what the f32
+    /// heights cannot show: a motion v h under half an ulp of y = 1 rounds away, so a speed up
+    /// to ulp(1) / h goes unseen (free fall: g dt = 0.16 m/s), while friction, μ times each removed approach, accelerates it towards the
+    /// plane's velocity at μ g: v_x = μ g dt within μ times the normal velocity still to remove.
+    #[test]
+    fn held_contacts_keep_a_sheet_on_a_sliding_plane_with_coulomb_friction() {
+        let (h, mu, dt, g) = (0.004, 0.5, 1.0 / 60.0, 9.81);
+        for kind in [IntegratorKind::ForwardEuler, IntegratorKind::SymplecticEuler] {
+            let spec = GridSpec { size: Vec2::splat(0.3), columns: 4, rows: 4, mass: 0.05, center: Vec3::Y, plane: Plane::Xz };
+            let mut blueprint = spec.build().unwrap();
+            let env = &mut blueprint.model.environment;
+            (env.sphere.enabled, env.ground.enabled, env.air.density, env.air.damping) = (false, false, 0.0, 0.0);
+            env.gravity = Vec3::new(0.0, -g, 0.0);
+            let (model, mut state) = (blueprint.model, State::new(blueprint.positions, Vec3::ZERO));
+            let mut integrator = ExplicitEuler::new(kind);
+            let held = integrator.held_contacts().unwrap();
+            held.start(h, state.positions.len());
+            for (i, x) in state.positions.iter().enumerate() {
+                let other = Other { point: *x - Vec3::Y * h, velocity: Vec3::X, friction: mu };
+                held.push_against([i, i, i, i], [1.0, 0.0, 0.0, 0.0], Vec3::Y, other, h, &model.inv_mass);
+            }
+            let (control, params) = (Control::default(), IntegrationParameters::default());
+            let substeps = integrator.step(&model, &mut state, &control, &params, dt).substeps;
+            assert!(substeps > 1, "{kind}: at its stability bound, {substeps} substeps");
+            let sub = dt / substeps as f32;
+            for (x, v) in state.positions.iter().zip(&state.velocities) {
+                assert!((x.y - 1.0).abs() < 2e-6, "{kind}: the sheet left its plane by {} mm", (x.y - 1.0) * 1e3);
+                let unresolved = g * sub + f32::EPSILON / sub;
+                assert!(v.y <= 0.0 && -v.y <= unresolved, "{kind}: {} m/s along the normal after the step", v.y);
+                let expected = mu * g * dt;
+                assert!((v.x - expected).abs() <= mu * unresolved + 1e-6, "{kind}: slides at {} m/s, μ g t = {expected}", v.x);
+            }
+        }
+    }
+}

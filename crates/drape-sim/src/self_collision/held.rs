@@ -54,7 +54,7 @@ impl HeldContacts {
     }
 
     /// Starts a new list for contacts at least `thickness` apart among `particles` particles.
-    pub(super) fn start(&mut self, thickness: f32, particles: usize) {
+    pub(crate) fn start(&mut self, thickness: f32, particles: usize) {
         self.list.clear();
         self.thickness = thickness;
         self.shift.resize(particles, (Vec3::ZERO, 0));
