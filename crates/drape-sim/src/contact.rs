@@ -242,7 +242,7 @@ fn resolve_particle_with(env: &Environment, x: &mut Vec3, v: &mut Vec3, impacts:
             Solids::All | Solids::Near(_) => {
                 let mask = if let Solids::Near(mask) = solids { Some(mask) } else { None };
                 for collider in asked(env, mask) {
-                    if let Some(surface) = collider.surface(*x, thickness) {
+                    if let Some(surface) = collider.surface_from(*x, came_from(*x, *v, collider, impacts), thickness) {
                         pushed |= meet(x, v, collider, surface.distance, surface.normal);
                     }
                 }
@@ -289,7 +289,7 @@ fn leave_overlapping_solids(env: &Environment, x: &mut Vec3, v: &mut Vec3, impac
             add(offset.normalize_or(Vec3::Y), sphere.radius + thickness - offset.length());
         }
         for collider in &env.colliders {
-            if let Some(surface) = collider.surface(*x, thickness) {
+            if let Some(surface) = collider.surface_from(*x, came_from(*x, *v, collider, impacts), thickness) {
                 add(surface.normal, thickness - surface.distance);
             }
         }
@@ -306,6 +306,14 @@ fn leave_overlapping_solids(env: &Environment, x: &mut Vec3, v: &mut Vec3, impac
         let material = ContactMaterial { friction: 0.0, restitution: 0.0 };
         respond(x, v, direction, reach, Vec3::ZERO, material, impacts);
     }
+}
+
+/// Where a particle at `x` moving at `v` was, relative to `collider`, when its substep began:
+/// x − step (v − v_collider) ([`Impacts::step`]); an open mesh tells by it which side the
+/// particle came from ([`Collider::surface_from`]).
+#[inline]
+fn came_from(x: Vec3, v: Vec3, collider: &Collider, impacts: Impacts) -> Vec3 {
+    x - (v - collider.velocity) * impacts.step
 }
 
 /// Most solids a particle is inside or touching at once that [`leave_overlapping_solids`]

@@ -243,7 +243,7 @@ fn crossing(edge: &SharpEdge, p: Vec3, q: Vec3, h: f32) -> Option<(f32, Vec3, Ve
         return None;
     }
     let point = edge.a + s * (edge.b - edge.a);
-    let (distance, normal) = edge.separation(p + t * (q - p) - point)?;
+    let (distance, normal) = edge.chord_separation(point, p, q, t)?;
     (distance < h && -distance <= (q - p).length()).then_some((t, point, normal))
 }
 
@@ -300,7 +300,7 @@ mod tests {
     use super::*;
 
     fn rim() -> SharpEdge {
-        SharpEdge { a: Vec3::new(0.0, 0.0, -1.0), b: Vec3::new(0.0, 0.0, 1.0), normals: [Vec3::Y, Vec3::X] }
+        SharpEdge { a: Vec3::new(0.0, 0.0, -1.0), b: Vec3::new(0.0, 0.0, 1.0), normals: [Vec3::Y, Vec3::X], rim: None }
     }
 
     #[test]

@@ -261,3 +261,42 @@ fn a_box_sliding_under_a_draped_sheet_never_shows_through_it() {
         assert!(carried > 0.02, "{kind}: the sheet is carried along by friction ({carried} m of the box's 0.12 m)");
     }
 }
+
+/// A sheet dropped over an open square (a table top without legs: two triangles, solid on
+/// neither side beyond the thickness) drapes over its rims and corners and never passes
+/// through it: in no frame of its second half second does a rim pass through a triangle of
+/// the cloth or an edge of the cloth through the square, under every integrator, and the
+/// sheet is not held stretched by its contacts. Before the rims were contacts of their own,
+/// 8–12 rim and 38–86 cloth-edge crossings a frame (the cloth folded round the rim more
+/// tightly than its spacing cut under it), and XPBD tore it (the space just past a rim and
+/// below the sheet's plane counted as inside, by the rim's pseudo-normal, its one face's, and
+/// threw the hanging cloth back over the rim).
+#[test]
+fn a_sheet_draped_over_an_open_square_never_passes_through_it() {
+    let (c, hx, hz) = (Vec3::new(0.05, 0.4, 0.0), 0.2, 0.15);
+    let corners = vec![c + Vec3::new(-hx, 0.0, -hz), c + Vec3::new(hx, 0.0, -hz), c + Vec3::new(hx, 0.0, hz), c + Vec3::new(-hx, 0.0, hz)];
+    let rims: Vec<[Vec3; 2]> = (0..4).map(|k| [corners[k], corners[(k + 1) % 4]]).collect();
+    let faces = vec![[0, 2, 1], [0, 3, 2]];
+    let mut mesh = MeshCollider::new(corners.clone(), faces.clone()).unwrap();
+    mesh.orient_towards(c + Vec3::Y);
+    for kind in IntegratorKind::ALL {
+        let mut sim = sheet_over(&ColliderShape::Mesh(mesh.clone()), kind);
+        sim.model.environment.ground.enabled = true;
+        let (mut rims_through, mut through_square) = (0, 0);
+        for frame in 0..60 {
+            run(&mut sim, 1.0 / 240.0, 4);
+            if frame >= 30 {
+                let x = &sim.state.positions;
+                rims_through = rims_through.max(common::crossings::segments_through(x, &sim.model.triangles, &rims));
+                let edges: Vec<[Vec3; 2]> =
+                    sim.model.triangles.iter().flat_map(|t| (0..3).map(move |k| [x[t[k] as usize], x[t[(k + 1) % 3] as usize]])).collect();
+                through_square = through_square.max(common::crossings::segments_through(&corners, &faces, &edges));
+            }
+        }
+        assert_eq!((rims_through, through_square), (0, 0), "{kind}: rims through the cloth, cloth edges through the square");
+        let lowest = sim.state.positions.iter().map(|x| x.y).fold(f32::MAX, f32::min);
+        assert!(lowest < 0.3, "{kind}: the cloth drapes over the square (lowest point {lowest})");
+        let stretch = sim.diagnostics().max_stretch;
+        assert!(stretch < 0.1, "{kind}: the sheet over the square is stretched {:.1} %", 100.0 * stretch);
+    }
+}

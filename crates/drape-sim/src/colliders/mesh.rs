@@ -37,6 +37,9 @@ pub struct MeshCollider {
     /// The sharp convex edges and corners, solid behind the faces as wound and (open meshes)
     /// in front.
     sharp: Arc<[SharpFeatures; 2]>,
+    /// Open meshes: per triangle, which of its edges (bits 0–2: ab, bc, ca, parry's order)
+    /// and corners (bits 3–5) lie on the boundary.
+    rims: Arc<[u8]>,
 }
 
 impl std::fmt::Debug for MeshCollider {
@@ -133,8 +136,9 @@ impl MeshCollider {
         let mesh = TriMesh::with_flags(points, triangles, flags).map_err(|e| MeshError::Geometry(e.to_string()))?;
         let merged: Vec<Vec3> = mesh.vertices().iter().map(|v| Vec3::new(v.x, v.y, v.z)).collect();
         let sides = [false, true].map(|flipped| SharpFeatures::of(&merged, if open || !flipped { mesh.indices() } else { &[] }, flipped));
+        let rims = if open { rims_of(mesh.indices()) } else { Vec::new() }.into();
         let (origin, placed_at, sharp) = (0.5 * (lo + hi), Vec3::ZERO, Arc::new(sides));
-        Ok(MeshCollider { mesh: Arc::new(mesh), offset: Vec3::ZERO, origin, placed_at, open, flipped: false, sharp })
+        Ok(MeshCollider { mesh: Arc::new(mesh), offset: Vec3::ZERO, origin, placed_at, open, flipped: false, sharp, rims })
     }
 
     /// Records where the scene placed the file's origin (see [`MeshCollider::placement`]).
@@ -166,17 +170,39 @@ impl MeshCollider {
     /// The surface near `x`, `None` beyond `band` of an open mesh. Over a face the normal is
     /// the face's own and the distance is measured along it (exact to rounding, where the
     /// direction to a closest point a few ulps away would be noise); at an edge or a corner,
-    /// the direction from the closest point.
-    pub(super) fn surface(&self, x: Vec3, band: f32) -> Option<Surface> {
-        let reach = if self.open { band } else { f32::MAX };
+    /// the direction from the closest point. A point whose closest point lies on an open
+    /// mesh's boundary is outside: the solid is a band behind the faces, and whatever is
+    /// nearest the rim lies beyond it (the pseudo-normal of a boundary edge is its one face's,
+    /// which would put the space below and beyond a sheet's rim inside it, and lift a cloth
+    /// hanging there back over the rim).
+    ///
+    /// An open mesh is a two-sided sheet: a point behind it (within the band) is inside only
+    /// if it came from in front, from `start` (it passed through the sheet since contacts last
+    /// held it: inside at any depth up to that motion, pushed back to the front); one that was
+    /// behind already at `start` is on the back side, its distance measured from there and
+    /// its normal the other way (the band behind the sheet does not throw what comes from
+    /// behind, a cloth hanging past a rim swinging back under it, out through the sheet).
+    pub(super) fn surface(&self, x: Vec3, start: Vec3, band: f32) -> Option<Surface> {
+        let (distance, normal, closest) = self.front_surface(x, start, band)?;
+        if self.open && distance < 0.0 && normal.dot(start - closest) < 0.0 {
+            return Some(Surface { distance: -distance, normal: -normal });
+        }
+        Some(Surface { distance, normal })
+    }
+
+    /// The surface as seen from the solid's free side (the front of an open mesh): distance,
+    /// normal and the closest point; `None` beyond `band` plus the motion from `start` of an
+    /// open mesh.
+    fn front_surface(&self, x: Vec3, start: Vec3, band: f32) -> Option<(f32, Vec3, Vec3)> {
+        let reach = if self.open { band + (x - start).length() } else { f32::MAX };
         let (closest, inside, triangle, location) = self.project(x, reach)?;
-        let solid = inside != self.flipped;
+        let solid = inside != self.flipped && !self.on_rim(triangle, &location);
         let outward = |n: Vec3| if self.flipped { -n } else { n };
         let face = self.mesh.triangle(triangle).normal().map(|n| outward(Vec3::new(n.x, n.y, n.z)));
         let offset = x - closest;
         let on_face = matches!(location, TrianglePointLocation::OnFace(..) | TrianglePointLocation::OnSolid);
         if let (true, Some(normal)) = (on_face, face) {
-            return Some(Surface { distance: normal.dot(offset), normal });
+            return Some((normal.dot(offset), normal, closest));
         }
         let length = offset.length();
         let normal = match face {
@@ -190,7 +216,17 @@ impl MeshCollider {
             }
             _ => Vec3::Y,
         };
-        Some(Surface { distance: if solid { -length } else { length }, normal })
+        Some((if solid { -length } else { length }, normal, closest))
+    }
+
+    /// Whether `location` on `triangle` is on an open mesh's boundary.
+    fn on_rim(&self, triangle: u32, location: &TrianglePointLocation) -> bool {
+        let bit = match location {
+            TrianglePointLocation::OnEdge(e, _) => *e,
+            TrianglePointLocation::OnVertex(v) => 3 + *v,
+            _ => return false,
+        };
+        self.rims.get(triangle as usize).is_some_and(|mask| mask >> bit & 1 == 1)
     }
 
     /// Closest point (world) within `max_distance` of `x`, whether `x` is behind the
@@ -285,6 +321,27 @@ fn check_manifold(triangles: &[[u32; 3]]) -> Result<bool, MeshError> {
     Ok(edges.values().any(|&c| c == 1))
 }
 
+/// Per triangle, which edges (bits 0–2: ab, bc, ca) and corners (bits 3–5: a, b, c) lie on
+/// the boundary: edges of one triangle, and their ends.
+fn rims_of(triangles: &[[u32; 3]]) -> Vec<u8> {
+    const EDGES: [(usize, usize); 3] = [(0, 1), (1, 2), (0, 2)];
+    let key = |t: &[u32; 3], (p, q): (usize, usize)| (t[p].min(t[q]), t[p].max(t[q]));
+    let mut uses: HashMap<(u32, u32), u32> = HashMap::with_capacity(triangles.len() * 3 / 2);
+    for t in triangles {
+        for e in EDGES {
+            *uses.entry(key(t, e)).or_insert(0) += 1;
+        }
+    }
+    let rim_vertices: std::collections::HashSet<u32> = uses.iter().filter(|(_, n)| **n == 1).flat_map(|(&(a, b), _)| [a, b]).collect();
+    triangles
+        .iter()
+        .map(|t| {
+            let edges = EDGES.iter().enumerate().filter(|(_, e)| uses[&key(t, **e)] == 1).fold(0u8, |m, (k, _)| m | 1 << k);
+            (0..3).filter(|&k| rim_vertices.contains(&t[k])).fold(edges, |m, k| m | 1 << (3 + k))
+        })
+        .collect()
+}
+
 /// Six times the volume enclosed (positive when wound outwards).
 fn signed_volume(vertices: &[Vec3], triangles: &[[u32; 3]]) -> f32 {
     triangles.iter().map(|t| vertices[t[0] as usize].dot(vertices[t[1] as usize].cross(vertices[t[2] as usize]))).sum()
@@ -314,24 +371,43 @@ pub(crate) mod tests {
         for inward in [false, true] {
             let cube = cube(inward);
             assert!(!cube.is_open());
-            let inside = cube.surface(Vec3::new(0.5, 0.9, 0.5), 0.01).unwrap();
+            let inside = cube.surface(Vec3::new(0.5, 0.9, 0.5), Vec3::new(0.5, 0.9, 0.5), 0.01).unwrap();
             assert!((inside.distance + 0.1).abs() < 1e-5, "{inside:?}");
             assert!((inside.normal - Vec3::Y).length() < 1e-5);
-            let outside = cube.surface(Vec3::new(0.5, 1.2, 0.5), 1.0).unwrap();
+            let outside = cube.surface(Vec3::new(0.5, 1.2, 0.5), Vec3::new(0.5, 1.2, 0.5), 1.0).unwrap();
             assert!((outside.distance - 0.2).abs() < 1e-5 && (outside.normal - Vec3::Y).length() < 1e-5, "{outside:?}");
         }
     }
 
     #[test]
-    fn an_open_sheet_is_solid_on_the_side_away_from_the_cloth_and_only_near_it() {
+    fn an_open_sheet_is_a_two_sided_surface_solid_from_the_side_a_point_came_from() {
         let v = vec![Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(-1.0, 0.0, 1.0)];
+        let near = |s: Surface, distance: f32, normal: Vec3| (s.distance - distance).abs() < 1e-6 && (s.normal - normal).length() < 1e-4;
         for triangles in [vec![[0, 2, 1], [0, 3, 2]], vec![[0, 1, 2], [0, 2, 3]]] {
             let mut sheet = MeshCollider::new(v.clone(), triangles).unwrap();
             assert!(sheet.is_open());
             sheet.orient_towards(Vec3::new(0.0, 1.0, 0.0));
-            let below = sheet.surface(Vec3::new(0.2, -0.01, 0.3), 0.05).unwrap();
-            assert!((below.distance + 0.01).abs() < 1e-6 && (below.normal - Vec3::Y).length() < 1e-5, "{below:?}");
-            assert!(sheet.surface(Vec3::new(0.2, -0.5, 0.3), 0.05).is_none(), "beyond the band is free");
+            let (x, above) = (Vec3::new(0.2, -0.01, 0.3), Vec3::new(0.2, 0.01, 0.3));
+            // Come through it from above: inside, 1 cm deep, pushed back up.
+            let through = sheet.surface(x, above, 0.005).unwrap();
+            assert!(near(through, -0.01, Vec3::Y), "{through:?}");
+            // Deeper than the band, through it in one move of 11 cm: still inside.
+            let deep = sheet.surface(Vec3::new(0.2, -0.1, 0.3), above, 0.005).unwrap();
+            assert!(near(deep, -0.1, Vec3::Y), "{deep:?}");
+            // Behind it already: on its back side, 1 cm from it (none within a band of 5 mm).
+            let behind = sheet.surface(x, x - Vec3::Y * 0.001, 0.05).unwrap();
+            assert!(near(behind, 0.01, -Vec3::Y), "{behind:?}");
+            assert!(sheet.surface(x, x, 0.005).is_none());
+            assert!(sheet.surface(Vec3::new(0.2, -0.5, 0.3), Vec3::new(0.2, -0.5, 0.3), 0.05).is_none(), "beyond the band is free");
+            // Beyond the rim (an edge, a corner), a little below the sheet's plane, from above:
+            // outside, the rim the nearest (the rim's one pseudo-normal, its face's, put them
+            // inside and lifted a cloth hanging past the rim back over it).
+            for (x, rim) in
+                [(Vec3::new(1.003, -0.002, 0.3), Vec3::new(1.0, 0.0, 0.3)), (Vec3::new(1.003, -0.002, 1.001), Vec3::ONE.with_y(0.0))]
+            {
+                let s = sheet.surface(x, x + Vec3::Y * 0.004, 0.05).unwrap();
+                assert!(near(s, (x - rim).length(), (x - rim).normalize()), "{x}: {s:?}");
+            }
         }
     }
 

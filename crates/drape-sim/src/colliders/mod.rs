@@ -76,16 +76,30 @@ impl Collider {
     }
 
     /// The surface near `x`: `None` when `x` is farther than `band` outside (cheaply decided
-    /// by the bounding box first).
+    /// by the bounding box first). An open mesh is a two-sided sheet here: a point behind it
+    /// is on its back side ([`Self::surface_from`]).
     pub fn surface(&self, x: Vec3, band: f32) -> Option<Surface> {
-        if !self.may_reach(x, band) {
-            return None;
-        }
+        self.surface_from(x, x, band)
+    }
+
+    /// [`Self::surface`] for a point that came to `x` from `start` (relative to the collider)
+    /// since contacts last held it. Only an open mesh uses `start`: a point behind it that
+    /// was in front at `start` passed through it and is inside, at any depth up to its
+    /// motion; one that was behind it already is on its back side, the distance measured
+    /// from there ([`MeshCollider`]).
+    pub fn surface_from(&self, x: Vec3, start: Vec3, band: f32) -> Option<Surface> {
         let surface = match &self.shape {
+            ColliderShape::Mesh(mesh) => {
+                let motion = if mesh.is_open() { (x - start).length() } else { 0.0 };
+                if !self.may_reach(x, band + motion) {
+                    return None;
+                }
+                mesh.surface(x, start, band)?
+            }
+            _ if !self.may_reach(x, band) => return None,
             ColliderShape::Sphere { center, radius } => shapes::sphere(x, *center, *radius),
             ColliderShape::Capsule { start, end, radius } => shapes::capsule(x, *start, *end, *radius),
             ColliderShape::Box { center, half_extents, rotation } => shapes::cuboid(x, *center, *half_extents, *rotation),
-            ColliderShape::Mesh(mesh) => mesh.surface(x, band)?,
         };
         (surface.distance <= band).then_some(surface)
     }

@@ -27,8 +27,11 @@ pub struct SharpEdge {
     pub a: Vec3,
     /// The other end.
     pub b: Vec3,
-    /// The outward unit normals of the two faces.
+    /// The outward unit normals of the two faces (a rim's: its face's, both ways).
     pub normals: [Vec3; 2],
+    /// An open mesh's boundary edge, a knife edge solid on neither side: the unit direction
+    /// from it into its one face, perpendicular to it.
+    pub rim: Option<Vec3>,
 }
 
 impl SharpEdge {
@@ -44,7 +47,13 @@ impl SharpEdge {
     /// (a solid's wedge is convex, so the ray from inside through the edge leaves it there),
     /// which for a cloth edge cutting the corner is also the shortest way to carry it over.
     /// `None` elsewhere (over a face: the particles' contacts answer there).
+    ///
+    /// Beyond a rim (a knife edge, [`Self::rim`]) every direction not over its face is
+    /// nearest the edge; nothing is inside one (see [`Self::chord_separation`]).
     pub fn separation(&self, u: Vec3) -> Option<(f32, Vec3)> {
+        if let Some(into) = self.rim {
+            return (u.dot(into) <= 0.0).then(|| radial(u, -into));
+        }
         let [n1, n2] = self.normals;
         if u.dot(n1) < 0.0 && u.dot(n2) < 0.0 {
             let (depth, normal) = radial(-u, n1 + n2);
@@ -60,6 +69,32 @@ impl SharpEdge {
             return None;
         }
         Some(radial(u, n1 + n2))
+    }
+}
+
+impl SharpEdge {
+    /// [`Self::separation`] of the cloth edge p–q whose closest point to this edge's `point`
+    /// is its point at parameter `t`. A rim has no inside, but a cloth edge that passes
+    /// through the rim's face near it — its ends on the two sides of the face's plane, the
+    /// plane met over the face (on the face's side of the rim, between the rim's ends) — is
+    /// a chord cutting under the rim (cloth folded round a sheet's edge more tightly than its
+    /// spacing): inside, −|u| along −u (u the offset of the closest points), the way out
+    /// round the rim, as for a solid's edge.
+    pub fn chord_separation(&self, point: Vec3, p: Vec3, q: Vec3, t: f32) -> Option<(f32, Vec3)> {
+        let u = p + t * (q - p) - point;
+        let Some(into) = self.rim.filter(|into| u.dot(*into) > 0.0) else { return self.separation(u) };
+        let n = self.normals[0];
+        let (dp, dq) = (n.dot(p - point), n.dot(q - point));
+        if (dp > 0.0) == (dq > 0.0) || dp == dq {
+            return None;
+        }
+        let meets = p + (q - p) * (dp / (dp - dq));
+        let along = self.b - self.a;
+        let between = (0.0..=along.length_squared()).contains(&(meets - self.a).dot(along));
+        (between && (meets - point).dot(into) > 0.0).then(|| {
+            let (depth, normal) = radial(-u, -into);
+            (-depth, normal)
+        })
     }
 }
 
@@ -83,6 +118,10 @@ pub struct SharpCorner {
     /// The unit directions of its edges, away from it (the first `edge_count`).
     edges: [Vec3; MOST_AT_CORNER],
     edge_count: u8,
+    /// The direction a cloth point at the corner itself is kept out along: the mean of the
+    /// faces' normals, or for a rim's corner (whose faces' normals cancel), out of its face
+    /// along the bisector of its two rims.
+    out: Vec3,
 }
 
 impl SharpCorner {
@@ -98,22 +137,23 @@ impl SharpCorner {
     /// elsewhere (an edge or a face is nearer: their contacts answer there).
     pub fn separation(&self, u: Vec3) -> Option<(f32, Vec3)> {
         let normals = &self.normals[..self.faces as usize];
-        let mean: Vec3 = normals.iter().copied().sum();
         if normals.iter().all(|n| u.dot(*n) < 0.0) {
-            let (depth, normal) = radial(-u, mean);
+            let (depth, normal) = radial(-u, self.out);
             return Some((-depth, normal));
         }
         if self.edges[..self.edge_count as usize].iter().any(|e| u.dot(*e) > 0.0) {
             return None;
         }
-        Some(radial(u, mean))
+        Some(radial(u, self.out))
     }
 
     /// A corner at `point` with the faces' outward `normals` and the edges' directions away
     /// from it (each list cut to its first [`MOST_AT_CORNER`]).
     fn new(point: Vec3, normals: &[Vec3], edges: &[Vec3]) -> Self {
-        let mut corner =
-            SharpCorner { point, normals: [Vec3::ZERO; MOST_AT_CORNER], faces: 0, edges: [Vec3::ZERO; MOST_AT_CORNER], edge_count: 0 };
+        let mean = normals.iter().copied().sum::<Vec3>().normalize_or_zero();
+        let out = if mean == Vec3::ZERO { -edges.iter().copied().sum::<Vec3>().normalize_or_zero() } else { mean };
+        let (no_faces, no_edges) = ([Vec3::ZERO; MOST_AT_CORNER], [Vec3::ZERO; MOST_AT_CORNER]);
+        let mut corner = SharpCorner { point, normals: no_faces, faces: 0, edges: no_edges, edge_count: 0, out };
         for (slot, n) in corner.normals.iter_mut().zip(normals) {
             *slot = *n;
             corner.faces += 1;
@@ -123,6 +163,30 @@ impl SharpCorner {
             corner.edge_count += 1;
         }
         corner
+    }
+
+    /// The convex corners of an open mesh's outline where two of its `rims` meet (ends equal
+    /// to the bit) at a turn of more than [`SHARP_TURN`]: a sheet's corner, which pokes
+    /// through a cloth draped over it as a solid's corner does.
+    fn of_rims(rims: &[SharpEdge]) -> Vec<SharpCorner> {
+        type Meeting = Vec<(Vec3, Vec3, Vec3)>;
+        let mut at: std::collections::BTreeMap<[u32; 3], Meeting> = std::collections::BTreeMap::new();
+        for e in rims {
+            let (into, normal) = (e.rim.unwrap_or(Vec3::ZERO), e.normals[0]);
+            at.entry(e.a.to_array().map(f32::to_bits)).or_default().push(((e.b - e.a).normalize_or_zero(), into, normal));
+            at.entry(e.b.to_array().map(f32::to_bits)).or_default().push(((e.a - e.b).normalize_or_zero(), into, normal));
+        }
+        let cos_sharp = SHARP_TURN.cos();
+        at.into_iter()
+            .filter_map(|(key, meeting)| {
+                let [(e1, into1, n1), (e2, _, n2)] = meeting[..] else { return None };
+                // Convex: the second rim leads to the first's face side; sharp: not nearly straight on.
+                (e2.dot(into1) > 0.0 && -e1.dot(e2) < cos_sharp).then(|| {
+                    let normals: &[Vec3] = if n1.dot(n2) > 0.9999 { &[n1, -n1] } else { &[n1, -n1, n2, -n2] };
+                    SharpCorner::new(Vec3::from_array(key.map(f32::from_bits)), normals, &[e1, e2])
+                })
+            })
+            .collect()
     }
 
     /// The corners where three or more of `edges` meet (ends equal to the bit).
@@ -165,11 +229,15 @@ fn aabb(lo: Vec3, hi: Vec3) -> Aabb {
 
 impl SharpFeatures {
     /// The convex edges of `triangles` (wound outwards, indices into `vertices`, duplicate
-    /// vertices merged) whose faces turn by more than [`SHARP_TURN`]; with `flipped`, as if
-    /// every face were wound the other way (an open mesh solid on its other side).
+    /// vertices merged) whose faces turn by more than [`SHARP_TURN`], with the corners where
+    /// three or more meet; with `flipped`, as if every face were wound the other way (an
+    /// open mesh solid on its other side). And an open mesh's boundary edges, as rims.
     pub fn of(vertices: &[Vec3], triangles: &[[u32; 3]], flipped: bool) -> Self {
-        let edges = sharp_edges(vertices, triangles, flipped);
-        let corners = SharpCorner::of(&edges);
+        let mut edges = sharp_edges(vertices, triangles, flipped);
+        let mut corners = SharpCorner::of(&edges);
+        let rims = rim_edges(vertices, triangles);
+        corners.extend(SharpCorner::of_rims(&rims));
+        edges.extend(rims);
         let boxes: Vec<Aabb> = edges.iter().map(|e| aabb(e.a.min(e.b), e.a.max(e.b))).collect();
         let points: Vec<Aabb> = corners.iter().map(|c| aabb(c.point, c.point)).collect();
         let build = |leaves: &[Aabb]| Bvh::from_leaves(BvhBuildStrategy::default(), leaves);
@@ -232,11 +300,40 @@ fn sharp_edges(vertices: &[Vec3], triangles: &[[u32; 3]], flipped: bool) -> Vec<
             let far = tri.iter().copied().find(|&p| p != i && p != j).map(|p| vertices[p as usize]);
             let (a, b) = (vertices[i as usize], vertices[j as usize]);
             if far.is_some_and(|c| n1.dot(c - a) < 0.0) {
-                edges.push(SharpEdge { a, b, normals: [n1, n2] });
+                edges.push(SharpEdge { a, b, normals: [n1, n2], rim: None });
             }
         }
     }
     edges
+}
+
+/// The boundary edges of `triangles` (edges of one triangle), as knife-edge rims.
+fn rim_edges(vertices: &[Vec3], triangles: &[[u32; 3]]) -> Vec<SharpEdge> {
+    let mut faces: std::collections::HashMap<(u32, u32), (usize, u32)> = std::collections::HashMap::with_capacity(triangles.len() * 3 / 2);
+    for (f, tri) in triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (i, j) = (tri[k], tri[(k + 1) % 3]);
+            faces.entry((i.min(j), i.max(j))).or_insert((f, 0)).1 += 1;
+        }
+    }
+    // In triangle order, so the list does not depend on the map's.
+    let mut rims = Vec::new();
+    for (f, tri) in triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (i, j, far) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
+            if faces.get(&(i.min(j), i.max(j))) != Some(&(f, 1)) {
+                continue;
+            }
+            let [a, b, c] = [i, j, far].map(|v| vertices[v as usize]);
+            let normal = (b - a).cross(c - a).normalize_or_zero();
+            let along = (b - a).normalize_or_zero();
+            let into = ((c - a) - along * along.dot(c - a)).normalize_or_zero();
+            if normal != Vec3::ZERO && into != Vec3::ZERO {
+                rims.push(SharpEdge { a, b, normals: [normal, -normal], rim: Some(into) });
+            }
+        }
+    }
+    rims
 }
 
 /// A box's own axes turned by `rotation` (radians) about +y.
@@ -250,7 +347,7 @@ fn box_axes(rotation: f32) -> [Vec3; 3] {
 pub fn box_edges(center: Vec3, half: Vec3, rotation: f32) -> [SharpEdge; 12] {
     let axes = box_axes(rotation);
     let corner = |signs: [f32; 3]| center + axes[0] * (signs[0] * half.x) + axes[1] * (signs[1] * half.y) + axes[2] * (signs[2] * half.z);
-    let mut edges = [SharpEdge { a: Vec3::ZERO, b: Vec3::ZERO, normals: [Vec3::ZERO; 2] }; 12];
+    let mut edges = [SharpEdge { a: Vec3::ZERO, b: Vec3::ZERO, normals: [Vec3::ZERO; 2], rim: None }; 12];
     let mut k = 0;
     for along in 0..3 {
         let (p, q) = ((along + 1) % 3, (along + 2) % 3);
@@ -261,7 +358,7 @@ pub fn box_edges(center: Vec3, half: Vec3, rotation: f32) -> [SharpEdge; 12] {
             lo[q] = sq;
             let mut hi = lo;
             hi[along] = 1.0;
-            edges[k] = SharpEdge { a: corner(lo), b: corner(hi), normals: [axes[p] * sp, axes[q] * sq] };
+            edges[k] = SharpEdge { a: corner(lo), b: corner(hi), normals: [axes[p] * sp, axes[q] * sq], rim: None };
             k += 1;
         }
     }
@@ -285,7 +382,7 @@ mod tests {
 
     fn rim() -> SharpEdge {
         // The edge along z of a solid below y = 0 and behind x = 0.
-        SharpEdge { a: Vec3::new(0.0, 0.0, -1.0), b: Vec3::new(0.0, 0.0, 1.0), normals: [Vec3::Y, Vec3::X] }
+        SharpEdge { a: Vec3::new(0.0, 0.0, -1.0), b: Vec3::new(0.0, 0.0, 1.0), normals: [Vec3::Y, Vec3::X], rim: None }
     }
 
     #[test]
@@ -348,10 +445,61 @@ mod tests {
         let t = vec![[0, 1, 3], [0, 3, 2], [2, 3, 5], [2, 5, 4]];
         let up = |t: &[u32; 3]| (v[t[1] as usize] - v[t[0] as usize]).cross(v[t[2] as usize] - v[t[0] as usize]).y;
         assert!(t.iter().all(|t| up(t) > 0.0), "the slopes are wound with their normals up");
-        let ridge = SharpFeatures::of(&v, &t, false);
+        let solid = |f: &SharpFeatures| f.edges.iter().filter(|e| e.rim.is_none()).copied().collect::<Vec<_>>();
+        let ridge = solid(&SharpFeatures::of(&v, &t, false));
         assert_eq!(ridge.len(), 1);
-        assert_eq!((ridge.edges[0].a.y, ridge.edges[0].b.y), (0.5, 0.5), "the ridge, not a slope's diagonal");
-        assert!(SharpFeatures::of(&v, &t, true).is_empty(), "seen from below the ridge is a valley");
+        assert_eq!((ridge[0].a.y, ridge[0].b.y), (0.5, 0.5), "the ridge, not a slope's diagonal");
+        assert!(solid(&SharpFeatures::of(&v, &t, true)).is_empty(), "seen from below the ridge is a valley");
+        assert_eq!(SharpFeatures::of(&v, &t, true).len(), 6, "its six boundary edges are rims either way");
+    }
+
+    /// An open square sheet (two triangles) in y = 0: its four boundary edges are rims, each
+    /// with the direction into the sheet, and its four corners are corners; a cloth edge
+    /// from over the sheet to under it near a rim cuts under the rim (inside, out round it),
+    /// one passing beyond the rim is measured from it, one on either side of the sheet or
+    /// crossing its plane beyond the rim's end (past a corner) is left to others.
+    #[test]
+    fn an_open_square_has_four_rims_and_four_corners_and_a_chord_under_a_rim_is_inside() {
+        let v = vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 1.0)];
+        let features = SharpFeatures::of(&v, &[[0, 2, 1], [0, 3, 2]], false);
+        assert_eq!((features.len(), features.corners.len()), (4, 4));
+        for e in &features.edges {
+            let middle = 0.5 * (e.a + e.b);
+            let into = e.rim.expect("a rim");
+            assert!(into.dot(Vec3::new(0.5, 0.0, 0.5) - middle) > 0.0 && into.dot(e.b - e.a).abs() < 1e-6, "{e:?}");
+            assert_eq!(e.normals[0].abs(), Vec3::Y);
+        }
+        let rim = *features.edges.iter().find(|e| e.a.x == 1.0 && e.b.x == 1.0).expect("the rim along x = 1");
+        let point = Vec3::new(1.0, 0.0, 0.5);
+        // From 4 mm over the sheet 1 cm in to 2 cm under it 1 cm out: under the rim.
+        let (p, q) = (Vec3::new(0.99, 0.004, 0.5), Vec3::new(1.01, -0.02, 0.5));
+        let (s, t) = crate::self_collision::closest_on_segments(rim.a, rim.b, p, q);
+        let at = rim.a + s * (rim.b - rim.a);
+        let (d, n) = rim.chord_separation(at, p, q, t).expect("a chord under the rim");
+        let u = p + t * (q - p) - at;
+        assert!(d < 0.0 && (d + u.length()).abs() < 1e-6 && n.x > 0.0 && (n + u.normalize()).length() < 1e-5, "{d} {n}");
+        // Lifted 2 cm it passes over the rim, 7.7 mm from it.
+        let lift = Vec3::Y * 0.02;
+        let (s, t) = crate::self_collision::closest_on_segments(rim.a, rim.b, p + lift, q + lift);
+        let at = rim.a + s * (rim.b - rim.a);
+        let (d, n) = rim.chord_separation(at, p + lift, q + lift, t).expect("beyond the rim");
+        assert!(d > 0.0 && n.x > 0.0 && n.y > 0.0, "over the rim and out from it, outside: {d} {n}");
+        // Over the sheet, or under it, without crossing it: the particles' contacts.
+        assert_eq!(rim.chord_separation(point, Vec3::new(0.99, 0.004, 0.5), Vec3::new(0.95, 0.004, 0.5), 0.0), None);
+        assert_eq!(rim.chord_separation(point, Vec3::new(0.99, -0.004, 0.5), Vec3::new(0.95, -0.01, 0.5), 0.0), None);
+        // Crossing the plane past the rim's end (beyond the sheet's corner at z = 1).
+        let (p, q) = (Vec3::new(0.99, 0.004, 1.02), Vec3::new(0.995, -0.004, 1.02));
+        assert_eq!(rim.chord_separation(Vec3::new(1.0, 0.0, 1.0), p, q, 0.5), None, "past the corner, not through the sheet");
+        // A corner: off it, outside; a point over the sheet, its rims' or face's business.
+        let mut found = Vec::new();
+        features.corners_near(Vec3::new(0.9, -0.1, 0.9), Vec3::new(1.1, 0.1, 1.1), &mut found);
+        let corner = found[0];
+        assert_eq!(corner.point, Vec3::ONE.with_y(0.0));
+        let (d, n) = corner.separation(Vec3::new(0.003, 0.004, 0.0)).unwrap();
+        assert!((d - 0.005).abs() < 1e-7 && (n - Vec3::new(0.6, 0.8, 0.0)).length() < 1e-6, "{d} {n}");
+        assert_eq!(corner.separation(Vec3::new(-0.01, 0.003, -0.01)), None, "over the sheet");
+        let (d, n) = corner.separation(Vec3::ZERO).unwrap();
+        assert!(d == 0.0 && (n - Vec3::new(1.0, 0.0, 1.0).normalize()).length() < 1e-6, "pierced: out along the bisector, {n}");
     }
 
     #[test]
