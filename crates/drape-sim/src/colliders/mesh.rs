@@ -15,7 +15,7 @@ use parry3d::query::PointQueryWithLocation;
 use parry3d::shape::{TriMesh, TriMeshFlags, TrianglePointLocation};
 
 use super::Surface;
-use super::sharp::{SharpCorner, SharpEdge, SharpFeatures};
+use super::sharp::{SharpCorner, SharpEdge, SharpFeatures, boundary_of};
 
 /// Most triangles in one collider mesh.
 pub const MAX_TRIANGLES: usize = 2_000_000;
@@ -37,8 +37,8 @@ pub struct MeshCollider {
     /// The sharp convex edges and corners, solid behind the faces as wound and (open meshes)
     /// in front.
     sharp: Arc<[SharpFeatures; 2]>,
-    /// Open meshes: per triangle, which of its edges (bits 0–2: ab, bc, ca, parry's order)
-    /// and corners (bits 3–5) lie on the boundary.
+    /// Open meshes: per triangle, which of its edges and corners lie on the boundary
+    /// ([`boundary_of`]).
     rims: Arc<[u8]>,
 }
 
@@ -135,8 +135,9 @@ impl MeshCollider {
         let flags = TriMeshFlags::ORIENTED | TriMeshFlags::MERGE_DUPLICATE_VERTICES | TriMeshFlags::DELETE_DEGENERATE_TRIANGLES;
         let mesh = TriMesh::with_flags(points, triangles, flags).map_err(|e| MeshError::Geometry(e.to_string()))?;
         let merged: Vec<Vec3> = mesh.vertices().iter().map(|v| Vec3::new(v.x, v.y, v.z)).collect();
-        let sides = [false, true].map(|flipped| SharpFeatures::of(&merged, if open || !flipped { mesh.indices() } else { &[] }, flipped));
-        let rims = if open { rims_of(mesh.indices()) } else { Vec::new() }.into();
+        let rims: Arc<[u8]> = if open { boundary_of(mesh.indices()) } else { Vec::new() }.into();
+        let sides =
+            [false, true].map(|flipped| SharpFeatures::of(&merged, if open || !flipped { mesh.indices() } else { &[] }, flipped, &rims));
         let (origin, placed_at, sharp) = (0.5 * (lo + hi), Vec3::ZERO, Arc::new(sides));
         Ok(MeshCollider { mesh: Arc::new(mesh), offset: Vec3::ZERO, origin, placed_at, open, flipped: false, sharp, rims })
     }
@@ -319,27 +320,6 @@ fn check_manifold(triangles: &[[u32; 3]]) -> Result<bool, MeshError> {
         }
     }
     Ok(edges.values().any(|&c| c == 1))
-}
-
-/// Per triangle, which edges (bits 0–2: ab, bc, ca) and corners (bits 3–5: a, b, c) lie on
-/// the boundary: edges of one triangle, and their ends.
-fn rims_of(triangles: &[[u32; 3]]) -> Vec<u8> {
-    const EDGES: [(usize, usize); 3] = [(0, 1), (1, 2), (0, 2)];
-    let key = |t: &[u32; 3], (p, q): (usize, usize)| (t[p].min(t[q]), t[p].max(t[q]));
-    let mut uses: HashMap<(u32, u32), u32> = HashMap::with_capacity(triangles.len() * 3 / 2);
-    for t in triangles {
-        for e in EDGES {
-            *uses.entry(key(t, e)).or_insert(0) += 1;
-        }
-    }
-    let rim_vertices: std::collections::HashSet<u32> = uses.iter().filter(|(_, n)| **n == 1).flat_map(|(&(a, b), _)| [a, b]).collect();
-    triangles
-        .iter()
-        .map(|t| {
-            let edges = EDGES.iter().enumerate().filter(|(_, e)| uses[&key(t, **e)] == 1).fold(0u8, |m, (k, _)| m | 1 << k);
-            (0..3).filter(|&k| rim_vertices.contains(&t[k])).fold(edges, |m, k| m | 1 << (3 + k))
-        })
-        .collect()
 }
 
 /// Six times the volume enclosed (positive when wound outwards).

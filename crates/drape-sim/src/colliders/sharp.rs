@@ -231,11 +231,12 @@ impl SharpFeatures {
     /// The convex edges of `triangles` (wound outwards, indices into `vertices`, duplicate
     /// vertices merged) whose faces turn by more than [`SHARP_TURN`], with the corners where
     /// three or more meet; with `flipped`, as if every face were wound the other way (an
-    /// open mesh solid on its other side). And an open mesh's boundary edges, as rims.
-    pub fn of(vertices: &[Vec3], triangles: &[[u32; 3]], flipped: bool) -> Self {
+    /// open mesh solid on its other side). And an open mesh's boundary edges, as rims, from
+    /// `boundary` ([`boundary_of`]; empty for a closed mesh).
+    pub fn of(vertices: &[Vec3], triangles: &[[u32; 3]], flipped: bool, boundary: &[u8]) -> Self {
         let mut edges = sharp_edges(vertices, triangles, flipped);
         let mut corners = SharpCorner::of(&edges);
-        let rims = rim_edges(vertices, triangles);
+        let rims = rim_edges(vertices, triangles, boundary);
         corners.extend(SharpCorner::of_rims(&rims));
         edges.extend(rims);
         let boxes: Vec<Aabb> = edges.iter().map(|e| aabb(e.a.min(e.b), e.a.max(e.b))).collect();
@@ -307,33 +308,43 @@ fn sharp_edges(vertices: &[Vec3], triangles: &[[u32; 3]], flipped: bool) -> Vec<
     edges
 }
 
-/// The boundary edges of `triangles` (edges of one triangle), as knife-edge rims.
-fn rim_edges(vertices: &[Vec3], triangles: &[[u32; 3]]) -> Vec<SharpEdge> {
-    let mut faces: std::collections::HashMap<(u32, u32), (usize, u32)> = std::collections::HashMap::with_capacity(triangles.len() * 3 / 2);
-    for (f, tri) in triangles.iter().enumerate() {
-        for k in 0..3 {
-            let (i, j) = (tri[k], tri[(k + 1) % 3]);
-            faces.entry((i.min(j), i.max(j))).or_insert((f, 0)).1 += 1;
-        }
-    }
-    // In triangle order, so the list does not depend on the map's.
-    let mut rims = Vec::new();
-    for (f, tri) in triangles.iter().enumerate() {
-        for k in 0..3 {
-            let (i, j, far) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
-            if faces.get(&(i.min(j), i.max(j))) != Some(&(f, 1)) {
-                continue;
-            }
-            let [a, b, c] = [i, j, far].map(|v| vertices[v as usize]);
+/// The boundary edges of `triangles` as knife-edge rims: bit k of `rims[t]` marks the edge
+/// from corner k of triangle t to corner k + 1 (mod 3) as on the boundary.
+fn rim_edges(vertices: &[Vec3], triangles: &[[u32; 3]], rims: &[u8]) -> Vec<SharpEdge> {
+    let mut edges = Vec::new();
+    for (tri, mask) in triangles.iter().zip(rims) {
+        for k in (0..3).filter(|k| mask >> k & 1 == 1) {
+            let [a, b, c] = [tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]].map(|v| vertices[v as usize]);
             let normal = (b - a).cross(c - a).normalize_or_zero();
             let along = (b - a).normalize_or_zero();
             let into = ((c - a) - along * along.dot(c - a)).normalize_or_zero();
             if normal != Vec3::ZERO && into != Vec3::ZERO {
-                rims.push(SharpEdge { a, b, normals: [normal, -normal], rim: Some(into) });
+                edges.push(SharpEdge { a, b, normals: [normal, -normal], rim: Some(into) });
             }
         }
     }
-    rims
+    edges
+}
+
+/// Per triangle, which of its edges lie on the boundary (are edges of it alone): bit k for
+/// the edge from corner k to corner k + 1 (mod 3), parry's order of a triangle's edges; and
+/// bits 3 + k for corner k on the boundary.
+pub(super) fn boundary_of(triangles: &[[u32; 3]]) -> Vec<u8> {
+    let key = |t: &[u32; 3], k: usize| (t[k].min(t[(k + 1) % 3]), t[k].max(t[(k + 1) % 3]));
+    let mut uses: std::collections::HashMap<(u32, u32), u32> = std::collections::HashMap::with_capacity(triangles.len() * 3 / 2);
+    for t in triangles {
+        for k in 0..3 {
+            *uses.entry(key(t, k)).or_insert(0) += 1;
+        }
+    }
+    let on_rim: std::collections::HashSet<u32> = uses.iter().filter(|(_, n)| **n == 1).flat_map(|(&(a, b), _)| [a, b]).collect();
+    triangles
+        .iter()
+        .map(|t| {
+            let edges = (0..3).filter(|&k| uses[&key(t, k)] == 1).fold(0u8, |m, k| m | 1 << k);
+            (0..3).filter(|&k| on_rim.contains(&t[k])).fold(edges, |m, k| m | 1 << (3 + k))
+        })
+        .collect()
 }
 
 /// A box's own axes turned by `rotation` (radians) about +y.
@@ -401,7 +412,7 @@ mod tests {
         let v: Vec<Vec3> = (0..8).map(|i| Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32)).collect();
         let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
         let t: Vec<[u32; 3]> = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
-        let edges = SharpFeatures::of(&v, &t, false);
+        let edges = SharpFeatures::of(&v, &t, false, &boundary_of(&t));
         assert_eq!(edges.len(), 12);
         for e in &edges.edges {
             assert_eq!((e.b - e.a).length(), 1.0, "an edge of the cube, not a diagonal: {e:?}");
@@ -410,7 +421,7 @@ mod tests {
             assert!(e.normals.iter().all(|n| n.dot(outward) > 0.7), "outward normals: {e:?}");
         }
         // Wound the other way round (solid outside), no edge is convex.
-        assert_eq!(SharpFeatures::of(&v, &t, true).len(), 0);
+        assert_eq!(SharpFeatures::of(&v, &t, true, &boundary_of(&t)).len(), 0);
         let mut found = Vec::new();
         edges.edges_near(Vec3::new(0.4, 0.9, 0.9), Vec3::new(0.6, 1.1, 1.1), &mut found);
         assert_eq!(found.len(), 1, "the edge through (0.5, 1, 1): {found:?}");
@@ -446,11 +457,11 @@ mod tests {
         let up = |t: &[u32; 3]| (v[t[1] as usize] - v[t[0] as usize]).cross(v[t[2] as usize] - v[t[0] as usize]).y;
         assert!(t.iter().all(|t| up(t) > 0.0), "the slopes are wound with their normals up");
         let solid = |f: &SharpFeatures| f.edges.iter().filter(|e| e.rim.is_none()).copied().collect::<Vec<_>>();
-        let ridge = solid(&SharpFeatures::of(&v, &t, false));
+        let ridge = solid(&SharpFeatures::of(&v, &t, false, &boundary_of(&t)));
         assert_eq!(ridge.len(), 1);
         assert_eq!((ridge[0].a.y, ridge[0].b.y), (0.5, 0.5), "the ridge, not a slope's diagonal");
-        assert!(solid(&SharpFeatures::of(&v, &t, true)).is_empty(), "seen from below the ridge is a valley");
-        assert_eq!(SharpFeatures::of(&v, &t, true).len(), 6, "its six boundary edges are rims either way");
+        assert!(solid(&SharpFeatures::of(&v, &t, true, &boundary_of(&t))).is_empty(), "seen from below the ridge is a valley");
+        assert_eq!(SharpFeatures::of(&v, &t, true, &boundary_of(&t)).len(), 6, "its six boundary edges are rims either way");
     }
 
     /// An open square sheet (two triangles) in y = 0: its four boundary edges are rims, each
@@ -461,7 +472,8 @@ mod tests {
     #[test]
     fn an_open_square_has_four_rims_and_four_corners_and_a_chord_under_a_rim_is_inside() {
         let v = vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 1.0)];
-        let features = SharpFeatures::of(&v, &[[0, 2, 1], [0, 3, 2]], false);
+        let t = [[0, 2, 1], [0, 3, 2]];
+        let features = SharpFeatures::of(&v, &t, false, &boundary_of(&t));
         assert_eq!((features.len(), features.corners.len()), (4, 4));
         for e in &features.edges {
             let middle = 0.5 * (e.a + e.b);
