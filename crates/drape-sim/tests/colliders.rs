@@ -203,8 +203,8 @@ fn sheet_over(shape: &ColliderShape, kind: IntegratorKind) -> Simulation {
 /// A sheet dropped flat over a box (and over the same box as a mesh) drapes over its edges
 /// and corners without any of them showing through: no edge of the box passes through a
 /// triangle of the cloth in any frame of its last half second, with every integrator (the
-/// explicit methods hold the contacts inside their substeps), and the sheet is not held
-/// stretched over the box by them. Particle contacts alone keep the particles h off the box
+/// explicit methods hold the contacts inside their substeps), and the sheet is neither held
+/// stretched over the box by them nor let slide off it. Particle contacts alone keep the particles h off the box
 /// while the triangles between them cut its corners — a grid 4.3 cm apart over a right angle
 /// leaves the chord about 4.3 / (2√2) − 0.4 = 1.1 cm inside: without the sharp features'
 /// contacts, 6–22 pairs each frame (6 with the edges' alone, the corners poking through).
@@ -230,6 +230,13 @@ fn a_sheet_draped_over_a_box_hides_its_edges_and_corners() {
             // solve, were held at 30 % (BDF2) and 41 % (backward Euler).
             let stretch = sim.diagnostics().max_stretch;
             assert!(stretch < 0.1, "{name}, {kind}: the sheet over the box is stretched {:.1} %", 100.0 * stretch);
+            // Nor let slide off the box: its longer side hangs 10 cm further, but friction
+            // over a right-angled rim holds a tension ratio of e^(μ π/2) = 2.2 (capstan), so
+            // the sheet only settles where the drop left it, 0.5–1.3 cm off its start under
+            // every method; XPBD's contacts held in its substeps without friction let it
+            // slide 11–12 cm in the second.
+            let slid = sim.diagnostics().center_of_mass.with_y(0.0).length();
+            assert!(slid < 0.03, "{name}, {kind}: the sheet slid {:.1} cm off the box", 100.0 * slid);
         }
     }
 }

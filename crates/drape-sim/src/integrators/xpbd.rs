@@ -361,7 +361,7 @@ impl Xpbd {
                     Phase::Contacts if part == 0 => {
                         let mut held = held.lock().unwrap_or_else(|e| e.into_inner());
                         // Part 0 of this phase touches every particle alone (its footprint).
-                        held.project(|i| p.x.get(i), |i, x| p.x.set(i, x));
+                        held.project_with_friction(|i| p.x.get(i), |i| p.previous.get(i), h, |i, x| p.x.set(i, x));
                     }
                     Phase::Grab { .. } | Phase::Contacts => {}
                 }

@@ -33,6 +33,8 @@ struct Held {
     velocity: Vec3,
     /// The Coulomb friction coefficient between the two sides.
     friction: f32,
+    /// Whether the other side is a collider (not the cloth itself).
+    collider: bool,
 }
 
 /// The contacts a step holds inside its substeps, with the scratch of their projection.
@@ -72,7 +74,11 @@ impl HeldContacts {
     /// [`Self::project_moving`]).
     pub(super) fn push(&mut self, particles: [usize; 4], weights: [f32; 4], normal: Vec3, gap: f32, friction: f32, inv_mass: &[f32]) {
         let other = Other { point: Vec3::ZERO, velocity: Vec3::ZERO, friction };
+        let before = self.list.len();
         self.push_against(particles, weights, normal, other, gap, inv_mass);
+        if let Some(held) = self.list.get_mut(before) {
+            held.collider = false;
+        }
     }
 
     /// Holds a contact of the cloth's point Σ w_k x_k with a collider's `other.point`: the
@@ -94,7 +100,7 @@ impl HeldContacts {
         let shares = std::array::from_fn(|k| weights[k] * inv_mass[particles[k]] / denominator);
         let least = gap.min(self.thickness) + normal.dot(other.point);
         let (velocity, friction) = (other.velocity, other.friction);
-        self.list.push(Held { particles: particles.map(|i| i as u32), weights, shares, normal, least, velocity, friction });
+        self.list.push(Held { particles: particles.map(|i| i as u32), weights, shares, normal, least, velocity, friction, collider: true });
     }
 
     /// One sweep over the held contacts at the positions `get` reads: each one closer than
@@ -104,6 +110,38 @@ impl HeldContacts {
     /// positions (XPBD: v = (x − x_prev) / h).
     pub fn project(&mut self, get: impl Fn(usize) -> Vec3, set: impl FnMut(usize, Vec3)) {
         self.sweep(&get, |_, held, get| push_of(held, get));
+        self.apply(get, set);
+    }
+
+    /// [`Self::project`] with friction against the colliders, for a method whose velocities
+    /// follow from its positions (XPBD): each pushed contact with a collider has its
+    /// tangential displacement over the substep relative to the collider — Σ w_k (x_k − x_k
+    /// at `previous`) − v_o h, v_o the collider's velocity — taken away up to μ times the
+    /// push (positional Coulomb friction, Macklin et al. 2014, §6.1), shared by inverse mass
+    /// with the push. Without it the contacts held inside the substeps were frictionless
+    /// between the stage's responses: a sheet over a box slid 11–12 cm off its longer side in
+    /// a second under XPBD, where every other method held it. The cloth's own contacts keep
+    /// their friction in the self-collision stage's response after the step: in the substeps
+    /// as well, the `heap` under XPBD reached 44.5 % stretch in one step of a fold's impact
+    /// (15 % without).
+    pub fn project_with_friction(
+        &mut self,
+        get: impl Fn(usize) -> Vec3,
+        previous: impl Fn(usize) -> Vec3,
+        h: f32,
+        set: impl FnMut(usize, Vec3),
+    ) {
+        self.sweep(&get, |_, held, get| {
+            let push = push_of(held, get)?;
+            if !held.collider {
+                return Some(push);
+            }
+            let moved = blend(held, get) - blend(held, &previous) - held.velocity * h;
+            let tangential = moved - held.normal * held.normal.dot(moved);
+            let length = tangential.length();
+            let slip = if length > 0.0 { tangential * ((held.friction * push.length()).min(length) / length) } else { Vec3::ZERO };
+            Some(push - slip)
+        });
         self.apply(get, set);
     }
 
@@ -238,6 +276,34 @@ mod tests {
         let before = x.clone();
         project(&mut x, &mut held);
         assert_eq!(x, before, "a contact at its least gap is left alone");
+    }
+
+    /// A particle resting on a collider's plane y = 0, held the thickness above it, pressed
+    /// 0.1 mm into it over a substep while it slides: its slide is cut by μ times the push
+    /// (μ = 0.5: 0.05 mm), or stopped where it was shorter (static), relative to the
+    /// collider's own motion v h.
+    #[test]
+    fn xpbd_held_contacts_cut_the_slide_by_mu_times_the_push() {
+        let (h, mu, dt) = (0.004, 0.5, 0.001);
+        let slide_after = |slide: Vec3, collider: Vec3| {
+            let start = Vec3::new(0.0, h, 0.0);
+            let mut held = HeldContacts::default();
+            held.start(h, 1);
+            let other = super::Other { point: Vec3::ZERO, velocity: collider, friction: mu };
+            held.push_against([0; 4], [1.0, 0.0, 0.0, 0.0], Vec3::Y, other, h, &[1.0]);
+            let moved = start + slide - Vec3::Y * 1e-4;
+            let mut out = moved;
+            held.project_with_friction(|_| moved, |_| start, dt, |_, p| out = p);
+            assert!((out.y - h).abs() < 1e-7, "pushed back to the thickness: {}", out.y);
+            out - start
+        };
+        let kinetic = slide_after(Vec3::new(1e-3, 0.0, 0.0), Vec3::ZERO);
+        assert!((kinetic.x - 0.95e-3).abs() < 1e-8, "kinetic: {}", kinetic.x);
+        let stuck = slide_after(Vec3::new(0.0, 0.0, 3e-5), Vec3::ZERO);
+        assert!(stuck.z.abs() < 1e-9, "static: {}", stuck.z);
+        // On a collider moving at 1 m/s along x (1 mm a substep), sliding 1 mm with it is sticking.
+        let carried = slide_after(Vec3::new(1e-3, 0.0, 0.0), Vec3::X);
+        assert!((carried.x - 1e-3).abs() < 1e-8, "carried: {}", carried.x);
     }
 
     /// Two square sheets, one lying on the floor and one falling onto it at 0.5 m/s, particle
