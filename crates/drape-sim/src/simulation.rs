@@ -367,3 +367,41 @@ impl Simulation {
 fn pins_at(indices: &[u32], positions: &[Vec3]) -> Vec<Pin> {
     indices.iter().map(|&i| Pin { particle: i, target: positions[i as usize] }).collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use glam::{Vec2, Vec3};
+
+    use crate::{Collider, ColliderShape, ContactMaterial, GridSpec, IntegratorKind, PinSpec, Plane, Simulation};
+
+    /// A sheet dropped over a box: once a step has found contacts with the box's edges, the
+    /// next step hands them to XPBD and the explicit methods to hold inside their substeps.
+    /// (What holding does is the integrators' tests; this is the wiring, whose loss the
+    /// sheet-over-a-box test's bounds do not catch for the explicit methods. The implicit
+    /// methods' planes are taken into their solves and cleared there; without them the
+    /// table's corners under BDF2 stayed stretched by the chords.)
+    #[test]
+    fn the_last_steps_sharp_contacts_are_held_by_the_methods_of_many_substeps() {
+        let kinds = [IntegratorKind::Xpbd, IntegratorKind::ForwardEuler, IntegratorKind::AdaptiveEuler, IntegratorKind::SymplecticEuler];
+        for kind in kinds {
+            let spec =
+                GridSpec { size: Vec2::splat(0.6), columns: 8, rows: 8, mass: 0.05, center: Vec3::new(0.0, 0.45, 0.0), plane: Plane::Xz };
+            let mut sim = Simulation::new(spec.build().unwrap(), &PinSpec::None, Vec3::ZERO, kind).unwrap();
+            let env = &mut sim.model.environment;
+            (env.sphere.enabled, env.ground.enabled) = (false, false);
+            let shape = ColliderShape::Box { center: Vec3::new(0.0, 0.2, 0.0), half_extents: Vec3::new(0.2, 0.2, 0.15), rotation: 0.0 };
+            env.colliders = vec![Collider::new(shape, ContactMaterial { friction: 0.5, restitution: 0.0 })];
+            let mut found = false;
+            for _ in 0..240 {
+                sim.step(1.0 / 240.0).unwrap();
+                if found {
+                    break;
+                }
+                found = sim.sharp_contacts() > 0;
+            }
+            assert!(found, "{kind}: the sheet meets the box's edges");
+            let held = sim.integrator.held_contacts().is_some_and(|held| !held.is_empty());
+            assert!(held, "{kind}: the last step's contacts with the box's edges were not handed to the integrator");
+        }
+    }
+}
