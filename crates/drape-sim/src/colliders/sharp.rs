@@ -70,9 +70,7 @@ impl SharpEdge {
         }
         Some(radial(u, n1 + n2))
     }
-}
 
-impl SharpEdge {
     /// [`Self::separation`] of the cloth edge p–q whose closest point to this edge's `point`
     /// is its point at parameter `t`. A rim has no inside, but a cloth edge that passes
     /// through the rim's face near it — its ends on the two sides of the face's plane, the

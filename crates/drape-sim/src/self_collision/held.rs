@@ -74,10 +74,8 @@ impl HeldContacts {
     /// [`Self::project_moving`]).
     pub(super) fn push(&mut self, particles: [usize; 4], weights: [f32; 4], normal: Vec3, gap: f32, friction: f32, inv_mass: &[f32]) {
         let other = Other { point: Vec3::ZERO, velocity: Vec3::ZERO, friction };
-        let before = self.list.len();
-        self.push_against(particles, weights, normal, other, gap, inv_mass);
-        if let Some(held) = self.list.get_mut(before) {
-            held.collider = false;
+        if let Some(held) = self.held(particles, weights, normal, other, gap, inv_mass) {
+            self.list.push(Held { collider: false, ..held });
         }
     }
 
@@ -93,14 +91,22 @@ impl HeldContacts {
         gap: f32,
         inv_mass: &[f32],
     ) {
+        if let Some(held) = self.held(particles, weights, normal, other, gap, inv_mass) {
+            self.list.push(held);
+        }
+    }
+
+    /// The contact [`Self::push_against`] holds, ready to project; `None` where no free
+    /// particle takes part in it.
+    fn held(&self, particles: [usize; 4], weights: [f32; 4], normal: Vec3, other: Other, gap: f32, inv_mass: &[f32]) -> Option<Held> {
         let denominator: f32 = (0..4).map(|k| weights[k] * weights[k] * inv_mass[particles[k]]).sum();
         if denominator <= 0.0 || !denominator.is_finite() {
-            return;
+            return None;
         }
         let shares = std::array::from_fn(|k| weights[k] * inv_mass[particles[k]] / denominator);
         let least = gap.min(self.thickness) + normal.dot(other.point);
         let (velocity, friction) = (other.velocity, other.friction);
-        self.list.push(Held { particles: particles.map(|i| i as u32), weights, shares, normal, least, velocity, friction, collider: true });
+        Some(Held { particles: particles.map(|i| i as u32), weights, shares, normal, least, velocity, friction, collider: true })
     }
 
     /// One sweep over the held contacts at the positions `get` reads: each one closer than
